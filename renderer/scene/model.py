@@ -1,0 +1,195 @@
+"""The Scene: plain, time-sampled data that both loaders produce and every later stage reads.
+
+No GL, no USD, no JSON in here. Units are metres, +Y is up, matrices are 4x4 float64 for column
+vectors (p' = M @ p); the loaders convert to these conventions once.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .track import Track
+
+# Light kinds, also the integer codes the shaders use (shaders/include/lights.glsl).
+DISTANT, SPHERE, RECT, DISK, DOME = "distant", "sphere", "rect", "disk", "dome"
+
+BLINN_PHONG, PHONG = "blinn-phong", "phong"
+
+
+def _const(value: Any) -> Track:
+    return Track.constant(value)
+
+
+def _track(value: Any):
+    return field(default_factory=lambda: _const(value))
+
+
+@dataclass
+class Mesh:
+    """Indexed triangles with one normal per vertex (face-varying data is split by the loader)."""
+
+    name: str
+    points: np.ndarray  # (N, 3) float64, object space, metres
+    normals: np.ndarray  # (N, 3) float64, unit length
+    triangles: np.ndarray  # (M, 3) int32
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.points.min(axis=0), self.points.max(axis=0)
+
+
+@dataclass
+class Material:
+    """UsdPreviewSurface inputs Luces uses, with the spec's defaults."""
+
+    name: str = "default"
+    diffuse_color: Track = _track((0.18, 0.18, 0.18))
+    specular_color: Track = _track((0.0, 0.0, 0.0))
+    use_specular_workflow: bool = False
+    metallic: Track = _track(0.0)
+    roughness: Track = _track(0.5)
+    emissive_color: Track = _track((0.0, 0.0, 0.0))
+    opacity: Track = _track(1.0)
+
+
+@dataclass
+class Instance:
+    """One placement of a mesh: the prim that owns it, its world transform and material."""
+
+    path: str
+    mesh: int  # index into Scene.meshes
+    material: int  # index into Scene.materials
+    transform: Track  # (4, 4) object-to-world
+    visible: Track = _track(True)
+    double_sided: bool = False
+    cast_shadows: bool = True
+
+
+@dataclass
+class Camera:
+    path: str
+    transform: Track  # camera-to-world; the camera looks down its -Z, +Y up
+    focal_length: Track = _track(50.0)
+    horizontal_aperture: Track = _track(20.955)
+    vertical_aperture: Track = _track(15.2908)
+    near: float = 0.1  # metres
+    far: float = 1.0e4
+
+
+@dataclass
+class ShadowSettings:
+    """UsdLux ShadowAPI plus Luces' ``luces:shadow:*`` knobs."""
+
+    enable: Track = _track(True)
+    color: Track = _track((0.0, 0.0, 0.0))
+    distance: Track = _track(-1.0)
+    falloff: Track = _track(-1.0)
+    falloff_gamma: Track = _track(1.0)
+    resolution: int = 1024
+    bias: float = 0.5
+    normal_offset: float = 1.0
+    filter: str = "pcf"
+    kernel: int = 3
+
+
+@dataclass
+class Light:
+    """One UsdLux light. Radiometric inputs are kept as authored; renderer/scene/radiometry.py
+    turns them into emitted quantities."""
+
+    path: str
+    kind: str
+    transform: Track  # light-to-world; lights emit along their -Z
+    intensity: Track = _track(1.0)
+    exposure: Track = _track(0.0)
+    color: Track = _track((1.0, 1.0, 1.0))
+    enable_color_temperature: Track = _track(False)
+    color_temperature: Track = _track(6500.0)
+    normalize: bool = False
+    diffuse: Track = _track(1.0)
+    specular: Track = _track(1.0)
+    visible: Track = _track(True)
+    radius: Track = _track(0.5)  # sphere, disk (metres)
+    treat_as_point: bool = False
+    angle: Track = _track(0.53)  # distant, degrees
+    width: Track = _track(1.0)  # rect (metres)
+    height: Track = _track(1.0)
+    cone_angle: Track = _track(90.0)  # ShapingAPI, degrees; >= 90 means no cone
+    cone_softness: Track = _track(0.0)
+    focus: Track = _track(0.0)
+    shadow: ShadowSettings = field(default_factory=ShadowSettings)
+
+    @property
+    def is_spot(self) -> bool:
+        return bool(np.any(self.cone_angle.values < 90.0))
+
+
+@dataclass
+class Scene:
+    """Everything a render needs, over the whole frame range."""
+
+    source: str
+    meshes: list[Mesh] = field(default_factory=list)
+    materials: list[Material] = field(default_factory=lambda: [Material()])
+    instances: list[Instance] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
+    cameras: list[Camera] = field(default_factory=list)
+    start: float = 1.0
+    end: float = 1.0
+    fps: float = 24.0
+    specular_model: str = BLINN_PHONG
+    ambient: Track = _track((0.0, 0.0, 0.0))
+    warnings: list[str] = field(default_factory=list)
+
+    def camera(self, path: str | None = None) -> Camera:
+        if path is None:
+            return self.cameras[0]
+        for cam in self.cameras:
+            if cam.path == path:
+                return cam
+        from ..errors import SceneError
+
+        known = ", ".join(c.path for c in self.cameras) or "none"
+        raise SceneError(f"no camera at {path}", file=self.source, hint=f"cameras in the scene: {known}")
+
+    def at(self, t: float) -> "FrameState":
+        """The scene evaluated at time code ``t``."""
+        return FrameState(
+            time=t,
+            instances=[evaluate(i, t) for i in self.instances],
+            materials=[evaluate(m, t) for m in self.materials],
+            lights=[evaluate(light, t) for light in self.lights],
+            cameras=[evaluate(c, t) for c in self.cameras],
+            ambient=np.asarray(self.ambient.at(t)),
+        )
+
+
+class Evaluated(dict):
+    """A dataclass with every Track replaced by its value at one time (attribute access)."""
+
+    __getattr__ = dict.__getitem__
+
+
+def evaluate(obj: Any, t: float) -> Evaluated:
+    out = Evaluated()
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, Track):
+            value = value.at(t)
+        elif dataclasses.is_dataclass(value):
+            value = evaluate(value, t)
+        out[f.name] = value
+    return out
+
+
+@dataclass
+class FrameState:
+    time: float
+    instances: list[Evaluated]
+    materials: list[Evaluated]
+    lights: list[Evaluated]
+    cameras: list[Evaluated]
+    ambient: np.ndarray
