@@ -1,0 +1,1 @@
+"""One module per ``luces`` subcommand (see renderer/cli.py)."""
