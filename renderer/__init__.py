@@ -1,0 +1,44 @@
+"""Luces: headless renderer of dynamic lights and shadows (USD or JSON scenes to EXR sequences).
+
+    import renderer
+    scene = renderer.load("scenes/courtyard.usda")
+    renderer.render(scene, frames=[1, 2, 3], output="out/courtyard.####.exr")
+"""
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from pathlib import Path
+from typing import Any
+
+from .errors import LucesError, RenderError, SceneError, ShaderError, UsageError
+
+
+def load(path: str | Path, camera: str | None = None):
+    """Load a USD stage or JSON scene into a Scene."""
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        from .io.json_scene import load_json
+
+        scene, _ = load_json(path)
+        if camera is not None:
+            scene.cameras.insert(0, scene.cameras.pop(scene.cameras.index(scene.camera(camera))))
+        return scene
+    from .io.usd import load_usd
+
+    return load_usd(path, camera)
+
+
+def render(scene, frames=None, output: str | None = None, *, width: int = 1280, height: int = 720,
+           camera: str | None = None, half: bool = True, show_progress: bool = False, **settings: Any):
+    """Render ``frames`` (default: the scene's range) to ``output`` (a ``####`` pattern) or memory."""
+    from .render import RenderSettings, render_sequence
+
+    if frames is None:
+        frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
+    opts = RenderSettings(width=width, height=height, camera=camera, half=half, **settings)
+    return render_sequence(scene, [float(f) for f in frames], output, opts, show_progress=show_progress)
+
+
+__all__ = ["load", "render", "LucesError", "RenderError", "SceneError", "ShaderError", "UsageError",
+           "__version__"]

@@ -1,0 +1,55 @@
+"""Packs evaluated lights into the std140 ``LightBlock`` of shaders/include/lights.glsl."""
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated
+from ..scene.radiometry import emission
+
+MAX_LIGHTS = 128
+FLOATS_PER_LIGHT = 20  # five vec4
+_KIND_CODE = {DISTANT: 0, SPHERE: 1, RECT: 2, DISK: 2}
+HEADER_BYTES = 16
+
+
+def block_size(max_lights: int = MAX_LIGHTS) -> int:
+    return HEADER_BYTES + max_lights * FLOATS_PER_LIGHT * 4
+
+
+def light_record(light: Evaluated, shadow_slot: int = -1) -> np.ndarray:
+    """The 20 floats of one light (see the struct in lights.glsl)."""
+    m = np.asarray(light.transform, dtype=np.float64)
+    axis = -m[:3, 2]
+    axis = axis / max(np.linalg.norm(axis), 1e-300)
+    if light.kind == DISTANT:
+        axis = -axis  # distant lights store the direction towards the light
+    emitted = emission(light).rgb
+    cone = float(light.cone_angle)
+    if cone < 90.0 and light.kind != DISTANT:
+        outer = math.radians(max(cone, 0.0))
+        cos_outer = math.cos(outer)
+        cos_inner = math.cos(outer * (1.0 - min(max(float(light.cone_softness), 0.0), 1.0)))
+    else:
+        cos_outer, cos_inner = -2.0, -2.0
+    record = np.empty(FLOATS_PER_LIGHT, dtype=np.float64)
+    record[0:4] = (*m[:3, 3], _KIND_CODE[light.kind])
+    record[4:8] = (*axis, cos_outer)
+    record[8:12] = (*emitted, float(light.diffuse))
+    record[12:16] = (cos_inner, max(float(light.focus), 0.0), float(light.specular), shadow_slot)
+    record[16:20] = (*np.asarray(light.shadow.color, dtype=np.float64), 0.0)
+    return record
+
+
+def pack(lights: Iterable[tuple[Evaluated, int]], max_lights: int = MAX_LIGHTS) -> bytes:
+    """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block."""
+    records = [light_record(light, slot) for light, slot in lights if light.kind != DOME]
+    if len(records) > max_lights:
+        raise ValueError(f"{len(records)} lights exceed the light block's {max_lights}")
+    header = np.array([len(records), 0, 0, 0], dtype=np.int32).tobytes()
+    body = np.zeros((max_lights, FLOATS_PER_LIGHT), dtype=np.float32)
+    if records:
+        body[:len(records)] = np.asarray(records, dtype=np.float32)
+    return header + body.tobytes()

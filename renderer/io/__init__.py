@@ -1,0 +1,1 @@
+"""Scene loaders (USD, JSON) and image writers."""

@@ -1,0 +1,415 @@
+"""USD stage -> Scene (usd-core).
+
+The one place that knows USD: UsdGeom meshes and implicit prims, cameras, UsdLux lights with
+ShapingAPI/ShadowAPI, UsdPreviewSurface materials. Gf's row-vector matrices are transposed here,
+once, and the stage is converted to metres and +Y up.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
+
+from ..errors import SceneError
+from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, Instance, Light,
+                     Material, Mesh, Scene, ShadowSettings, Track)
+from ..scene.camera import look_at
+from ..scene.meshprep import build_mesh
+from ..scene.track import HELD, LINEAR
+
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+_LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": RECT, "DiskLight": DISK,
+                "DomeLight": DOME}
+_RENDERED_PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
+_IGNORED_TYPES = {"", "Xform", "Scope", "Material", "Shader", "NodeGraph", "GeomSubset", "Camera",
+                  "RenderSettings", "RenderProduct", "RenderVar", "LightFilter"}
+
+
+def load_usd(path: str | Path, camera: str | None = None) -> Scene:
+    """Read a USD stage into a Scene; problems that do not stop the render go to ``scene.warnings``."""
+    return _Loader(Path(path), camera).load()
+
+
+def _matrix(m: Gf.Matrix4d) -> np.ndarray:
+    """Gf (row vectors) to our column-vector convention: the one transpose."""
+    return np.array(m, dtype=np.float64).T
+
+
+class _Loader:
+    def __init__(self, path: Path, camera: str | None) -> None:
+        self.path, self.camera_path = path, camera
+        self.file = str(path)
+        self.warnings: list[str] = []
+        self.unsupported: set[str] = set()
+
+    # -- stage ---------------------------------------------------------------------------------
+    def open(self) -> Usd.Stage:
+        if not self.path.exists():
+            raise SceneError("file not found", file=self.file, hint="check the path")
+        if self.path.suffix.lower() not in USD_SUFFIXES:
+            raise SceneError(f"not a USD file (suffix {self.path.suffix!r})", file=self.file,
+                             hint=f"use one of {', '.join(USD_SUFFIXES)} or a .json scene")
+        try:
+            stage = Usd.Stage.Open(str(self.path))
+        except Tf.ErrorException as exc:
+            first = str(exc).strip().splitlines()
+            reason = next((ln.strip() for ln in first if "Error" in ln or "error" in ln), first[0] if first else "")
+            raise SceneError(f"cannot read USD: {reason}", file=self.file,
+                             hint="fix the file (usdcat or usdchecker show the problem)") from exc
+        if stage is None:
+            raise SceneError("cannot open USD stage", file=self.file, hint="is it a valid USD file?")
+        return stage
+
+    def load(self) -> Scene:
+        stage = self.open()
+        self.stage = stage
+        mpu = UsdGeom.GetStageMetersPerUnit(stage)
+        if not (math.isfinite(mpu) and mpu > 0):
+            raise SceneError(f"metersPerUnit is {mpu}", file=self.file, hint="set a positive metersPerUnit")
+        self.mpu = mpu
+        self.to_world = np.diag([mpu, mpu, mpu, 1.0])
+        if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z:
+            rot = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], dtype=np.float64)
+            self.to_world = rot @ self.to_world
+        self.start = stage.GetStartTimeCode() if stage.HasAuthoredTimeCodeRange() else 1.0
+        self.end = stage.GetEndTimeCode() if stage.HasAuthoredTimeCodeRange() else self.start
+        self.frames = np.arange(math.floor(self.start), math.ceil(self.end) + 1, dtype=np.float64)
+        self.interpolation = HELD if stage.GetInterpolationType() == Usd.InterpolationTypeHeld else LINEAR
+        self.xform_cache = UsdGeom.XformCache()
+
+        scene = Scene(source=self.file, start=self.start, end=self.end, fps=stage.GetTimeCodesPerSecond())
+        self.scene = scene
+        self.material_index: dict[str, int] = {}
+        self.mesh_index: dict[tuple, int] = {}
+        self._layer_settings(stage, scene)
+
+        it = iter(Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+        for prim in it:
+            imageable = UsdGeom.Imageable(prim)
+            if imageable and imageable.ComputePurpose() not in _RENDERED_PURPOSES:
+                it.PruneChildren()
+                continue
+            type_name = prim.GetTypeName()
+            if prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
+                self.add_light(prim, type_name)
+            elif prim.IsA(UsdGeom.Camera):
+                self.add_camera(prim)
+            elif prim.IsA(UsdGeom.Gprim):
+                self.add_gprim(prim, type_name)
+            elif type_name not in _IGNORED_TYPES and not prim.IsA(UsdGeom.Xformable) and type_name:
+                self.warn_unsupported(prim, type_name)
+            elif type_name in ("PointInstancer",):
+                self.warn_unsupported(prim, type_name)
+                it.PruneChildren()
+
+        if not scene.instances:
+            raise SceneError("the stage has no renderable geometry", file=self.file,
+                             hint="add a UsdGeom Mesh or implicit prim with purpose default or render")
+        self.choose_camera(scene)
+        scene.warnings = self.warnings
+        return scene
+
+    def _layer_settings(self, stage: Usd.Stage, scene: Scene) -> None:
+        data = stage.GetRootLayer().customLayerData or {}
+        model = data.get("luces:specularModel", BLINN_PHONG)
+        if model not in (BLINN_PHONG, PHONG):
+            raise SceneError(f"luces:specularModel is {model!r}", file=self.file, where="customLayerData",
+                             hint="use 'blinn-phong' or 'phong'")
+        scene.specular_model = model
+        if "luces:ambient" in data:
+            scene.ambient = Track.constant(self._finite(np.array(data["luces:ambient"], dtype=np.float64),
+                                                        "customLayerData", "luces:ambient"))
+
+    def warn_unsupported(self, prim: Usd.Prim, type_name: str) -> None:
+        if type_name not in self.unsupported:
+            self.unsupported.add(type_name)
+            self.warnings.append(f"{prim.GetPath()}: unsupported prim type {type_name}, skipped "
+                                 "(and any others of this type)")
+
+    # -- time ----------------------------------------------------------------------------------
+    def _finite(self, value: np.ndarray, where: str, attr: str) -> np.ndarray:
+        if value.dtype.kind == "f" and not np.all(np.isfinite(value)):
+            raise SceneError(f"attribute {attr} holds NaN or inf", file=self.file, where=where,
+                             hint="author finite values")
+        return value
+
+    def attr_track(self, attr: Usd.Attribute, default: Any, convert: Callable[[Any], Any] = lambda v: v) -> Track:
+        """Track of an attribute's authored samples (or its value / the schema default)."""
+        where = str(attr.GetPrim().GetPath()) if attr else ""
+        name = attr.GetName() if attr else ""
+        times = attr.GetTimeSamples() if attr and attr.HasAuthoredValue() else []
+        if len(times) > 1:
+            values = [np.asarray(convert(attr.Get(t)), dtype=None) for t in times]
+            shapes_ = {np.shape(v) for v in values}
+            if len(shapes_) > 1:
+                raise SceneError(f"attribute {name} changes type between time samples", file=self.file,
+                                 where=where, hint="author every sample with the same type")
+            arr = self._finite(np.asarray(values), where, name)
+            return Track.sampled(times, arr, self.interpolation if arr.dtype.kind != "b" else HELD)
+        value = attr.Get() if attr and attr.HasValue() else None
+        if value is None and len(times) == 1:
+            value = attr.Get(times[0])
+        value = default if value is None else convert(value)
+        return Track.constant(self._finite(np.asarray(value), where, name))
+
+    def world_track(self, prim: Usd.Prim) -> Track:
+        """Object-to-world matrices, sampled at every frame when anything above the prim moves."""
+        moving = False
+        p = prim
+        while p and not p.IsPseudoRoot():
+            xf = UsdGeom.Xformable(p)
+            if xf and xf.TransformMightBeTimeVarying():
+                moving = True
+                break
+            p = p.GetParent()
+        times = self.frames if moving and len(self.frames) > 1 else [Usd.TimeCode.Default()]
+        mats = []
+        for t in times:
+            self.xform_cache.SetTime(t if moving else Usd.TimeCode.EarliestTime())
+            mats.append(self.to_world @ _matrix(self.xform_cache.GetLocalToWorldTransform(prim)))
+        mats = self._finite(np.asarray(mats), str(prim.GetPath()), "xformOp (transform)")
+        return Track.sampled(times, mats) if moving and len(times) > 1 else Track.constant(mats[0])
+
+    def visibility_track(self, prim: Usd.Prim) -> Track:
+        imageable = UsdGeom.Imageable(prim)
+        animated = False
+        p = prim
+        while p and not p.IsPseudoRoot():
+            vis = UsdGeom.Imageable(p).GetVisibilityAttr() if UsdGeom.Imageable(p) else None
+            if vis and vis.GetNumTimeSamples() > 1:
+                animated = True
+                break
+            p = p.GetParent()
+        if not animated:
+            return Track.constant(imageable.ComputeVisibility() != UsdGeom.Tokens.invisible)
+        values = [imageable.ComputeVisibility(t) != UsdGeom.Tokens.invisible for t in self.frames]
+        return Track.sampled(self.frames, np.array(values, dtype=bool), HELD)
+
+    # -- geometry ------------------------------------------------------------------------------
+    def add_gprim(self, prim: Usd.Prim, type_name: str) -> None:
+        where = str(prim.GetPath())
+        gprim = UsdGeom.Gprim(prim)
+        key: tuple
+        if prim.IsA(UsdGeom.Mesh):
+            key = ("mesh", where)
+            make = lambda: self.read_mesh(prim)
+        else:
+            from ..scene import shapes  # noqa: F401  (tessellation, shared with the JSON loader)
+
+            builder = _IMPLICIT.get(type_name)
+            if builder is None:
+                self.warn_unsupported(prim, type_name)
+                return
+            params = {name: prim.GetAttribute(name).Get() for name in ("size", "radius", "height", "axis",
+                                                                       "width", "length")
+                      if prim.GetAttribute(name)}
+            for name, value in params.items():
+                if isinstance(value, float) and not math.isfinite(value):
+                    raise SceneError(f"attribute {name} holds NaN or inf", file=self.file, where=where,
+                                     hint="author finite values")
+            key = (type_name, tuple(sorted((k, str(v)) for k, v in params.items())))
+            make = lambda: builder(where, params)
+        if key not in self.mesh_index:
+            mesh = make()
+            if mesh is None:
+                return
+            self.mesh_index[key] = len(self.scene.meshes)
+            self.scene.meshes.append(mesh)
+        cast = True
+        for name in ("primvars:luces:castShadows", "primvars:ri:attributes:visibility:transmission"):
+            attr = prim.GetAttribute(name)
+            if attr and attr.HasValue() and not attr.Get():
+                cast = False
+        double_sided = bool(gprim.GetDoubleSidedAttr().Get())
+        self.scene.instances.append(Instance(
+            path=where, mesh=self.mesh_index[key], material=self.material_for(prim),
+            transform=self.world_track(prim), visible=self.visibility_track(prim),
+            double_sided=double_sided, cast_shadows=cast))
+
+    def read_mesh(self, prim: Usd.Prim) -> Mesh | None:
+        where = str(prim.GetPath())
+        mesh = UsdGeom.Mesh(prim)
+        if mesh.GetPointsAttr().GetNumTimeSamples() > 1:
+            self.warnings.append(f"{where}: animated points are not supported yet; using the first sample")
+        points = np.asarray(mesh.GetPointsAttr().Get(Usd.TimeCode.EarliestTime()) or [], dtype=np.float64)
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get() or [], dtype=np.int64)
+        indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64)
+        self._finite(points, where, "points")
+        if len(points) == 0 or len(counts) == 0:
+            self.warnings.append(f"{where}: mesh has no points or faces, skipped")
+            return None
+        if counts.sum() != len(indices) or (len(indices) and (indices.max() >= len(points) or indices.min() < 0)):
+            raise SceneError("faceVertexCounts/faceVertexIndices do not match the points", file=self.file,
+                             where=where, hint="fix the mesh topology")
+        normals, interpolation = None, "vertex"
+        primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals")
+        if primvar and primvar.HasAuthoredValue():
+            normals = np.asarray(primvar.ComputeFlattened(Usd.TimeCode.EarliestTime()), dtype=np.float64)
+            interpolation = primvar.GetInterpolation()
+        elif mesh.GetNormalsAttr().HasAuthoredValue():
+            normals = np.asarray(mesh.GetNormalsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
+            interpolation = mesh.GetNormalsInterpolation()
+        if normals is not None:
+            self._finite(normals, where, "normals")
+        left = mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded
+        smooth = mesh.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
+        result, notes = build_mesh(where, points, counts, indices, normals=normals,
+                                   interpolation=interpolation, left_handed=left, smooth=smooth)
+        self.warnings.extend(f"{where}: {note}" for note in notes)
+        if len(result.triangles) == 0:
+            self.warnings.append(f"{where}: mesh has no non-degenerate triangles, skipped")
+            return None
+        return result
+
+    # -- materials -----------------------------------------------------------------------------
+    def material_for(self, prim: Usd.Prim) -> int:
+        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        if not material:
+            return 0
+        key = str(material.GetPath())
+        if key not in self.material_index:
+            self.material_index[key] = len(self.scene.materials)
+            self.scene.materials.append(self.read_material(material))
+        return self.material_index[key]
+
+    def read_material(self, material: UsdShade.Material) -> Material:
+        out = Material(name=str(material.GetPath()))
+        shader = material.ComputeSurfaceSource()[0]
+        if not shader or shader.GetIdAttr().Get() != "UsdPreviewSurface":
+            self.warnings.append(f"{material.GetPath()}: no UsdPreviewSurface surface, using the default material")
+            return out
+        fields = {"diffuseColor": ("diffuse_color", tuple), "specularColor": ("specular_color", tuple),
+                  "metallic": ("metallic", float), "roughness": ("roughness", float),
+                  "emissiveColor": ("emissive_color", tuple), "opacity": ("opacity", float)}
+        for usd_name, (field_name, convert) in fields.items():
+            inp = shader.GetInput(usd_name)
+            if not inp:
+                continue
+            if inp.HasConnectedSource():
+                self.warnings.append(f"{shader.GetPath()}: inputs:{usd_name} is connected (texture); "
+                                     "using its default value")
+                continue
+            default = np.asarray(getattr(out, field_name).at(0))
+            setattr(out, field_name, self.attr_track(inp.GetAttr(), default, convert))
+        wf = shader.GetInput("useSpecularWorkflow")
+        out.use_specular_workflow = bool(wf.Get()) if wf and wf.Get() is not None else False
+        return out
+
+    # -- cameras -------------------------------------------------------------------------------
+    def add_camera(self, prim: Usd.Prim) -> None:
+        cam = UsdGeom.Camera(prim)
+        near, far = cam.GetClippingRangeAttr().Get() or Gf.Vec2f(1.0, 1e6)
+        self.scene.cameras.append(Camera(
+            path=str(prim.GetPath()), transform=self.world_track(prim),
+            focal_length=self.attr_track(cam.GetFocalLengthAttr(), 50.0, float),
+            horizontal_aperture=self.attr_track(cam.GetHorizontalApertureAttr(), 20.955, float),
+            vertical_aperture=self.attr_track(cam.GetVerticalApertureAttr(), 15.2908, float),
+            near=float(near) * self.mpu, far=float(far) * self.mpu))
+
+    def choose_camera(self, scene: Scene) -> None:
+        if self.camera_path is not None:
+            chosen = scene.camera(self.camera_path)
+            scene.cameras.remove(chosen)
+            scene.cameras.insert(0, chosen)
+            return
+        if scene.cameras:
+            return
+        lo = np.full(3, np.inf)
+        hi = np.full(3, -np.inf)
+        for inst in scene.instances:
+            pts = scene.meshes[inst.mesh].points
+            m = np.asarray(inst.transform.at(self.start))
+            world = pts @ m[:3, :3].T + m[:3, 3]
+            lo, hi = np.minimum(lo, world.min(axis=0)), np.maximum(hi, world.max(axis=0))
+        centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+        fov = math.radians(40.0)
+        dist = radius / math.sin(fov / 2)
+        eye = centre + dist * np.array([0.0, 0.5, 1.0]) / math.sqrt(1.25)
+        vertical = 2 * 50.0 * math.tan(fov / 2)
+        scene.cameras.append(Camera(path="/__luces_framing_camera", transform=Track.constant(look_at(eye, centre)),
+                                    focal_length=Track.constant(50.0), vertical_aperture=Track.constant(vertical),
+                                    horizontal_aperture=Track.constant(vertical * 16 / 9),
+                                    near=dist * 1e-3, far=dist * 4))
+        self.warnings.append("the stage has no camera: using a framing camera looking at the whole scene")
+
+    # -- lights --------------------------------------------------------------------------------
+    def add_light(self, prim: Usd.Prim, type_name: str) -> None:
+        kind = _LIGHT_KINDS.get(type_name)
+        where = str(prim.GetPath())
+        if kind is None:
+            self.warn_unsupported(prim, type_name or "light")
+            return
+        api = UsdLux.LightAPI(prim)
+        f, v3, b = float, lambda v: tuple(float(x) for x in v), bool
+        light = Light(
+            path=where, kind=kind, transform=self.world_track(prim),
+            intensity=self.attr_track(api.GetIntensityAttr(), 1.0, f),
+            exposure=self.attr_track(api.GetExposureAttr(), 0.0, f),
+            color=self.attr_track(api.GetColorAttr(), (1.0, 1.0, 1.0), v3),
+            enable_color_temperature=self.attr_track(api.GetEnableColorTemperatureAttr(), False, b),
+            color_temperature=self.attr_track(api.GetColorTemperatureAttr(), 6500.0, f),
+            normalize=bool(api.GetNormalizeAttr().Get() or False),
+            diffuse=self.attr_track(api.GetDiffuseAttr(), 1.0, f),
+            specular=self.attr_track(api.GetSpecularAttr(), 1.0, f),
+            visible=self.visibility_track(prim))
+        length_attrs = {"radius": 0.5, "width": 1.0, "height": 1.0}
+        for name, default in length_attrs.items():
+            attr = prim.GetAttribute(f"inputs:{name}")
+            if attr:
+                setattr(light, name, self.attr_track(attr, default, lambda v: float(v) * self.mpu))
+        if kind == DISTANT:
+            light.angle = self.attr_track(prim.GetAttribute("inputs:angle"), 0.53, f)
+        if kind == SPHERE:
+            light.treat_as_point = bool(prim.GetAttribute("treatAsPoint").Get() or False)
+        if prim.HasAPI(UsdLux.ShapingAPI):
+            shaping = UsdLux.ShapingAPI(prim)
+            light.cone_angle = self.attr_track(shaping.GetShapingConeAngleAttr(), 90.0, f)
+            light.cone_softness = self.attr_track(shaping.GetShapingConeSoftnessAttr(), 0.0, f)
+            light.focus = self.attr_track(shaping.GetShapingFocusAttr(), 0.0, f)
+        light.shadow = self.read_shadow(prim)
+        self.scene.lights.append(light)
+
+    def read_shadow(self, prim: Usd.Prim) -> ShadowSettings:
+        s = ShadowSettings()
+        shadow = UsdLux.ShadowAPI(prim)
+        f = float
+        s.enable = self.attr_track(shadow.GetShadowEnableAttr(), True, bool)
+        s.color = self.attr_track(shadow.GetShadowColorAttr(), (0.0, 0.0, 0.0), lambda v: tuple(map(float, v)))
+        s.distance = self.attr_track(shadow.GetShadowDistanceAttr(), -1.0, f)
+        s.falloff = self.attr_track(shadow.GetShadowFalloffAttr(), -1.0, f)
+        s.falloff_gamma = self.attr_track(shadow.GetShadowFalloffGammaAttr(), 1.0, f)
+        for name in ("resolution", "bias", "normal_offset", "filter", "kernel"):
+            attr = prim.GetAttribute(f"luces:shadow:{_camel(name)}")
+            if attr and attr.HasValue():
+                value = attr.Get()
+                if isinstance(value, float) and not math.isfinite(value):
+                    raise SceneError(f"attribute {attr.GetName()} holds NaN or inf", file=self.file,
+                                     where=str(prim.GetPath()), hint="author finite values")
+                setattr(s, name, type(getattr(s, name))(value))
+        return s
+
+
+def _camel(name: str) -> str:
+    head, *rest = name.split("_")
+    return head + "".join(w.capitalize() for w in rest)
+
+
+def _axis(params: dict) -> str:
+    return str(params.get("axis", "Z"))
+
+
+_IMPLICIT: dict[str, Callable[[str, dict], Mesh]] = {
+    "Sphere": lambda name, p: shapes.sphere(float(p.get("radius", 1.0)), name=name),
+    "Cube": lambda name, p: shapes.cube(float(p.get("size", 2.0)), name=name),
+    "Cylinder": lambda name, p: shapes.cylinder(float(p.get("radius", 1.0)), float(p.get("height", 2.0)),
+                                                _axis(p), name=name),
+    "Cone": lambda name, p: shapes.cone(float(p.get("radius", 1.0)), float(p.get("height", 2.0)), _axis(p),
+                                        name=name),
+    "Capsule": lambda name, p: shapes.capsule(float(p.get("radius", 0.5)), float(p.get("height", 1.0)),
+                                              _axis(p), name=name),
+    "Plane": lambda name, p: shapes.plane(float(p.get("width", 2.0)), float(p.get("length", 2.0)), _axis(p),
+                                          name=name),
+}

@@ -1,0 +1,258 @@
+"""The frame loop: geometry uploaded once, then per frame the light block, the main pass and readback.
+
+``Renderer`` draws single frames (scripts and tests use it directly, and can drive its lights
+through ``renderer.registry``); ``render_sequence`` renders a frame list into an EXR sequence with
+progress and a background writer.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import moderngl
+import numpy as np
+
+from . import __version__
+from .errors import RenderError, UsageError
+from .frames import expand_pattern
+from .gl import light_block
+from .gl.context import create_context, renderer_string
+from .gl.registry import ShaderRegistry
+from .io.exr import BackgroundWriter, check_writable
+from .progress import progress
+from .scene import DOME, PHONG, Scene, evaluate
+from .scene.camera import projection_matrix, view_matrix
+from .scene.radiometry import emission
+
+MAX_RESOLUTION = 16384
+
+
+@dataclass
+class RenderSettings:
+    width: int = 1280
+    height: int = 720
+    camera: str | None = None
+    half: bool = True
+    specular_model: str | None = None  # None: the scene's
+
+    def validate(self) -> None:
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1 or value > MAX_RESOLUTION:
+                raise UsageError(f"{name} {value!r} is outside 1..{MAX_RESOLUTION}",
+                                 hint=f"use a resolution of at most {MAX_RESOLUTION}x{MAX_RESOLUTION}")
+
+
+@dataclass
+class Counters:
+    """What the renderer actually did (checked against the plan)."""
+
+    programs_compiled: int = 0
+    frames: int = 0
+    main_passes: int = 0
+    bytes_uploaded: int = 0
+
+
+@dataclass
+class _GpuMesh:
+    vao: moderngl.VertexArray
+    buffers: list[moderngl.Buffer]
+
+
+def _material_terms(material: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """(k_d, k_s, exponent) from evaluated UsdPreviewSurface inputs, as docs/radiometry.md says."""
+    diffuse = np.asarray(material.diffuse_color, dtype=np.float64)
+    if material.use_specular_workflow:
+        kd, ks = diffuse, np.asarray(material.specular_color, dtype=np.float64)
+    else:
+        metallic = float(np.clip(material.metallic, 0.0, 1.0))
+        kd = diffuse * (1.0 - metallic)
+        ks = 0.04 * (1.0 - metallic) + diffuse * metallic
+    alpha = float(np.clip(float(material.roughness) ** 2, 1e-3, 1.0))
+    return kd, ks, 2.0 / alpha ** 2 - 2.0
+
+
+class Renderer:
+    """One scene on one GL context; call ``frame(t)`` for each time code."""
+
+    def __init__(self, scene: Scene, settings: RenderSettings | None = None,
+                 ctx: moderngl.Context | None = None) -> None:
+        self.scene = scene
+        self.settings = settings or RenderSettings()
+        self.settings.validate()
+        self.ctx = ctx or create_context()
+        self.gl_renderer = renderer_string(self.ctx)
+        self.counters = Counters()
+        self.registry = ShaderRegistry(self.ctx)
+        self.camera = scene.camera(self.settings.camera)
+        model = self.settings.specular_model or scene.specular_model
+        defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS}
+        if model == PHONG:
+            defines["SPECULAR_PHONG"] = ""
+        self.program = self.registry.program("surface", defines)
+        self.counters.programs_compiled = self.registry.compiles
+        self.light_ubo = self.ctx.buffer(reserve=light_block.block_size())
+        self.program["LightBlock"].binding = 0
+        self.meshes = [self._upload(mesh) for mesh in scene.meshes]
+        self.scene_light_ids = [self.registry.create_light(evaluate(light, scene.start))
+                                for light in scene.lights]
+        w, h = self.settings.width, self.settings.height
+        limit = self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
+        if max(w, h) > limit:
+            raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
+        self.fbo = self.ctx.framebuffer(color_attachments=[self.ctx.renderbuffer((w, h), 4, dtype="f4")],
+                                        depth_attachment=self.ctx.depth_renderbuffer((w, h)))
+
+    def _upload(self, mesh: Any) -> _GpuMesh:
+        interleaved = np.hstack([mesh.points, mesh.normals]).astype(np.float32)
+        vbo = self.ctx.buffer(interleaved.tobytes())
+        ibo = self.ctx.buffer(mesh.triangles.astype(np.uint32).tobytes())
+        self.counters.bytes_uploaded += vbo.size + ibo.size
+        vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f", "in_position", "in_normal")],
+                                    index_buffer=ibo, index_element_size=4)
+        return _GpuMesh(vao, [vbo, ibo])
+
+    def sync_scene_lights(self, t: float) -> None:
+        """Push the scene's lights at time ``t`` into the registry's states."""
+        for light, light_id in zip(self.scene.lights, self.scene_light_ids):
+            if light_id in self.registry.lights:
+                values = evaluate(light, t)
+                self.registry.update_light(light_id, values)
+                self.registry.lights[light_id].enabled = bool(values.visible)
+
+    def frame(self, t: float) -> np.ndarray:
+        """Render time code ``t``: (height, width, 4) float32 scene-linear RGBA, top row first."""
+        self.sync_scene_lights(t)
+        state = self.scene.at(t)
+        lights = [s.values for _, s in self.registry.enabled_lights()]
+        ambient = np.asarray(state.ambient, dtype=np.float64).copy()
+        for light in lights:
+            if light.kind == DOME:
+                ambient += emission(light).rgb
+        block = light_block.pack((light, -1) for light in lights)
+        self.light_ubo.write(block)
+        self.counters.bytes_uploaded += len(block)
+        self.light_ubo.bind_to_uniform_block(0)
+
+        cam = evaluate(self.camera, t)
+        w, h = self.settings.width, self.settings.height
+        view, proj = view_matrix(cam), projection_matrix(cam, w / h)
+        self.view, self.view_projection = view, proj @ view
+        prog = self.program
+        prog["u_view_projection"].write(self.view_projection.T.astype(np.float32).tobytes())
+        prog["u_eye"].value = tuple(np.asarray(cam.transform)[:3, 3])
+        prog["u_ambient"].value = tuple(ambient)
+
+        self.fbo.use()
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        for inst, gpu_index in zip(state.instances, (i.mesh for i in self.scene.instances)):
+            if not inst.visible:
+                continue
+            model = np.asarray(inst.transform, dtype=np.float64)
+            linear = model[:3, :3]
+            det = float(np.linalg.det(linear))
+            if det == 0.0 or not np.isfinite(det):
+                continue  # zero scale: nothing to see
+            normal_matrix = np.linalg.inv(linear).T
+            kd, ks, exponent = _material_terms(state.materials[inst.material])
+            mat = state.materials[inst.material]
+            prog["u_model"].write(model.T.astype(np.float32).tobytes())
+            prog["u_normal_matrix"].write(normal_matrix.T.astype(np.float32).tobytes())
+            prog["u_kd"].value = tuple(kd)
+            prog["u_ks"].value = tuple(ks)
+            prog["u_exponent"].value = exponent
+            prog["u_emissive"].value = tuple(np.asarray(mat.emissive_color, dtype=np.float64))
+            prog["u_double_sided"].value = bool(inst.double_sided)
+            if inst.double_sided:
+                self.ctx.disable(moderngl.CULL_FACE)
+            else:
+                self.ctx.enable(moderngl.CULL_FACE)
+                self.ctx.front_face = "cw" if det < 0 else "ccw"
+            self.meshes[gpu_index].vao.render(moderngl.TRIANGLES)
+        self.ctx.front_face = "ccw"
+        pixels = np.frombuffer(self.fbo.read(components=4, dtype="f4"), dtype=np.float32)
+        self.counters.main_passes += 1
+        self.counters.frames += 1
+        return pixels.reshape(h, w, 4)[::-1]
+
+    def metadata(self, t: float, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+        cam = evaluate(self.camera, t)
+        w, h = self.settings.width, self.settings.height
+        view = view_matrix(cam)
+        return {
+            "worldToCamera": view,
+            "worldToNDC": projection_matrix(cam, w / h) @ view,
+            "luces:frame": float(t),
+            "luces:scene": self.scene.source,
+            "luces:sceneHash": scene_hash(self.scene.source),
+            "luces:settings": json.dumps(asdict(self.settings), sort_keys=True),
+            "luces:version": __version__,
+            "luces:glRenderer": self.gl_renderer,
+            **(extra or {}),
+        }
+
+    def release(self) -> None:
+        for mesh in self.meshes:
+            mesh.vao.release()
+            for buf in mesh.buffers:
+                buf.release()
+        self.fbo.release()
+        self.light_ubo.release()
+
+
+def scene_hash(path: str) -> str:
+    p = Path(path)
+    if not p.is_file():
+        return ""
+    return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+
+
+@dataclass
+class RenderResult:
+    frames: dict[float, np.ndarray] = field(default_factory=dict)  # only when no output was given
+    files: list[Path] = field(default_factory=list)
+    ms_per_frame: list[float] = field(default_factory=list)
+    counters: Counters = field(default_factory=Counters)
+    gl_renderer: str = ""
+    wall_seconds: float = 0.0
+
+
+def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
+                    show_progress: bool = True, ctx: moderngl.Context | None = None,
+                    on_frame: Callable[[float, np.ndarray], None] | None = None) -> RenderResult:
+    """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory)."""
+    start = time.perf_counter()
+    renderer = Renderer(scene, settings, ctx)
+    result = RenderResult(gl_renderer=renderer.gl_renderer)
+    writer = None
+    if output is not None:
+        paths = [expand_pattern(output, f) for f in frames]
+        for folder in {p.parent for p in paths}:
+            check_writable(folder)
+        writer = BackgroundWriter()
+    try:
+        with progress("render", len(frames), enabled=show_progress) as bar:
+            for i, t in enumerate(frames):
+                t0 = time.perf_counter()
+                pixels = renderer.frame(t)
+                result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
+                if writer is not None:
+                    writer.submit(paths[i], pixels, ["R", "G", "B", "A"], renderer.metadata(t), settings.half)
+                    result.files.append(paths[i])
+                else:
+                    result.frames[t] = pixels
+                if on_frame is not None:
+                    on_frame(t, pixels)
+                bar.advance(f"frame {t:g}")
+    finally:
+        if writer is not None:
+            writer.close()
+        renderer.release()
+    result.counters = renderer.counters
+    result.wall_seconds = time.perf_counter() - start
+    return result

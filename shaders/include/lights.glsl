@@ -1,0 +1,41 @@
+// The light block: one std140 struct per light, packed by renderer/gl/light_block.py.
+// Kinds: 0 distant, 1 sphere (point), 2 rect/disk (one-sided cosine emitter at the centre).
+const int KIND_DISTANT = 0;
+const int KIND_SPHERE = 1;
+const int KIND_AREA = 2;
+
+struct Light {
+    vec4 position_kind;    // xyz world position (m), w kind
+    vec4 axis_cos_outer;   // xyz unit emission axis (distant: unit direction towards the light), w cos(cone angle)
+    vec4 color_diffuse;    // rgb J (point-like) or E (distant), a inputs:diffuse
+    vec4 cone;             // x cos(inner cone angle), y focus, z inputs:specular, w shadow slot (-1: none)
+    vec4 shadow_color;     // rgb ShadowAPI shadow:color, a unused
+};
+
+layout(std140) uniform LightBlock {
+    ivec4 light_count;     // x number of lights in use
+    Light lights[MAX_LIGHTS];
+};
+
+// Irradiance at normal incidence arriving from light `l` at point `p`, and the unit direction to it.
+vec3 incident(Light l, vec3 p, out vec3 to_light) {
+    int kind = int(l.position_kind.w);
+    if (kind == KIND_DISTANT) {
+        to_light = l.axis_cos_outer.xyz;
+        return l.color_diffuse.rgb;
+    }
+    vec3 d = l.position_kind.xyz - p;
+    float dist2 = max(dot(d, d), 1e-12);
+    to_light = d * inversesqrt(dist2);
+    float cos_axis = dot(-to_light, l.axis_cos_outer.xyz);
+    float shaping = 1.0;
+    if (l.axis_cos_outer.w > -1.0) {
+        // ShapingAPI cone: smoothstep from the cone angle to the softened inner angle.
+        float cos_outer = l.axis_cos_outer.w, cos_inner = l.cone.x;
+        shaping = cos_inner > cos_outer ? smoothstep(cos_outer, cos_inner, cos_axis)
+                                        : step(cos_outer, cos_axis);
+    }
+    if (l.cone.y > 0.0) shaping *= pow(max(cos_axis, 0.0), l.cone.y);
+    if (kind == KIND_AREA) shaping *= max(cos_axis, 0.0);
+    return l.color_diffuse.rgb * (shaping / dist2);
+}

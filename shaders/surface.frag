@@ -1,0 +1,36 @@
+// Main pass: ambient + per-pixel diffuse and (Blinn-)Phong specular summed over the light block.
+#include "common.glsl"
+#include "lights.glsl"
+#include "brdf.glsl"
+
+in vec3 v_position;
+in vec3 v_normal;
+
+uniform vec3 u_eye;
+uniform vec3 u_kd;
+uniform vec3 u_ks;
+uniform float u_exponent;
+uniform vec3 u_emissive;
+uniform vec3 u_ambient;       // scene ambient + constant dome radiance
+uniform bool u_double_sided;  // single-sided surfaces are back-face culled by GL state instead
+
+layout(location = 0) out vec4 out_color;
+
+void main() {
+    vec3 n = normalize(v_normal);
+    vec3 to_eye = normalize(u_eye - v_position);
+    if (u_double_sided && dot(n, to_eye) < 0.0) n = -n;
+
+    vec3 color = u_emissive + u_kd * u_ambient;
+    for (int i = 0; i < light_count.x; ++i) {
+        Light l = lights[i];
+        vec3 to_light;
+        vec3 irradiance = incident(l, v_position, to_light);
+        float n_dot_l = dot(n, to_light);
+        if (n_dot_l <= 0.0) continue;
+        vec3 diffuse = l.color_diffuse.a * u_kd * (n_dot_l / PI);
+        vec3 specular = l.cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
+        color += (diffuse + specular) * irradiance;
+    }
+    out_color = vec4(color, 1.0);
+}
