@@ -1,0 +1,160 @@
+"""The shading model of docs/radiometry.md, evaluated per pixel in float64 with exact visibility.
+
+This is the ground truth the rasterizer is measured against: the same emission
+(renderer/scene/radiometry.py), the same UsdPreviewSurface mapping and lobes, but primary
+visibility and shadows from ray casting instead of depth buffers and shadow maps.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Evaluated, Scene
+from ..scene.radiometry import emission
+from .raycast import Hits, RayScene
+
+
+@dataclass
+class Reference:
+    """One exactly rendered image: ``beauty`` (H, W, 4) float32 scene-linear RGBA (background 0)
+    and, per delta light path, ``visibility`` (H, W) float32: 1 lit, 0 shadowed (fractions only
+    inside a ``shadow:falloff`` zone), NaN where no surface is hit or the light cannot reach the
+    surface at all (facing away, outside its cone, behind a rect/disk emitter)."""
+
+    beauty: np.ndarray
+    visibility: dict[str, np.ndarray]
+    hits: Hits
+
+
+def surface_terms(material: Evaluated) -> tuple[np.ndarray, np.ndarray, float]:
+    """(k_d, k_s, Blinn-Phong/Phong exponent n) of a UsdPreviewSurface, as docs/radiometry.md."""
+    base = np.asarray(material.diffuse_color, dtype=np.float64)
+    if material.use_specular_workflow:
+        k_d, k_s = base, np.asarray(material.specular_color, dtype=np.float64)
+    else:
+        metallic = float(material.metallic)
+        k_d, k_s = base * (1.0 - metallic), 0.04 + (base - 0.04) * metallic
+    alpha = min(max(float(material.roughness) ** 2, 1e-3), 1.0)
+    return k_d, k_s, 2.0 / alpha ** 2 - 2.0
+
+
+def cone_factor(light: Evaluated, cos_theta: np.ndarray) -> np.ndarray:
+    """UsdLuxShapingAPI cone times focus at angle theta off the light's -Z axis."""
+    out = np.power(np.maximum(cos_theta, 0.0), float(light.focus))
+    angle = float(light.cone_angle)
+    if angle < 90.0:
+        lo = math.cos(math.radians(angle))
+        hi = math.cos(math.radians(angle * (1.0 - float(light.cone_softness))))
+        if hi > lo:
+            x = np.clip((cos_theta - lo) / (hi - lo), 0.0, 1.0)
+            out = out * x * x * (3.0 - 2.0 * x)
+        else:
+            out = out * (cos_theta >= lo)
+    return out
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", a, b)
+
+
+def _axis(transform: np.ndarray, column: int, sign: float) -> np.ndarray:
+    v = sign * np.asarray(transform, dtype=np.float64)[:3, column]
+    return v / np.linalg.norm(v)
+
+
+def _incidence(light: Evaluated, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(unit direction to the light, distance, J-to-irradiance factor) per point: 1 for distant
+    lights, cone * focus * [cos(theta_e) for rect/disk] / d^2 for the point-like ones."""
+    if light.kind == DISTANT:
+        ld = np.broadcast_to(_axis(light.transform, 2, 1.0), p.shape)
+        return ld, np.full(len(p), np.inf), np.ones(len(p))
+    to = np.asarray(light.transform, dtype=np.float64)[:3, 3] - p
+    dist = np.linalg.norm(to, axis=1)
+    safe = np.where(dist > 0.0, dist, 1.0)
+    ld = to / safe[:, None]
+    cos_e = -(ld @ _axis(light.transform, 2, -1.0))
+    factor = cone_factor(light, cos_e) / (safe * safe)
+    if light.kind in (RECT, DISK):
+        factor = factor * np.maximum(cos_e, 0.0)
+    return ld, dist, np.where(dist > 0.0, factor, 0.0)
+
+
+def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, dist: np.ndarray,
+                live: np.ndarray) -> np.ndarray:
+    """Shadow-ray visibility of ``light`` at the hits selected by ``live``, with UsdLux
+    ``shadow:distance`` (occluders farther are ignored) and ``shadow:falloff`` (the shadow fades
+    as ((distance - x) / (distance - falloff))^falloffGamma for occluders at falloff < x < distance)."""
+    shadow = light.shadow
+    if not shadow.enable:
+        return np.ones(len(live))
+    args = (hits.position[live], ld[live])
+    normals = dict(normals=hits.geometric_normal[live], scale=hits.scale[live])
+    reach, start = float(shadow.distance), float(shadow.falloff)
+    tmax = np.minimum(dist[live], reach) if reach > 0.0 else dist[live]
+    if reach > 0.0 and 0.0 <= start < reach:
+        x = rays.occluder_distance(*args, tmax, **normals)
+        strength = np.clip((reach - x) / (reach - start), 0.0, 1.0) ** float(shadow.falloff_gamma)
+        return 1.0 - strength
+    return np.where(rays.occluded(*args, tmax, **normals), 0.0, 1.0)
+
+
+def render(scene: Scene, t: float, width: int, height: int, camera: str | None = None,
+           rays: RayScene | None = None) -> Reference:
+    """Exact beauty and per-light visibility of ``scene`` at time ``t`` through ``camera``
+    (a prim path; the first camera when None). Pass ``rays`` to reuse a built RayScene of the
+    same time."""
+    rays = rays or RayScene(scene, t)
+    state = rays.state
+    wanted = scene.camera(camera)
+    cam = state.cameras[next(i for i, c in enumerate(scene.cameras) if c is wanted)]
+    hits = rays.primary(cam, width, height)
+    p, n = hits.position, hits.normal.copy()
+    view = hits.eye - p
+    view /= np.maximum(np.linalg.norm(view, axis=1, keepdims=True), 1e-300)
+
+    terms = [surface_terms(m) for m in state.materials]
+    mat = np.array([inst.material for inst in state.instances], dtype=np.int64)[hits.instance]
+    k_d = np.array([k for k, _, _ in terms])[mat]
+    k_s = np.array([k for _, k, _ in terms])[mat]
+    expo = np.array([e for _, _, e in terms])[mat]
+    two_sided = np.array([inst.double_sided for inst in state.instances], dtype=bool)[hits.instance]
+    n[two_sided & (_dot(hits.geometric_normal, view) < 0.0)] *= -1.0
+
+    ambient = np.asarray(state.ambient, dtype=np.float64).copy()
+    rgb = np.array([np.asarray(m.emissive_color, dtype=np.float64) for m in state.materials])[mat]
+    visibility: dict[str, np.ndarray] = {}
+    for light in state.lights:
+        if light.kind == DOME:
+            if light.visible:
+                ambient += emission(light).rgb * float(light.diffuse)
+            continue
+        vis = np.full(len(p), np.nan)
+        if light.visible:
+            ld, dist, factor = _incidence(light, p)
+            cos_n = _dot(n, ld)
+            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0))
+            vis[live] = _visibility(rays, light, hits, ld, dist, live)
+            if scene.specular_model == PHONG:
+                lobe = _dot(2.0 * cos_n[live, None] * n[live] - ld[live], view[live])
+            else:
+                half = ld[live] + view[live]
+                lobe = _dot(n[live], half / np.maximum(np.linalg.norm(half, axis=1, keepdims=True), 1e-300))
+            lobe = np.power(np.maximum(lobe, 0.0), expo[live])
+            irradiance = emission(light).rgb * factor[live, None]
+            lit = irradiance * (float(light.diffuse) * k_d[live] / math.pi * cos_n[live, None]
+                                + float(light.specular) * k_s[live] * lobe[:, None])
+            shade = vis[live, None] + (1.0 - vis[live, None]) * np.asarray(light.shadow.color, dtype=np.float64)
+            rgb[live] += lit * shade
+        visibility[light.path] = _image(hits, vis[:, None], np.nan)[..., 0]
+    rgb += k_d * ambient
+    beauty = _image(hits, np.concatenate([rgb, np.ones((len(p), 1))], axis=1), 0.0)
+    return Reference(beauty, visibility, hits)
+
+
+def _image(hits: Hits, values: np.ndarray, background: float) -> np.ndarray:
+    """Scatter per-hit values (N, C) into an (H, W, C) float32 image."""
+    out = np.full((hits.height * hits.width, values.shape[1]), background, dtype=np.float32)
+    out[hits.pixels] = values
+    return out.reshape(hits.height, hits.width, values.shape[1])

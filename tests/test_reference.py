@@ -1,0 +1,212 @@
+"""The exact reference renderer against closed forms on hand-built scenes (Embree, real rays)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from renderer.reference import RayScene, render, sphere_directions
+from renderer.scene import (DISTANT, PHONG, RECT, SPHERE, Camera, Instance, Light, Material, Mesh,
+                            Scene, ShadowSettings, Track)
+from renderer.scene.camera import look_at
+
+W, H = 64, 48  # 4:3, the camera's aperture aspect, so the fit keeps the vertical aperture
+FOCAL, V_APERTURE = 20.0, 15.0
+# Shadow rays start OFFSET (1e-5) times the hit triangle's coordinate size (20 m for the 40 m
+# floor) off the surface, which moves a shadow edge by about that much: 2e-4 m here, so points
+# closer than EDGE to an analytic edge are left out (a pixel here covers >= 0.02 m of floor).
+EDGE = 1e-3
+
+
+def quad(size: float, height: float = 0.0) -> Mesh:
+    """A square in the XZ plane at y = height, facing +Y (counter-clockwise seen from above)."""
+    s = size / 2.0
+    pts = np.array([[-s, height, -s], [-s, height, s], [s, height, s], [s, height, -s]], dtype=np.float64)
+    return Mesh("quad", pts, np.tile([0.0, 1.0, 0.0], (4, 1)), np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32))
+
+
+def box(lo, hi) -> Mesh:
+    """An axis-aligned box with outward faces and flat normals (4 vertices per face)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    pts, nrm, tris = [], [], []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            u, v = (axis + 1) % 3, (axis + 2) % 3
+            corners = []
+            for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                c = np.where(sign > 0, hi, lo).astype(float).copy()
+                c[u] = (lo, hi)[a][u]
+                c[v] = (lo, hi)[b][v]
+                corners.append(c)
+            normal = np.zeros(3)
+            normal[axis] = sign
+            if np.dot(np.cross(corners[1] - corners[0], corners[2] - corners[0]), normal) < 0:
+                corners = corners[::-1]
+            k = len(pts)
+            pts += corners
+            nrm += [normal] * 4
+            tris += [[k, k + 1, k + 2], [k, k + 2, k + 3]]
+    return Mesh("box", np.array(pts), np.array(nrm), np.array(tris, dtype=np.int32))
+
+
+def lambert(albedo: float) -> Material:
+    return Material("lambert", diffuse_color=Track.constant((albedo,) * 3), use_specular_workflow=True)
+
+
+def camera(eye, target) -> Camera:
+    return Camera("/cam", Track.constant(look_at(eye, target)), focal_length=Track.constant(FOCAL),
+                  horizontal_aperture=Track.constant(V_APERTURE * W / H),
+                  vertical_aperture=Track.constant(V_APERTURE))
+
+
+def scene(meshes, lights, cam, materials=None, **instance_args) -> Scene:
+    materials = materials or [lambert(0.5)]
+    instances = [Instance(f"/obj{i}", i, min(i, len(materials) - 1), Track.constant(np.eye(4)), **instance_args)
+                 for i in range(len(meshes))]
+    return Scene("test", meshes=list(meshes), materials=materials, instances=instances,
+                 lights=list(lights), cameras=[cam])
+
+
+def distant(to_light, **kw) -> Light:
+    return Light("/sun", DISTANT, Track.constant(look_at(to_light, (0.0, 0.0, 0.0))), angle=Track.constant(0.0), **kw)
+
+
+def point(position, **kw) -> Light:
+    m = np.eye(4)
+    m[:3, 3] = position
+    return Light("/bulb", SPHERE, Track.constant(m), normalize=True, treat_as_point=True, **kw)
+
+
+def floor_rays(cam: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """Independent pinhole geometry: pixel-centre rays of ``cam`` meeting the plane y = 0.
+    Returns (hit points (H*W, 3), whether the ray goes down)."""
+    tan_y = V_APERTURE / 2.0 / FOCAL
+    x = ((np.arange(W) + 0.5) / W * 2.0 - 1.0) * tan_y * W / H
+    y = (1.0 - (np.arange(H) + 0.5) / H * 2.0) * tan_y
+    xx, yy = np.meshgrid(x, y)
+    c2w = cam.transform.at(1.0)
+    d = np.stack([xx.ravel(), yy.ravel(), -np.ones(xx.size)], axis=1) @ c2w[:3, :3].T
+    eye = c2w[:3, 3]
+    t = -eye[1] / d[:, 1]
+    return eye + t[:, None] * d, t > 0
+
+
+def test_point_light_over_lambertian_plane_is_rho_over_pi_j_cos_over_d2():
+    cam = camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0))
+    light = point((0.3, 1.5, -0.2), intensity=Track.constant(10.0))  # normalized: J = 10 / 4
+    ref = render(scene([quad(40.0)], [light], cam), 1.0, W, H)
+    p, down = floor_rays(cam)
+    assert down.all()
+    to = np.array([0.3, 1.5, -0.2]) - p
+    d2 = np.sum(to * to, axis=1)
+    expected = 0.5 / math.pi * 2.5 * (to[:, 1] / np.sqrt(d2)) / d2
+    got = ref.beauty[..., :3].reshape(-1, 3)
+    assert np.max(np.abs(got - expected[:, None]) / expected[:, None]) < 1e-6
+    assert np.all(ref.beauty[..., 3] == 1.0)
+    assert np.all(ref.visibility["/bulb"] == 1.0)
+
+
+def test_background_is_rgba_zero_and_visibility_nan():
+    cam = camera((0.0, 3.0, 4.0), (0.0, 3.0, 0.0))  # looking at the horizon of a 40 m floor
+    ref = render(scene([quad(40.0)], [point((0.0, 1.0, 0.0))], cam), 1.0, W, H)
+    p, down = floor_rays(cam)
+    on = (down & (np.max(np.abs(p[:, [0, 2]]), axis=1) < 20.0)).reshape(H, W)
+    assert 0 < np.count_nonzero(on) < on.size
+    assert np.all(ref.beauty[~on] == 0.0)
+    assert np.all(np.isnan(ref.visibility["/bulb"][~on]))
+    assert np.all(ref.beauty[on][:, 3] == 1.0) and np.all(ref.visibility["/bulb"][on] == 1.0)
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 37.0])
+@pytest.mark.parametrize("grazing_deg", [85.0, 89.9])
+def test_unoccluded_plane_is_fully_lit_at_grazing_light(tilt_deg, grazing_deg):
+    """No acne: every pixel of a lone (tilted) plane is lit by a light far off its normal."""
+    c, s = math.cos(math.radians(tilt_deg)), math.sin(math.radians(tilt_deg))
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # about Z, plane normal -> rot @ +Y
+    mesh = quad(40.0)
+    mesh = Mesh("tilted", mesh.points @ rot.T + 0.37, mesh.normals @ rot.T, mesh.triangles)
+    g = math.radians(grazing_deg)
+    to_light = rot @ np.array([0.0, math.cos(g), math.sin(g)])
+    normal = rot @ np.array([0.0, 1.0, 0.0])
+    cam = camera(0.37 + 4.0 * normal + np.array([0.0, 0.0, 3.0]), np.full(3, 0.37))
+    ref = render(scene([mesh], [distant(to_light, intensity=Track.constant(3.0))], cam), 1.0, W, H)
+    assert np.all(ref.visibility["/sun"] == 1.0)
+    expected = 0.5 / math.pi * 3.0 * math.cos(g)
+    assert np.allclose(ref.beauty[..., :3], expected, rtol=1e-6, atol=0.0)
+
+
+def test_box_shadow_under_point_light_matches_projected_edges():
+    """A unit box [-0.5, 0.5] x [0, 1] x [-0.5, 0.5] under a point at height 3: its top square
+    projects to |x|, |z| < 0.75 on the floor; the visibility is exactly 0 inside, 1 outside."""
+    cam = camera((2.0, 4.0, 5.0), (0.0, 0.0, 0.0))
+    sc = scene([quad(40.0), box((-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))], [point((0.0, 3.0, 0.0))], cam)
+    ref = render(sc, 1.0, 4 * W, 4 * H)
+    hits = ref.hits
+    vis = ref.visibility["/bulb"].ravel()[hits.pixels]
+    on_floor = hits.instance == 0
+    x, z = hits.position[on_floor, 0], hits.position[on_floor, 2]
+    inside = np.maximum(np.abs(x), np.abs(z)) < 0.75
+    margin = np.abs(np.maximum(np.abs(x), np.abs(z)) - 0.75) > EDGE
+    assert np.count_nonzero(inside & margin) > 200 and np.count_nonzero(~inside) > 1000
+    assert np.all(vis[on_floor][inside & margin] == 0.0)
+    assert np.all(vis[on_floor][~inside & margin] == 1.0)
+    assert np.all(ref.beauty.reshape(-1, 4)[hits.pixels[on_floor][inside & margin], :3] == 0.0)
+    # the box's top faces the light and is lit; its side faces see it at a grazing-away angle
+    box_hits = hits.instance == 1
+    top = box_hits & np.isclose(hits.normal[:, 1], 1.0)
+    sides = box_hits & np.isclose(hits.normal[:, 1], 0.0)
+    assert np.all(vis[top] == 1.0) and np.count_nonzero(top) > 0
+    assert np.all(np.isnan(vis[sides])) and np.count_nonzero(sides) > 0
+
+
+def test_box_shadow_under_distant_light_is_the_swept_footprint_and_facing_away_is_nan():
+    """Light towards (1, 2, 0): the top square shifts by -0.5 in x, so the visible floor is in
+    shadow exactly for -1 < x < -0.5, |z| < 0.5; the box's -X face looks away from the light."""
+    cam = camera((-4.0, 3.0, 3.0), (0.0, 0.3, 0.0))
+    sc = scene([quad(40.0), box((-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))], [distant((1.0, 2.0, 0.0))], cam)
+    ref = render(sc, 1.0, 4 * W, 4 * H)
+    hits = ref.hits
+    vis = ref.visibility["/sun"].ravel()[hits.pixels]
+    floor = hits.instance == 0
+    x, z = hits.position[floor, 0], hits.position[floor, 2]
+    inside = (x > -1.0) & (x < 0.5) & (np.abs(z) < 0.5)
+    margin = (np.minimum(np.abs(x + 1.0), np.abs(x - 0.5)) > EDGE) & (np.abs(np.abs(z) - 0.5) > EDGE)
+    assert np.count_nonzero(inside & margin) > 200
+    assert np.all(vis[floor][inside & margin] == 0.0)
+    assert np.all(vis[floor][~inside & margin] == 1.0)
+    facing_away = (hits.instance == 1) & np.isclose(hits.normal[:, 0], -1.0)
+    assert np.count_nonzero(facing_away) > 100 and np.all(np.isnan(vis[facing_away]))
+
+
+def test_shadow_settings_enable_color_distance_falloff_and_cast_shadows():
+    """A unit plate at height 1, light towards (1, 1, 0): its shadow is the floor square shifted
+    by -1 in x, and the occluder lies sqrt(2) along each shadow ray."""
+    plate = quad(1.0, height=1.0)
+    e = 0.5 / math.pi * 2.0
+
+    def floor_value(shadow=None, **inst):
+        light = distant((1.0, 1.0, 0.0), intensity=Track.constant(2.0), shadow=shadow or ShadowSettings())
+        sc = scene([quad(40.0), plate], [light], camera((0.0, 5.0, 0.01), (0.0, 0.0, 0.0)), **inst)
+        ref = render(sc, 1.0, 4 * W, 4 * H)
+        h = ref.hits
+        sel = (h.instance == 0) & (np.abs(h.position[:, 0] + 1.0) < 0.3) & (np.abs(h.position[:, 2]) < 0.3)
+        vis = ref.visibility["/sun"].ravel()[h.pixels[sel]]
+        rgb = ref.beauty.reshape(-1, 4)[h.pixels[sel], :3]
+        return vis, rgb
+
+    lit = e * math.cos(math.pi / 4)
+    vis, rgb = floor_value()
+    assert vis.size > 50 and np.all(vis == 0.0) and np.all(rgb == 0.0)
+    vis, rgb = floor_value(ShadowSettings(enable=Track.constant(False)))
+    assert np.all(vis == 1.0) and np.allclose(rgb, lit, rtol=1e-6)
+    vis, rgb = floor_value(cast_shadows=False)
+    assert np.all(vis == 1.0)
+    vis, rgb = floor_value(ShadowSettings(color=Track.constant((0.25, 0.5, 1.0))))
+    assert np.all(vis == 0.0) and np.allclose(rgb, lit * np.array([0.25, 0.5, 1.0]), rtol=1e-6)
+    vis, _ = floor_value(ShadowSettings(distance=Track.constant(1.2)))  # occluder at 1.414 > 1.2
+    assert np.all(vis == 1.0)
+    vis, _ = floor_value(ShadowSettings(distance=Track.constant(2.0), falloff=Track.constant(0.5),
+                                        falloff_gamma=Track.constant(2.0)))
+    expected = 1.0 - ((2.0 - math.sqrt(2.0)) / 1.5) ** 2
+    assert np.allclose(vis, expected, rtol=1e-6)
