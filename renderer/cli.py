@@ -11,6 +11,8 @@ from .errors import LucesError
 # name -> module with ``add_arguments(parser)`` and ``run(args) -> int``.
 COMMANDS = {
     "render": "renderer.commands.render",
+    "diff": "renderer.commands.diff",
+    "preview": "renderer.commands.preview",
 }
 
 
