@@ -210,3 +210,176 @@ def test_shadow_settings_enable_color_distance_falloff_and_cast_shadows():
                                         falloff_gamma=Track.constant(2.0)))
     expected = 1.0 - ((2.0 - math.sqrt(2.0)) / 1.5) ** 2
     assert np.allclose(vis, expected, rtol=1e-6)
+
+
+def disc(radius: float, height: float, segments: int = 512) -> Mesh:
+    """A polygonal disc in the plane y = height, facing down."""
+    a = np.arange(segments) * (2.0 * math.pi / segments)
+    rim = np.stack([radius * np.cos(a), np.full(segments, height), radius * np.sin(a)], axis=1)
+    pts = np.vstack([[0.0, height, 0.0], rim])
+    tris = np.stack([np.zeros(segments), 1 + np.arange(segments), 1 + (np.arange(segments) + 1) % segments], axis=1)
+    return Mesh("disc", pts, np.tile([0.0, -1.0, 0.0], (segments + 1, 1)), tris.astype(np.int32))
+
+
+def test_hemisphere_integral_unoccluded_and_under_a_disc():
+    """Cosine-weighted: pi unoccluded, pi * h^2 / (R^2 + h^2) under a disc of radius R at height h
+    (its blocked cosine fraction is sin^2 of its half-angle); uniform: 2 pi unoccluded. Fibonacci
+    quadrature with 20000 directions: 1e-3 relative."""
+    rays = RayScene(scene([quad(40.0), disc(1.0, 2.0)], [], camera((0, 3, 4), (0, 0, 0))), 1.0)
+    dirs, weights = sphere_directions(20000)
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 3.0, 0.0]])  # under the disc; above it, open sky
+    up = np.tile([0.0, 1.0, 0.0], (2, 1))
+    cosine = rays.hemisphere_integral(points, up, dirs, weights)[:, 0]
+    uniform = rays.hemisphere_integral(points, up, dirs, weights, cosine=False)[:, 0]
+    assert abs(cosine[0] / (math.pi * 4.0 / 5.0) - 1.0) < 1e-3
+    assert abs(cosine[1] / math.pi - 1.0) < 1e-3 and abs(uniform[1] / (2.0 * math.pi) - 1.0) < 1e-3
+    # with values (S, K): the first-order moment of the open sky, integral of cos^2 = 2 pi / 3
+    moment = rays.hemisphere_integral(points[1:], up[1:], dirs, weights, dirs[:, 1:2])[0, 0]
+    assert abs(moment / (2.0 * math.pi / 3.0) - 1.0) < 1e-3
+
+
+def test_occluded_follows_an_animated_caster():
+    cam = camera((0, 3, 4), (0, 0, 0))
+    sc = scene([quad(40.0), box((-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))], [], cam)
+    moved = np.eye(4)
+    moved[0, 3] = 2.0
+    sc.instances[1].transform = Track.sampled([1.0, 2.0], [np.eye(4), moved])
+    ground = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    up = np.tile([0.0, 1.0, 0.0], (3, 1))
+    assert RayScene(sc, 1.0).occluded(ground, up, 10.0, up).tolist() == [True, False, False]
+    assert RayScene(sc, 2.0).occluded(ground, up, 10.0, up).tolist() == [False, True, False]
+    assert RayScene(sc, 1.5).occluded(ground, up, 10.0, up).tolist() == [False, False, True]
+    assert RayScene(sc, 1.0).occluded(ground, up, 0.5, up).tolist() == [False, False, False]  # tmax
+
+
+def test_spot_cone_edge_and_softness():
+    """A spot 2 m above the floor pointing down, cone 30 deg: lit exactly for r < 2 tan 30;
+    with softness 0.5 the cone is smoothstep(cos 30, cos 15, cos theta)."""
+    cam = camera((0.0, 4.0, 3.0), (0.0, 0.0, 0.0))
+    spot = Light("/spot", SPHERE, Track.constant(look_at((0.0, 2.0, 0.0), (0.0, 0.0, 0.0))), normalize=True,
+                 intensity=Track.constant(4.0), cone_angle=Track.constant(30.0))
+    ref = render(scene([quad(40.0)], [spot], cam), 1.0, 2 * W, 2 * H)
+    h = ref.hits
+    r = np.hypot(h.position[:, 0], h.position[:, 2])
+    vis = ref.visibility["/spot"].ravel()[h.pixels]
+    edge = 2.0 * math.tan(math.radians(30.0))
+    inside, outside = r < edge - EDGE, r > edge + EDGE
+    assert np.count_nonzero(inside) > 100 and np.all(vis[inside] == 1.0)
+    assert np.all(np.isnan(vis[outside])) and np.all(ref.beauty.reshape(-1, 4)[h.pixels[outside], :3] == 0.0)
+    spot.cone_softness = Track.constant(0.5)
+    ref = render(scene([quad(40.0)], [spot], cam), 1.0, 2 * W, 2 * H)
+    cos_t = 2.0 / np.hypot(r, 2.0)
+    lo, hi = math.cos(math.radians(30.0)), math.cos(math.radians(15.0))
+    x = np.clip((cos_t - lo) / (hi - lo), 0.0, 1.0)
+    expected = 0.5 / math.pi * 1.0 * x * x * (3 - 2 * x) * cos_t ** 3 / 4.0  # J cos / d^2, d = 2 / cos
+    got = ref.beauty.reshape(-1, 4)[h.pixels, 0]
+    assert np.count_nonzero((x > 0.0) & (x < 1.0)) > 50
+    assert np.allclose(got, expected, rtol=1e-6, atol=1e-12)
+
+
+def test_rect_light_is_a_one_sided_cosine_emitter():
+    """A 2 x 0.5 rect at (0, 1, 0) tilted 60 deg from straight down: E = J0 cos(theta_e) cos(theta)
+    / d^2 with J0 = L * A; points behind its emitting side get nothing (visibility NaN)."""
+    cam = camera((0.0, 5.0, 0.01), (0.0, 0.0, 0.0))
+    tilt = math.radians(60.0)
+    m = look_at((0.0, 1.0, 0.0), (math.sin(tilt), 1.0 - math.cos(tilt), 0.0))
+    rect = Light("/rect", RECT, Track.constant(m), intensity=Track.constant(3.0), width=Track.constant(2.0),
+                 height=Track.constant(0.5))
+    ref = render(scene([quad(40.0)], [rect], cam), 1.0, W, H)
+    h = ref.hits
+    to = np.array([0.0, 1.0, 0.0]) - h.position
+    d = np.linalg.norm(to, axis=1)
+    axis = np.array([math.sin(tilt), -math.cos(tilt), 0.0])
+    cos_e = -(to / d[:, None]) @ axis
+    expected = 0.5 / math.pi * 3.0 * 1.0 * np.maximum(cos_e, 0.0) * (to[:, 1] / d) / d ** 2
+    got = ref.beauty.reshape(-1, 4)[h.pixels, 1]
+    assert np.count_nonzero(cos_e < 0.0) > 100 and np.count_nonzero(cos_e > 0.0) > 100
+    assert np.allclose(got, expected, rtol=1e-6, atol=1e-12)
+    vis = ref.visibility["/rect"].ravel()[h.pixels]
+    assert np.all(np.isnan(vis[cos_e < 0.0])) and np.all(vis[cos_e > 1e-9] == 1.0)
+
+
+@pytest.mark.parametrize("model", ["blinn-phong", PHONG])
+def test_specular_lobes_and_material_mapping(model):
+    """Metallic workflow, diffuse 0.6, metallic 0.25, roughness 0.6 (k_d = 0.45, k_s = 0.18,
+    n = 2 / 0.36^2 - 2) under a distant light; the lobe evaluated independently per pixel."""
+    cam = camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0))
+    mat = Material("metal", diffuse_color=Track.constant((0.6, 0.6, 0.6)), metallic=Track.constant(0.25),
+                   roughness=Track.constant(0.6))
+    to_light = np.array([0.0, 2.0, -1.0]) / math.sqrt(5.0)
+    light = distant(to_light, intensity=Track.constant(2.0), specular=Track.constant(0.5))
+    sc = scene([quad(40.0)], [light], cam, materials=[mat])
+    sc.specular_model = model
+    ref = render(sc, 1.0, W, H)
+    p, _ = floor_rays(cam)
+    v = cam.transform.at(1.0)[:3, 3] - p
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    n_up = np.array([0.0, 1.0, 0.0])
+    if model == PHONG:
+        c = (2.0 * to_light[1] * n_up - to_light) @ v.T
+    else:
+        half = to_light + v
+        c = half[:, 1] / np.linalg.norm(half, axis=1)
+    n = 2.0 / 0.36 ** 2 - 2.0
+    expected = 2.0 * (0.45 / math.pi * to_light[1] + 0.5 * 0.18 * np.maximum(c, 0.0) ** n)
+    assert np.allclose(ref.beauty[..., 0].ravel(), expected, rtol=1e-6)
+    assert np.ptp(expected) > 0.05  # the highlight is in view
+
+
+def test_back_faces_culled_or_shaded_with_own_normal_and_double_sided_flip():
+    """The floor seen from below with a light below it: culled by default (background), black
+    with its own normal when not culled, lit with the flipped normal when double-sided."""
+    cam = camera((0.0, -3.0, 4.0), (0.0, 0.0, 0.0))
+    below = point((0.0, -1.0, 0.0), intensity=Track.constant(4.0))
+    sc = scene([quad(40.0)], [below], cam)
+    assert np.all(render(sc, 1.0, W, H).beauty == 0.0)
+    ref = render(sc, 1.0, W, H, cull_back_faces=False)
+    assert np.all(ref.beauty[..., 3] == 1.0) and np.all(ref.beauty[..., :3] == 0.0)
+    assert np.all(np.isnan(ref.visibility["/bulb"]))
+    sc.instances[0].double_sided = True
+    ref = render(sc, 1.0, W, H)
+    p, _ = floor_rays(cam)
+    to = np.array([0.0, -1.0, 0.0]) - p
+    d2 = np.sum(to * to, axis=1)
+    assert np.allclose(ref.beauty[..., 2].ravel(), 0.5 / math.pi * (-to[:, 1]) / d2 ** 1.5, rtol=1e-6)
+
+
+def test_mirrored_instance_culls_and_shades_like_the_unmirrored_one():
+    cam = camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0))
+    light = point((0.3, 1.5, -0.2))
+    plain = render(scene([quad(40.0)], [light], cam), 1.0, W, H).beauty
+    sc = scene([quad(40.0)], [light], cam)
+    sc.instances[0].transform = Track.constant(np.diag([-1.0, 1.0, 1.0, 1.0]))
+    mirrored = render(sc, 1.0, W, H).beauty
+    assert np.all(plain[..., 3] == 1.0)
+    assert np.allclose(mirrored, plain, rtol=1e-6, atol=0.0)
+
+
+def test_dome_ambient_and_emission_add_unshadowed():
+    """Radiance = emissive + k_d (ambient + L_dome), whatever occludes the dome."""
+    cam = camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0))
+    mat = Material("glow", diffuse_color=Track.constant((0.5, 0.25, 1.0)), use_specular_workflow=True,
+                   emissive_color=Track.constant((0.1, 0.2, 0.3)))
+    dome = Light("/dome", "dome", Track.constant(np.eye(4)), intensity=Track.constant(0.5),
+                 color=Track.constant((1.0, 2.0, 4.0)))
+    sc = scene([quad(40.0), quad(1.0, height=0.5)], [dome], cam, materials=[mat])
+    sc.ambient = Track.constant((0.1, 0.1, 0.1))
+    ref = render(sc, 1.0, W, H)
+    expected = np.array([0.1, 0.2, 0.3]) + np.array([0.5, 0.25, 1.0]) * (0.1 + 0.5 * np.array([1.0, 2.0, 4.0]))
+    assert np.allclose(ref.beauty[..., :3], expected.astype(np.float32), rtol=1e-6, atol=0.0)
+    assert ref.visibility == {}
+
+
+def test_bad_camera_and_image_size_are_reported():
+    from renderer.errors import RenderError, SceneError
+
+    cam = camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0))
+    sc = scene([quad(40.0)], [], cam)
+    with pytest.raises(RenderError, match="empty"):
+        render(sc, 1.0, 0, H)
+    cam.focal_length = Track.constant(0.0)
+    with pytest.raises(SceneError, match="focal length") as err:
+        render(sc, 1.0, W, H)
+    assert err.value.where == "/cam"
+    with pytest.raises(SceneError, match="no camera"):
+        render(sc, 1.0, W, H, camera="/nope")

@@ -25,6 +25,7 @@ except ImportError:  # pragma: no cover - exercised only where the extra is miss
 OFFSET = 1e-5  # relative ray-origin offset, ~170 float32 ulps of the coordinates
 _FAR = 1e37  # Embree's "no limit"
 _CHUNK = 1 << 20  # rays per Embree call in hemisphere integration (bounds memory)
+_LAYERS = 16  # culled back faces a camera ray may pass before it counts as a miss
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -89,6 +90,11 @@ class RayScene:
         self.triangles = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
         self.triangle_instance = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
         self._winding = np.concatenate(flip) if flip else np.zeros(0)
+        self._triangle_scale = np.max(np.abs(self.vertices[self.triangles]), axis=(1, 2)) \
+            if len(self.triangles) else np.zeros(0)
+        self._extent = float(np.max(self._triangle_scale, initial=0.0))
+        one_sided = np.array([not i.double_sided for i in scene.instances] + [False], dtype=bool)
+        self._single_sided = one_sided[self.triangle_instance]
         casts = np.array([bool(i.cast_shadows) for i in scene.instances] + [False], dtype=bool)
         self._camera_ids = np.arange(len(self.triangles))
         self._caster_ids = np.flatnonzero(casts[self.triangle_instance])
@@ -106,9 +112,13 @@ class RayScene:
 
     # -- camera rays -------------------------------------------------------------------------
 
-    def primary(self, camera: Evaluated, width: int, height: int) -> Hits:
+    def primary(self, camera: Evaluated, width: int, height: int, *, cull_back_faces: bool = True) -> Hits:
         """Nearest hit through each pixel centre of a pinhole camera, clipped to near/far like
-        the rasterizer (the camera looks down its -Z; vertical FOV as in renderer/scene/camera.py)."""
+        the rasterizer (the camera looks down its -Z; vertical FOV as in renderer/scene/camera.py).
+
+        With ``cull_back_faces`` (the rasterizer's GL state), rays pass through the back of
+        single-sided instances, as they do for up to ``_LAYERS`` such faces in a row.
+        """
         if width <= 0 or height <= 0:
             raise RenderError(f"image size {width}x{height} is empty", hint="give a positive width and height")
         if float(camera.focal_length) <= 0.0 or float(camera.vertical_aperture) <= 0.0:
@@ -126,14 +136,28 @@ class RayScene:
         eye = c2w[:3, 3].copy()
         near, far = float(camera.near), float(camera.far)
         origins = eye + near * dirs  # start on the near plane; t then counts depth beyond it
-        prim, t = self._nearest(self._camera, self._camera_ids, origins, dirs, far - near)
-        hit = np.flatnonzero(prim >= 0)
-        tri = prim[hit]
-        t, bary, ng = self._refine(tri, origins[hit], dirs[hit], t[hit])
+        culled = self._single_sided if cull_back_faces else np.zeros(len(self.triangles), dtype=bool)
+        tri = np.full(len(origins), -1, dtype=np.int64)
+        start = np.zeros(len(origins))  # how far along its ray each search begins
+        todo = np.arange(len(origins))
+        for _ in range(_LAYERS):
+            found, t32 = self._nearest(self._camera, self._camera_ids, origins[todo] + start[todo, None] * dirs[todo],
+                                       dirs[todo], (far - near) - start[todo])
+            keep = found >= 0
+            todo, found = todo[keep], found[keep]
+            t, _, ng = self._refine(found, origins[todo], dirs[todo], t32[keep] + start[todo])
+            back = culled[found] & (np.einsum("ij,ij->i", ng, dirs[todo]) > 0.0)
+            tri[todo[~back]] = found[~back]
+            todo, found = todo[back], found[back]
+            start[todo] = t[back] + OFFSET * self._triangle_scale[found] / np.linalg.norm(dirs[todo], axis=1)
+            if len(todo) == 0:
+                break
+        hit = np.flatnonzero(tri >= 0)
+        tri = tri[hit]
+        t, bary, ng = self._refine(tri, origins[hit], dirs[hit], np.full(len(hit), np.inf))
         position = origins[hit] + t[:, None] * dirs[hit]
-        scale = np.max(np.abs(self.vertices[self.triangles[tri]]), axis=(1, 2))
         return Hits(width, height, hit, position, self._shading_normal(tri, bary, ng), ng,
-                    self.triangle_instance[tri], near + t, scale, eye)
+                    self.triangle_instance[tri], near + t, self._triangle_scale[tri], eye)
 
     def _nearest(self, embree, ids: np.ndarray, origins: np.ndarray, dirs: np.ndarray,
                  tmax: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
@@ -183,9 +207,7 @@ class RayScene:
         delta = np.zeros(len(origins))
         if normals is not None:
             normals = np.asarray(normals, dtype=np.float64)
-            size = np.max(np.abs(origins), axis=1)
-            if scale is not None:
-                size = np.maximum(size, scale)
+            size = np.maximum(np.max(np.abs(origins), axis=1), self._extent if scale is None else scale)
             delta = OFFSET * size
             side = np.where(np.einsum("ij,ij->i", normals, directions) >= 0.0, delta, -delta)
             origins = origins + side[:, None] * normals
@@ -197,9 +219,10 @@ class RayScene:
         """True where a shadow caster lies on the ray within ``tmax`` (along the unit direction).
 
         With ``normals`` (the geometric normals at the origins), the origins are first offset off
-        the surface by OFFSET times the size of their coordinates (or ``scale``, the size of the
-        triangle they lie on, when larger) and ``tmax`` is shortened by as much, so neither the
-        surface at the start nor one touching the light's position counts as an occluder.
+        the surface by OFFSET times the size of the coordinates: the larger of the origin's and
+        ``scale`` (the coordinate size of the triangle it lies on; the whole scene's when None, which
+        keeps results invariant under scaling the scene). ``tmax`` is shortened by as much, so
+        neither the surface at the start nor one touching the light's position counts as an occluder.
         """
         origins, directions, tmax, _ = self._prepare(origins, directions, tmax, normals, scale)
         live = tmax > 0.0
@@ -231,13 +254,14 @@ class RayScene:
 
     def hemisphere_integral(self, points: np.ndarray, normals: np.ndarray, directions: np.ndarray,
                             weights: np.ndarray, values: np.ndarray | None = None, *,
-                            cosine: bool = True) -> np.ndarray:
+                            cosine: bool = True, scale: np.ndarray | None = None) -> np.ndarray:
         """Quadrature of V(w) * [max(N.w, 0) if cosine] * values(w) over the upper hemisphere.
 
         ``directions`` (S, 3) unit vectors with quadrature ``weights`` (S,) in steradians (e.g.
         :func:`sphere_directions`); ``values`` (S, K) is what is integrated (K = 1 when None, giving
         pi or 2*pi times the unoccluded fraction). With SH basis values this is the shadowed
-        diffuse transfer vector of each point. Returns (P, K).
+        diffuse transfer vector of each point. Ray offsets and ``scale`` (P,) as in :meth:`occluded`.
+        Returns (P, K).
         """
         points = np.asarray(points, dtype=np.float64)
         normals = _unit(np.asarray(normals, dtype=np.float64))
@@ -249,7 +273,8 @@ class RayScene:
             p, n = points[lo:lo + step], normals[lo:lo + step]
             cos = n @ directions.T  # (P, S)
             pi, si = np.nonzero(cos > 0.0)
-            seen = ~self.occluded(p[pi], directions[si], np.inf, n[pi])
+            size = None if scale is None else np.asarray(scale, dtype=np.float64)[lo:lo + step][pi]
+            seen = ~self.occluded(p[pi], directions[si], np.inf, n[pi], size)
             weight = np.zeros_like(cos)
             weight[pi[seen], si[seen]] = (cos[pi[seen], si[seen]] if cosine else 1.0) * weights[si[seen]]
             out[lo:lo + step] = weight @ values

@@ -100,16 +100,17 @@ def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, di
     return np.where(rays.occluded(*args, tmax, **normals), 0.0, 1.0)
 
 
-def render(scene: Scene, t: float, width: int, height: int, camera: str | None = None,
-           rays: RayScene | None = None) -> Reference:
+def render(scene: Scene, t: float, width: int, height: int, camera: str | None = None, *,
+           rays: RayScene | None = None, cull_back_faces: bool = True) -> Reference:
     """Exact beauty and per-light visibility of ``scene`` at time ``t`` through ``camera``
     (a prim path; the first camera when None). Pass ``rays`` to reuse a built RayScene of the
-    same time."""
+    same time. Double-sided surfaces face the viewer; the back of a single-sided one is culled
+    like the rasterizer does, or with ``cull_back_faces=False`` shaded with its own normal."""
     rays = rays or RayScene(scene, t)
     state = rays.state
     wanted = scene.camera(camera)
     cam = state.cameras[next(i for i, c in enumerate(scene.cameras) if c is wanted)]
-    hits = rays.primary(cam, width, height)
+    hits = rays.primary(cam, width, height, cull_back_faces=cull_back_faces)
     p, n = hits.position, hits.normal.copy()
     view = hits.eye - p
     view /= np.maximum(np.linalg.norm(view, axis=1, keepdims=True), 1e-300)
@@ -128,7 +129,7 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
     for light in state.lights:
         if light.kind == DOME:
             if light.visible:
-                ambient += emission(light).rgb * float(light.diffuse)
+                ambient += emission(light).rgb
             continue
         vis = np.full(len(p), np.nan)
         if light.visible:
