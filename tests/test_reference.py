@@ -383,3 +383,18 @@ def test_bad_camera_and_image_size_are_reported():
     assert err.value.where == "/cam"
     with pytest.raises(SceneError, match="no camera"):
         render(sc, 1.0, W, H, camera="/nope")
+
+
+def test_culled_back_face_is_seen_through_yet_still_casts_its_shadow():
+    """A plate facing down at y = 1 seen from above: the camera sees the floor through it, and the
+    floor under it is shadowed from a light straight above (shadow rays stop at either side)."""
+    up = quad(1.0, height=1.0)
+    down = Mesh("down", up.points, -up.normals, up.triangles[:, ::-1].copy())
+    cam = camera((0.0, 5.0, 0.01), (0.0, 0.0, 0.0))
+    ref = render(scene([quad(40.0), down], [distant((0.0, 1.0, 0.0))], cam), 1.0, W, H)
+    h = ref.hits
+    assert len(h.pixels) == W * H and np.all(h.instance == 0) and np.allclose(h.position[:, 1], 0.0, atol=1e-12)
+    under = np.max(np.abs(h.position[:, [0, 2]]), axis=1)
+    vis = ref.visibility["/sun"].ravel()[h.pixels]
+    assert np.count_nonzero(under < 0.5 - EDGE) > 20
+    assert np.all(vis[under < 0.5 - EDGE] == 0.0) and np.all(vis[under > 0.5 + EDGE] == 1.0)

@@ -137,26 +137,27 @@ class RayScene:
         near, far = float(camera.near), float(camera.far)
         origins = eye + near * dirs  # start on the near plane; t then counts depth beyond it
         culled = self._single_sided if cull_back_faces else np.zeros(len(self.triangles), dtype=bool)
-        tri = np.full(len(origins), -1, dtype=np.int64)
-        start = np.zeros(len(origins))  # how far along its ray each search begins
-        todo = np.arange(len(origins))
+        n = len(origins)
+        tri, t, bary, ng = np.full(n, -1, dtype=np.int64), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 3))
+        start = np.zeros(n)  # how far along its ray each search begins
+        todo = np.arange(n)
         for _ in range(_LAYERS):
             found, t32 = self._nearest(self._camera, self._camera_ids, origins[todo] + start[todo, None] * dirs[todo],
                                        dirs[todo], (far - near) - start[todo])
             keep = found >= 0
             todo, found = todo[keep], found[keep]
-            t, _, ng = self._refine(found, origins[todo], dirs[todo], t32[keep] + start[todo])
-            back = culled[found] & (np.einsum("ij,ij->i", ng, dirs[todo]) > 0.0)
-            tri[todo[~back]] = found[~back]
+            t_k, bary_k, ng_k = self._refine(found, origins[todo], dirs[todo], t32[keep] + start[todo])
+            back = culled[found] & (np.einsum("ij,ij->i", ng_k, dirs[todo]) > 0.0)
+            front = todo[~back]
+            tri[front], t[front], bary[front], ng[front] = found[~back], t_k[~back], bary_k[~back], ng_k[~back]
             todo, found = todo[back], found[back]
-            start[todo] = t[back] + OFFSET * self._triangle_scale[found] / np.linalg.norm(dirs[todo], axis=1)
+            start[todo] = t_k[back] + OFFSET * self._triangle_scale[found] / np.linalg.norm(dirs[todo], axis=1)
             if len(todo) == 0:
                 break
         hit = np.flatnonzero(tri >= 0)
-        tri = tri[hit]
-        t, bary, ng = self._refine(tri, origins[hit], dirs[hit], np.full(len(hit), np.inf))
+        tri, t, ng = tri[hit], t[hit], ng[hit]
         position = origins[hit] + t[:, None] * dirs[hit]
-        return Hits(width, height, hit, position, self._shading_normal(tri, bary, ng), ng,
+        return Hits(width, height, hit, position, self._shading_normal(tri, bary[hit], ng), ng,
                     self.triangle_instance[tri], near + t, self._triangle_scale[tri], eye)
 
     def _nearest(self, embree, ids: np.ndarray, origins: np.ndarray, dirs: np.ndarray,
