@@ -77,7 +77,7 @@ class RayScene:
             m = np.asarray(inst.transform, dtype=np.float64)
             linear = m[:3, :3]
             det = float(np.linalg.det(linear))
-            if det == 0.0:  # a zero scale flattens the instance away: nothing to hit
+            if det == 0.0 or not math.isfinite(det):  # as the rasterizer: nothing to hit
                 continue
             verts.append(np.asarray(mesh.points, dtype=np.float64) @ linear.T + m[:3, 3])
             norms.append(_unit(np.asarray(mesh.normals, dtype=np.float64) @ np.linalg.inv(linear)))
@@ -93,9 +93,9 @@ class RayScene:
         self._triangle_scale = np.max(np.abs(self.vertices[self.triangles]), axis=(1, 2)) \
             if len(self.triangles) else np.zeros(0)
         self._extent = float(np.max(self._triangle_scale, initial=0.0))
-        one_sided = np.array([not i.double_sided for i in scene.instances] + [False], dtype=bool)
+        one_sided = np.array([not i.double_sided for i in scene.instances], dtype=bool)
         self._single_sided = one_sided[self.triangle_instance]
-        casts = np.array([bool(i.cast_shadows) for i in scene.instances] + [False], dtype=bool)
+        casts = np.array([bool(i.cast_shadows) for i in scene.instances], dtype=bool)
         self._camera_ids = np.arange(len(self.triangles))
         self._caster_ids = np.flatnonzero(casts[self.triangle_instance])
         self._camera = self._embree(self._camera_ids)
