@@ -70,7 +70,7 @@ def _folder_sequence(folder: Path) -> Sequence:
     groups: dict[tuple[str, str], dict[float | None, Path]] = {}
     for entry in folder.iterdir():
         m = _FOLDER_FRAME.match(entry.name)
-        if m and m.group(3).lower() in IMAGE_SUFFIXES:
+        if m and m.group(3).lower() in IMAGE_SUFFIXES and not entry.name.startswith("."):
             groups.setdefault((m.group(1), m.group(3)), {})[float(m.group(2))] = entry
     if len(groups) > 1:
         names = [f"{prefix}####{suffix}" for prefix, suffix in sorted(groups)]
