@@ -252,6 +252,21 @@ def test_occluded_follows_an_animated_caster():
     assert RayScene(sc, 1.0).occluded(ground, up, 0.5, up).tolist() == [False, False, False]  # tmax
 
 
+def test_a_light_on_a_surface_is_not_shadowed_by_it():
+    """Rays from above ending exactly on the box's top (y = 1) reach it; rays ending 0.1 inside
+    the box do not."""
+    sc = scene([quad(40.0), box((-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))], [], camera((0, 3, 4), (0, 0, 0)))
+    rays = RayScene(sc, 1.0)
+    ground = np.array([[3.0, 3.0, 0.0], [0.0, 2.0, 0.0]])
+    light = np.array([0.2, 1.0, 0.1])
+    to = light - ground
+    assert rays.occluded(ground, to, np.linalg.norm(to, axis=1), np.array([[0, 1.0, 0], [0, 1.0, 0]])).tolist() \
+        == [False, False]
+    below = np.array([0.2, 0.9, 0.1]) - ground
+    assert rays.occluded(ground, below, np.linalg.norm(below, axis=1), np.array([[0, 1.0, 0], [0, 1.0, 0]])).tolist() \
+        == [True, True]
+
+
 def test_spot_cone_edge_and_softness():
     """A spot 2 m above the floor pointing down, cone 30 deg: lit exactly for r < 2 tan 30;
     with softness 0.5 the cone is smoothstep(cos 30, cos 15, cos theta)."""

@@ -198,22 +198,26 @@ class RayScene:
 
     def _prepare(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray | float,
                  normals: np.ndarray | None, scale: np.ndarray | None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Unit directions, and origins moved OFFSET (relative to the size of the coordinates)
-        along the normal to the side the ray leaves by, with tmax shortened to match.
-        Returns (origins, directions, tmax, distance moved)."""
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(origins, unit directions, tmax) of the rays to cast: with normals, each origin moves
+        OFFSET (relative to the size of the coordinates) along its normal to the side the ray
+        leaves by; a finite ray is re-aimed at its original end point and shortened by as much."""
         origins = np.asarray(origins, dtype=np.float64)
         directions = _unit(np.asarray(directions, dtype=np.float64))
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(origins),))
-        delta = np.zeros(len(origins))
-        if normals is not None:
-            normals = np.asarray(normals, dtype=np.float64)
-            size = np.maximum(np.max(np.abs(origins), axis=1), self._extent if scale is None else scale)
-            delta = OFFSET * size
-            side = np.where(np.einsum("ij,ij->i", normals, directions) >= 0.0, delta, -delta)
-            origins = origins + side[:, None] * normals
-            tmax = tmax * (1.0 - OFFSET) - delta
-        return origins, directions, tmax, delta
+        if normals is None:
+            return origins, directions, tmax
+        normals = np.asarray(normals, dtype=np.float64)
+        size = np.maximum(np.max(np.abs(origins), axis=1), self._extent if scale is None else scale)
+        delta = OFFSET * size
+        side = np.where(np.einsum("ij,ij->i", normals, directions) >= 0.0, delta, -delta)
+        moved = origins + side[:, None] * normals
+        finite = np.isfinite(tmax)
+        span = np.where(finite[:, None], origins + directions * np.where(finite, tmax, 0.0)[:, None] - moved,
+                        directions)
+        length = np.linalg.norm(span, axis=1)
+        directions = np.where(finite[:, None], span / np.where(length > 0.0, length, 1.0)[:, None], directions)
+        return moved, directions, np.where(finite, length * (1.0 - OFFSET) - delta, tmax)
 
     def occluded(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray | float,
                  normals: np.ndarray | None = None, scale: np.ndarray | None = None) -> np.ndarray:
@@ -222,10 +226,11 @@ class RayScene:
         With ``normals`` (the geometric normals at the origins), the origins are first offset off
         the surface by OFFSET times the size of the coordinates: the larger of the origin's and
         ``scale`` (the coordinate size of the triangle it lies on; the whole scene's when None, which
-        keeps results invariant under scaling the scene). ``tmax`` is shortened by as much, so
-        neither the surface at the start nor one touching the light's position counts as an occluder.
+        keeps results invariant under scaling the scene). A finite ray is then re-aimed at its
+        original end point and shortened by as much, so neither the surface at the start nor one
+        touching the light's position counts as an occluder.
         """
-        origins, directions, tmax, _ = self._prepare(origins, directions, tmax, normals, scale)
+        origins, directions, tmax = self._prepare(origins, directions, tmax, normals, scale)
         live = tmax > 0.0
         blocked = np.zeros(len(origins), dtype=bool)
         if self._casters is None or not np.any(live):
@@ -240,14 +245,14 @@ class RayScene:
         """Distance from the (unmoved) origin to the nearest shadow caster along each ray, inf
         where there is none within ``tmax``; the search starts offset as in :meth:`occluded`.
         ``shadow:falloff`` needs it."""
-        moved, directions, tmax, _ = self._prepare(origins, directions, tmax, normals, scale)
+        moved, aimed, tmax = self._prepare(origins, directions, tmax, normals, scale)
         out = np.full(len(moved), np.inf)
         live = np.flatnonzero(tmax > 0.0)
-        tri, t32 = self._nearest(self._casters, self._caster_ids, moved[live], directions[live], tmax[live])
+        tri, t32 = self._nearest(self._casters, self._caster_ids, moved[live], aimed[live], tmax[live])
         hit = live[tri >= 0]
         # the caster Embree found, re-intersected in float64 along the unmoved ray
-        t, _, _ = self._refine(tri[tri >= 0], np.asarray(origins, dtype=np.float64)[hit], directions[hit],
-                               t32[tri >= 0])
+        t, _, _ = self._refine(tri[tri >= 0], np.asarray(origins, dtype=np.float64)[hit],
+                               _unit(np.asarray(directions, dtype=np.float64))[hit], t32[tri >= 0])
         out[hit] = t
         return out
 

@@ -95,8 +95,8 @@ def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, di
     tmax = np.minimum(dist[live], reach) if reach > 0.0 else dist[live]
     if reach > 0.0 and 0.0 <= start < reach:
         x = rays.occluder_distance(*args, tmax, **normals)
-        strength = np.clip((reach - x) / (reach - start), 0.0, 1.0) ** float(shadow.falloff_gamma)
-        return 1.0 - strength
+        ramp = np.clip((reach - x) / (reach - start), 0.0, 1.0)
+        return 1.0 - np.where(ramp > 0.0, ramp, 1.0) ** float(shadow.falloff_gamma) * (ramp > 0.0)
     return np.where(rays.occluded(*args, tmax, **normals), 0.0, 1.0)
 
 
