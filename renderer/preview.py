@@ -97,9 +97,9 @@ def contact_sheet(frames: dict[float | None, np.ndarray], *, tile_width: int = 2
     buf = oiio.ImageBuf(sheet)
     for i, frame in enumerate(frames):
         y, x = SHEET_GAP + (i // columns) * cell_h + tile_h, SHEET_GAP + (i % columns) * cell_w
-        text = "image" if frame is None else f"frame {frame_label(frame)}"
-        oiio.ImageBufAlgo.render_text(buf, x + 2, y + LABEL_HEIGHT - 5, text, LABEL_HEIGHT - 6, "",
-                                      (0.9, 0.9, 0.9))
+        cell = oiio.ROI(x, x + tile_w, y, y + LABEL_HEIGHT, 0, 1, 0, 3)   # labels never spill into neighbours
+        oiio.ImageBufAlgo.render_text(buf, x + 2, y + LABEL_HEIGHT - 5, "-" if frame is None else frame_label(frame),
+                                      LABEL_HEIGHT - 6, "", (0.9, 0.9, 0.9), roi=cell)
     return np.asarray(buf.get_pixels(oiio.UINT8)).reshape(sheet.shape)
 
 
