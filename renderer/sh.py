@@ -75,7 +75,7 @@ PRESETS: dict[str, np.ndarray] = {
     ]),
 }
 
-_CHUNK = 1 << 16  # directions per block in projection and brute-force sums (bounds memory)
+_BLOCK = 1 << 20  # normal x pixel pairs per block of the brute-force sum (bounds memory)
 
 
 def count(order: int) -> int:
@@ -360,7 +360,7 @@ def brute_force_irradiance(image: np.ndarray, normals: np.ndarray) -> np.ndarray
     h, w = img.shape[:2]
     n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     out = np.zeros((n.shape[0], 3))
-    step = max(1, (_CHUNK * 16) // max(1, n.shape[0] * w))
+    step = max(1, _BLOCK // max(1, n.shape[0] * w))
     for r0 in range(0, h, step):
         rows = slice(r0, min(h, r0 + step))
         dirs = latlong_directions(h, w, rows).reshape(-1, 3)

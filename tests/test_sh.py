@@ -103,9 +103,8 @@ def test_projection_of_constant_environment():
     c = sh.project(_latlong(lambda d: np.full(d.shape[:-1], 2.5), h=4), order=4)  # exact at any size
     expected = np.zeros((25, 3))
     expected[0] = 2.5 * math.sqrt(4 * math.pi)
-    assert abs(c[0, 0] - expected[0, 0]) < 1e-12  # the weights sum to 4 pi exactly
-    _report("constant", np.abs(c - expected).max())
-    assert np.abs(c - expected).max() < 1e-5
+    _report("constant (8x4 map)", np.abs(c - expected).max())
+    assert np.abs(c - expected).max() < 1e-12
 
 
 def test_projection_of_band1_lobe():
