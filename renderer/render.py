@@ -10,6 +10,7 @@ import hashlib
 import json
 import time
 from dataclasses import asdict, dataclass, field
+from dataclasses import replace as dataclass_replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -24,7 +25,9 @@ from .gl.context import create_context, renderer_string
 from .gl.registry import ShaderRegistry
 from .io.exr import BackgroundWriter, check_writable
 from .progress import progress
-from .scene import DOME, PHONG, Scene, evaluate
+from .gl.shadows import DEFAULT_BUDGET_BYTES, ShadowAtlas
+from .plan import FrameWork, Plan, PlanSettings, make_plan
+from .scene import DOME, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
 from .scene.radiometry import emission
 
@@ -38,6 +41,17 @@ class RenderSettings:
     camera: str | None = None
     half: bool = True
     specular_model: str | None = None  # None: the scene's
+    shadow_resolution: int | None = None  # None: each light's luces:shadow:resolution
+    shadow_filter: str | None = None  # None: each light's luces:shadow:filter
+    shadow_budget_mib: int = DEFAULT_BUDGET_BYTES >> 20
+    shadow_reuse: bool = True
+    aovs: tuple[str, ...] = ()
+
+    def plan_settings(self) -> PlanSettings:
+        return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
+                            shadow_resolution=self.shadow_resolution, shadow_filter=self.shadow_filter,
+                            shadow_budget_bytes=self.shadow_budget_mib << 20, shadow_reuse=self.shadow_reuse,
+                            aovs=tuple(self.aovs))
 
     def validate(self) -> None:
         for name in ("width", "height"):
@@ -54,6 +68,8 @@ class Counters:
     programs_compiled: int = 0
     frames: int = 0
     main_passes: int = 0
+    shadow_passes: int = 0  # tiles drawn
+    shadow_reuses: int = 0  # lights whose maps were reused on a frame
     bytes_uploaded: int = 0
 
 
@@ -61,6 +77,7 @@ class Counters:
 class _GpuMesh:
     vao: moderngl.VertexArray
     buffers: list[moderngl.Buffer]
+    depth_vao: moderngl.VertexArray | None = None
 
 
 def _material_terms(material: Any) -> tuple[np.ndarray, np.ndarray, float]:
@@ -80,23 +97,28 @@ class Renderer:
     """One scene on one GL context; call ``frame(t)`` for each time code."""
 
     def __init__(self, scene: Scene, settings: RenderSettings | None = None,
-                 ctx: moderngl.Context | None = None) -> None:
+                 ctx: moderngl.Context | None = None, frames: list[float] | None = None) -> None:
         self.scene = scene
         self.settings = settings or RenderSettings()
         self.settings.validate()
+        self.camera = scene.camera(self.settings.camera)
+        frames = list(frames) if frames is not None else [float(scene.start)]
+        self.plan: Plan = make_plan(scene, frames, self.settings.plan_settings(), self.camera)
+        self._work = {w.time: w for w in self.plan.frames}
         self.ctx = ctx or create_context()
         self.gl_renderer = renderer_string(self.ctx)
         self.counters = Counters()
         self.registry = ShaderRegistry(self.ctx)
-        self.camera = scene.camera(self.settings.camera)
-        model = self.settings.specular_model or scene.specular_model
-        defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS}
-        if model == PHONG:
-            defines["SPECULAR_PHONG"] = ""
-        self.program = self.registry.program("surface", defines)
-        self.counters.programs_compiled = self.registry.compiles
+        self.program = self.registry.program("surface", self.plan.defines)
         self.light_ubo = self.ctx.buffer(reserve=light_block.block_size())
         self.program["LightBlock"].binding = 0
+        self.atlas: ShadowAtlas | None = None
+        if self.plan.shadowed:
+            self.depth_program = self.registry.program("depth")
+            sizes = [s.resolution for s in self.plan.shadowed for _ in range(s.tiles)]
+            self.atlas = ShadowAtlas(self.ctx, sizes)
+            self.program["ShadowBlock"].binding = 1
+        self.counters.programs_compiled = self.registry.compiles
         self.meshes = [self._upload(mesh) for mesh in scene.meshes]
         self.scene_light_ids = [self.registry.create_light(evaluate(light, scene.start))
                                 for light in scene.lights]
@@ -104,7 +126,9 @@ class Renderer:
         limit = self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
             raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
-        self.fbo = self.ctx.framebuffer(color_attachments=[self.ctx.renderbuffer((w, h), 4, dtype="f4")],
+        aov_targets = int(self.plan.defines.get("SHADOW_AOV_TARGETS", 0))
+        self.color_targets = [self.ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(1 + aov_targets)]
+        self.fbo = self.ctx.framebuffer(color_attachments=self.color_targets,
                                         depth_attachment=self.ctx.depth_renderbuffer((w, h)))
 
     def _upload(self, mesh: Any) -> _GpuMesh:
@@ -114,7 +138,11 @@ class Renderer:
         self.counters.bytes_uploaded += vbo.size + ibo.size
         vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f", "in_position", "in_normal")],
                                     index_buffer=ibo, index_element_size=4)
-        return _GpuMesh(vao, [vbo, ibo])
+        depth_vao = None
+        if self.atlas is not None:
+            depth_vao = self.ctx.vertex_array(self.depth_program, [(vbo, "3f 12x", "in_position")],
+                                              index_buffer=ibo, index_element_size=4)
+        return _GpuMesh(vao, [vbo, ibo], depth_vao)
 
     def sync_scene_lights(self, t: float) -> None:
         """Push the scene's lights at time ``t`` into the registry's states."""
@@ -124,19 +152,74 @@ class Renderer:
                 self.registry.update_light(light_id, values)
                 self.registry.lights[light_id].enabled = bool(values.visible)
 
+    def work_for(self, t: float) -> FrameWork:
+        """The plan's work for ``t``; times outside the planned frames are planned on the spot."""
+        if t not in self._work:
+            extra = make_plan(self.scene, [t], self.settings.plan_settings(), self.camera)
+            self._work[t] = extra.frames[0]
+        return self._work[t]
+
+    def draw_shadows(self, work: FrameWork, state: Any) -> dict[int, light_block.ShadowSlot]:
+        """Render the shadow tiles the plan asks for; fill every shadowed light's tile records."""
+        slots: dict[int, light_block.ShadowSlot] = {}
+        if self.atlas is None:
+            return slots
+        for shadowed in self.plan.shadowed:
+            views = work.views.get(shadowed.index)
+            if views is None:
+                continue
+            light = state.lights[shadowed.index]
+            settings = self.scene.lights[shadowed.index].shadow
+            filt = dataclass_replace(settings, filter=shadowed.filter, resolution=shadowed.resolution)
+            soft = emission(light).shadow_radius
+            if light.kind == "distant":
+                soft = float(np.tan(soft))
+            for face, view in enumerate(views):
+                index = shadowed.first_tile + face
+                self.atlas.set_tile(index, view, filt, soft)
+                if shadowed.index in work.shadow_renders:
+                    self.atlas.render_tile(index, view, lambda vp: self.draw_casters(vp, state, light),
+                                           float(settings.bias))
+                    self.counters.shadow_passes += 1
+            if shadowed.index in work.shadow_reuses:
+                self.counters.shadow_reuses += 1
+            slots[shadowed.index] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube,
+                                                           shadowed.aov_channel)
+        self.atlas.upload()
+        return slots
+
+    def draw_casters(self, view_projection: np.ndarray, state: Any, light: Any) -> None:
+        from .plan import _in_shadow_link
+
+        self.depth_program["u_light_view_projection"].write(view_projection.T.astype(np.float32).tobytes())
+        for inst, data in zip(state.instances, self.scene.instances):
+            if not inst.visible or not data.cast_shadows or not _in_shadow_link(light, data.path):
+                continue
+            self.depth_program["u_model"].write(np.asarray(inst.transform).T.astype(np.float32).tobytes())
+            self.meshes[data.mesh].depth_vao.render(moderngl.TRIANGLES)
+
     def frame(self, t: float) -> np.ndarray:
-        """Render time code ``t``: (height, width, 4) float32 scene-linear RGBA, top row first."""
+        """Render time code ``t``: (height, width, 4) float32 scene-linear RGBA, top row first.
+
+        With the shadow AOV on, further channels follow RGBA: one visibility per shadowed light.
+        """
         self.sync_scene_lights(t)
         state = self.scene.at(t)
-        lights = [s.values for _, s in self.registry.enabled_lights()]
+        work = self.work_for(t)
+        slots = self.draw_shadows(work, state)
+        ids = {light_id: i for i, light_id in enumerate(self.scene_light_ids)}
+        lights = [(s.values, slots.get(ids.get(light_id, -1), light_block.NO_SHADOW))
+                  for light_id, s in self.registry.enabled_lights()]
         ambient = np.asarray(state.ambient, dtype=np.float64).copy()
-        for light in lights:
+        for light, _ in lights:
             if light.kind == DOME:
-                ambient += emission(light).rgb
-        block = light_block.pack((light, -1) for light in lights)
+                ambient += emission(light).rgb * float(light.diffuse)
+        block = light_block.pack(lights)
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(0)
+        if self.atlas is not None:
+            self.atlas.bind(self.program, 1, compare_unit=1, raw_unit=2)
 
         cam = evaluate(self.camera, t)
         w, h = self.settings.width, self.settings.height
@@ -148,6 +231,7 @@ class Renderer:
         prog["u_ambient"].value = tuple(ambient)
 
         self.fbo.use()
+        self.fbo.viewport = (0, 0, w, h)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
         for inst, gpu_index in zip(state.instances, (i.mesh for i in self.scene.instances)):
@@ -175,10 +259,20 @@ class Renderer:
                 self.ctx.front_face = "cw" if det < 0 else "ccw"
             self.meshes[gpu_index].vao.render(moderngl.TRIANGLES)
         self.ctx.front_face = "ccw"
-        pixels = np.frombuffer(self.fbo.read(components=4, dtype="f4"), dtype=np.float32)
         self.counters.main_passes += 1
         self.counters.frames += 1
-        return pixels.reshape(h, w, 4)[::-1]
+        layers = [np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=i), dtype=np.float32)
+                  .reshape(h, w, 4) for i in range(len(self.color_targets))]
+        if len(layers) > 1:
+            shadow = np.concatenate(layers[1:], axis=2)[:, :, :len(self.plan.shadowed)]
+            layers = [layers[0], shadow]
+        return np.concatenate(layers, axis=2)[::-1] if len(layers) > 1 else layers[0][::-1]
+
+    def channel_names(self) -> list[str]:
+        names = ["R", "G", "B", "A"]
+        if len(self.color_targets) > 1:
+            names += [f"shadow.{s.path.strip('/').replace('/', '_')}" for s in self.plan.shadowed]
+        return names
 
     def metadata(self, t: float, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         cam = evaluate(self.camera, t)
@@ -201,8 +295,15 @@ class Renderer:
             mesh.vao.release()
             for buf in mesh.buffers:
                 buf.release()
+        for mesh in self.meshes:
+            if mesh.depth_vao is not None:
+                mesh.depth_vao.release()
         self.fbo.release()
+        for target in self.color_targets:
+            target.release()
         self.light_ubo.release()
+        if self.atlas is not None:
+            self.atlas.release()
 
 
 def scene_hash(path: str) -> str:
@@ -227,7 +328,7 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
                     on_frame: Callable[[float, np.ndarray], None] | None = None) -> RenderResult:
     """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory)."""
     start = time.perf_counter()
-    renderer = Renderer(scene, settings, ctx)
+    renderer = Renderer(scene, settings, ctx, frames)
     result = RenderResult(gl_renderer=renderer.gl_renderer)
     writer = None
     if output is not None:
@@ -242,7 +343,7 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
                 pixels = renderer.frame(t)
                 result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
                 if writer is not None:
-                    writer.submit(paths[i], pixels, ["R", "G", "B", "A"], renderer.metadata(t), settings.half)
+                    writer.submit(paths[i], pixels, renderer.channel_names(), renderer.metadata(t), settings.half)
                     result.files.append(paths[i])
                 else:
                     result.frames[t] = pixels

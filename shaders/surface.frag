@@ -2,6 +2,9 @@
 #include "common.glsl"
 #include "lights.glsl"
 #include "brdf.glsl"
+#ifdef SHADOWS
+#include "shadows.glsl"
+#endif
 
 in vec3 v_position;
 in vec3 v_normal;
@@ -15,6 +18,9 @@ uniform vec3 u_ambient;       // scene ambient + constant dome radiance
 uniform bool u_double_sided;  // single-sided surfaces are back-face culled by GL state instead
 
 layout(location = 0) out vec4 out_color;
+#ifdef SHADOW_AOV_TARGETS
+layout(location = 1) out vec4 out_shadow[SHADOW_AOV_TARGETS];  // 4 lights' visibility per target
+#endif
 
 void main() {
     vec3 n = normalize(v_normal);
@@ -22,15 +28,32 @@ void main() {
     if (u_double_sided && dot(n, to_eye) < 0.0) n = -n;
 
     vec3 color = u_emissive + u_kd * u_ambient;
+#ifdef SHADOW_AOV_TARGETS
+    float aov[4 * SHADOW_AOV_TARGETS];
+    for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) aov[i] = 1.0;
+#endif
     for (int i = 0; i < light_count.x; ++i) {
         Light l = lights[i];
         vec3 to_light;
         vec3 irradiance = incident(l, v_position, to_light);
         float n_dot_l = dot(n, to_light);
+#ifdef SHADOWS
+        if (l.cone.w >= 0.0) {
+            float visibility = n_dot_l > 0.0 ? shadow_visibility(l, v_position, n) : 0.0;
+#ifdef SHADOW_AOV_TARGETS
+            if (l.shadow_info.y >= 0.0) aov[int(l.shadow_info.y)] = visibility;
+#endif
+            irradiance *= mix(l.shadow_color.rgb, vec3(1.0), visibility);
+        }
+#endif
         if (n_dot_l <= 0.0) continue;
         vec3 diffuse = l.color_diffuse.a * u_kd * (n_dot_l / PI);
         vec3 specular = l.cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
         color += (diffuse + specular) * irradiance;
     }
     out_color = vec4(color, 1.0);
+#ifdef SHADOW_AOV_TARGETS
+    for (int i = 0; i < SHADOW_AOV_TARGETS; ++i)
+        out_shadow[i] = vec4(aov[4 * i], aov[4 * i + 1], aov[4 * i + 2], aov[4 * i + 3]);
+#endif
 }

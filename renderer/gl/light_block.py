@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Iterable
 
 import numpy as np
@@ -10,7 +11,7 @@ from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated
 from ..scene.radiometry import emission
 
 MAX_LIGHTS = 128
-FLOATS_PER_LIGHT = 20  # five vec4
+FLOATS_PER_LIGHT = 24  # six vec4
 _KIND_CODE = {DISTANT: 0, SPHERE: 1, RECT: 2, DISK: 2}
 HEADER_BYTES = 16
 
@@ -19,8 +20,20 @@ def block_size(max_lights: int = MAX_LIGHTS) -> int:
     return HEADER_BYTES + max_lights * FLOATS_PER_LIGHT * 4
 
 
-def light_record(light: Evaluated, shadow_slot: int = -1) -> np.ndarray:
-    """The 20 floats of one light (see the struct in lights.glsl)."""
+@dataclass(frozen=True)
+class ShadowSlot:
+    """Where a light's shadow lives this frame: first atlas tile, cube or single, AOV channel."""
+
+    first_tile: int = -1
+    cube: bool = False
+    aov_channel: int = -1
+
+
+NO_SHADOW = ShadowSlot()
+
+
+def light_record(light: Evaluated, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray:
+    """The 24 floats of one light (see the struct in lights.glsl)."""
     m = np.asarray(light.transform, dtype=np.float64)
     axis = -m[:3, 2]
     axis = axis / max(np.linalg.norm(axis), 1e-300)
@@ -38,12 +51,14 @@ def light_record(light: Evaluated, shadow_slot: int = -1) -> np.ndarray:
     record[0:4] = (*m[:3, 3], _KIND_CODE[light.kind])
     record[4:8] = (*axis, cos_outer)
     record[8:12] = (*emitted, float(light.diffuse))
-    record[12:16] = (cos_inner, max(float(light.focus), 0.0), float(light.specular), shadow_slot)
-    record[16:20] = (*np.asarray(light.shadow.color, dtype=np.float64), 0.0)
+    record[12:16] = (cos_inner, max(float(light.focus), 0.0), float(light.specular), shadow.first_tile)
+    record[16:20] = (*np.asarray(light.shadow.color, dtype=np.float64), float(light.shadow.falloff_gamma))
+    record[20:24] = (float(shadow.cube), shadow.aov_channel, float(light.shadow.distance),
+                     float(light.shadow.falloff))
     return record
 
 
-def pack(lights: Iterable[tuple[Evaluated, int]], max_lights: int = MAX_LIGHTS) -> bytes:
+def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], max_lights: int = MAX_LIGHTS) -> bytes:
     """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block."""
     records = [light_record(light, slot) for light, slot in lights if light.kind != DOME]
     if len(records) > max_lights:

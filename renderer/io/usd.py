@@ -155,8 +155,13 @@ class _Loader:
         value = default if value is None else convert(value)
         return Track.constant(self._finite(np.asarray(value), where, name))
 
-    def world_track(self, prim: Usd.Prim) -> Track:
-        """Object-to-world matrices, sampled at every frame when anything above the prim moves."""
+    def world_track(self, prim: Usd.Prim, rigid: bool = False) -> Track:
+        """Object-to-world matrices, sampled at every frame when anything above the prim moves.
+
+        ``rigid`` (cameras, lights) keeps the local axes in metres-per-metre: the stage's unit
+        scale moves their position but does not scale them (their sizes are converted instead).
+        """
+        local_units = np.diag([1.0 / self.mpu] * 3 + [1.0]) if rigid else np.eye(4)
         moving = False
         p = prim
         while p and not p.IsPseudoRoot():
@@ -169,7 +174,7 @@ class _Loader:
         mats = []
         for t in times:
             self.xform_cache.SetTime(t if moving else Usd.TimeCode.EarliestTime())
-            mats.append(self.to_world @ _matrix(self.xform_cache.GetLocalToWorldTransform(prim)))
+            mats.append(self.to_world @ _matrix(self.xform_cache.GetLocalToWorldTransform(prim)) @ local_units)
         mats = self._finite(np.asarray(mats), str(prim.GetPath()), "xformOp (transform)")
         return Track.sampled(times, mats) if moving and len(times) > 1 else Track.constant(mats[0])
 
@@ -303,7 +308,7 @@ class _Loader:
         cam = UsdGeom.Camera(prim)
         near, far = cam.GetClippingRangeAttr().Get() or Gf.Vec2f(1.0, 1e6)
         self.scene.cameras.append(Camera(
-            path=str(prim.GetPath()), transform=self.world_track(prim),
+            path=str(prim.GetPath()), transform=self.world_track(prim, rigid=True),
             focal_length=self.attr_track(cam.GetFocalLengthAttr(), 50.0, float),
             horizontal_aperture=self.attr_track(cam.GetHorizontalApertureAttr(), 20.955, float),
             vertical_aperture=self.attr_track(cam.GetVerticalApertureAttr(), 15.2908, float),
@@ -345,7 +350,7 @@ class _Loader:
         api = UsdLux.LightAPI(prim)
         f, v3, b = float, lambda v: tuple(float(x) for x in v), bool
         light = Light(
-            path=where, kind=kind, transform=self.world_track(prim),
+            path=where, kind=kind, transform=self.world_track(prim, rigid=True),
             intensity=self.attr_track(api.GetIntensityAttr(), 1.0, f),
             exposure=self.attr_track(api.GetExposureAttr(), 0.0, f),
             color=self.attr_track(api.GetColorAttr(), (1.0, 1.0, 1.0), v3),
@@ -370,7 +375,21 @@ class _Loader:
             light.cone_softness = self.attr_track(shaping.GetShapingConeSoftnessAttr(), 0.0, f)
             light.focus = self.attr_track(shaping.GetShapingFocusAttr(), 0.0, f)
         light.shadow = self.read_shadow(prim)
+        light.shadow_link = self.read_shadow_link(api)
         self.scene.lights.append(light)
+
+    def read_shadow_link(self, api: UsdLux.LightAPI) -> tuple | None:
+        """collection:shadowLink as (includes, excludes, includeRoot); None when it links everything."""
+        collection = api.GetShadowLinkCollectionAPI()
+        root_attr = collection.GetIncludeRootAttr()
+        include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
+        includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) \
+            if collection.GetIncludesRel() else ()
+        excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) \
+            if collection.GetExcludesRel() else ()
+        if include_root and not excludes:
+            return None
+        return includes, excludes, include_root
 
     def read_shadow(self, prim: Usd.Prim) -> ShadowSettings:
         s = ShadowSettings()

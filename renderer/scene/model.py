@@ -89,7 +89,7 @@ class ShadowSettings:
     falloff: Track = _track(-1.0)
     falloff_gamma: Track = _track(1.0)
     resolution: int = 1024
-    bias: float = 0.5
+    bias: float = 1.0
     normal_offset: float = 1.0
     filter: str = "pcf"
     kernel: int = 3
@@ -121,6 +121,8 @@ class Light:
     cone_softness: Track = _track(0.0)
     focus: Track = _track(0.0)
     shadow: ShadowSettings = field(default_factory=ShadowSettings)
+    # collection:shadowLink as (includes, excludes, includeRoot); None: every caster
+    shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None = None
 
     @property
     def is_spot(self) -> bool:

@@ -8,8 +8,9 @@ struct Light {
     vec4 position_kind;    // xyz world position (m), w kind
     vec4 axis_cos_outer;   // xyz unit emission axis (distant: unit direction towards the light), w cos(cone angle)
     vec4 color_diffuse;    // rgb J (point-like) or E (distant), a inputs:diffuse
-    vec4 cone;             // x cos(inner cone angle), y focus, z inputs:specular, w shadow slot (-1: none)
-    vec4 shadow_color;     // rgb ShadowAPI shadow:color, a unused
+    vec4 cone;             // x cos(inner cone angle), y focus, z inputs:specular, w first shadow tile (-1: none)
+    vec4 shadow_color;     // rgb ShadowAPI shadow:color, a shadow:falloffGamma
+    vec4 shadow_info;      // x 1 = six cube tiles, y shadow AOV channel (-1: none), z shadow:distance, w shadow:falloff
 };
 
 layout(std140) uniform LightBlock {

@@ -1,0 +1,145 @@
+"""Shadow maps: one depth atlas holding every shadowed light's tiles, and the depth-only pass.
+
+A single depth texture (sampled through a compare sampler for PCF and a raw sampler for PCSS
+blocker search) lets one main pass read all lights' shadows. Distant and spot lights take one
+tile, point/rect/disk lights six cube-face tiles.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from ..errors import RenderError
+from ..scene import ShadowSettings
+from ..shadow_frusta import ShadowView
+
+MAX_SHADOW_TILES = 256
+MAX_SHADOW_RESOLUTION = 8192
+MAX_SOFT_TEXELS = 24  # widest PCSS kernel radius; also bounded by the cube-face margin
+FLOATS_PER_TILE = 32  # mat4 + four vec4
+FILTERS = {"hard": 0, "pcf": 1, "pcss": 2}
+DEFAULT_BUDGET_BYTES = 256 * 1024 * 1024
+BYTES_PER_TEXEL = 4
+
+
+def validate_settings(settings: ShadowSettings, where: str) -> None:
+    """Reject settings no shadow map can honour, naming the light."""
+    from ..errors import SceneError
+
+    res = settings.resolution
+    if not isinstance(res, (int, np.integer)) or isinstance(res, bool) or res < 16 or res > MAX_SHADOW_RESOLUTION:
+        raise SceneError(f"luces:shadow:resolution {res!r} is not an integer in 16..{MAX_SHADOW_RESOLUTION}",
+                         where=where, hint="use a power of two such as 1024")
+    if settings.filter not in FILTERS:
+        raise SceneError(f"luces:shadow:filter {settings.filter!r} is unknown", where=where,
+                         hint=f"use one of {', '.join(FILTERS)}")
+    if not (0 <= settings.kernel <= 15):
+        raise SceneError(f"luces:shadow:kernel {settings.kernel} is outside 0..15", where=where,
+                         hint="use an odd width such as 3 or 5")
+    for name in ("bias", "normal_offset"):
+        value = getattr(settings, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise SceneError(f"luces:shadow:{name} {value!r} must be finite and >= 0", where=where,
+                             hint="the defaults are bias 1.0, normalOffset 1.0")
+
+
+@dataclass(frozen=True)
+class Tile:
+    x: int
+    y: int
+    size: int
+
+
+def pack_tiles(sizes: list[int]) -> tuple[int, list[Tile]]:
+    """Shelf-pack square tiles (largest first) into the smallest power-of-two square atlas."""
+    if not sizes:
+        return 0, []
+    area = sum(s * s for s in sizes)
+    side = 2 ** math.ceil(math.log2(max(max(sizes), math.sqrt(area))))
+    while True:
+        order = sorted(range(len(sizes)), key=lambda i: -sizes[i])
+        tiles: list[Tile | None] = [None] * len(sizes)
+        x = y = shelf = 0
+        fits = True
+        for i in order:
+            s = sizes[i]
+            if x + s > side:
+                x, y, shelf = 0, y + shelf, 0
+            if y + s > side:
+                fits = False
+                break
+            tiles[i] = Tile(x, y, s)
+            x, shelf = x + s, max(shelf, s)
+        if fits:
+            return side, [t for t in tiles if t is not None]
+        side *= 2
+
+
+class ShadowAtlas:
+    """The depth texture, its two samplers, and the tile block uploaded each frame."""
+
+    def __init__(self, ctx: moderngl.Context, sizes: list[int]) -> None:
+        if len(sizes) > MAX_SHADOW_TILES:
+            raise RenderError(f"{len(sizes)} shadow tiles exceed the limit of {MAX_SHADOW_TILES}",
+                              hint="turn shadows off (shadow:enable = false) on some point lights")
+        self.ctx = ctx
+        self.side, self.tiles = pack_tiles(sizes)
+        limit = ctx.info["GL_MAX_TEXTURE_SIZE"]
+        if self.side > limit:
+            raise RenderError(f"shadow atlas {self.side}x{self.side} exceeds this GL's texture limit {limit}",
+                              hint="lower luces:shadow:resolution or the shadow budget")
+        self.texture = ctx.depth_texture((self.side, self.side))
+        self.compare = ctx.sampler(texture=self.texture, filter=(moderngl.LINEAR, moderngl.LINEAR),
+                                   compare_func="<=", repeat_x=False, repeat_y=False)
+        self.raw = ctx.sampler(texture=self.texture, filter=(moderngl.NEAREST, moderngl.NEAREST),
+                               compare_func="", repeat_x=False, repeat_y=False)
+        self.fbo = ctx.framebuffer(depth_attachment=self.texture)
+        self.block = ctx.buffer(reserve=MAX_SHADOW_TILES * FLOATS_PER_TILE * 4)
+        self.records = np.zeros((MAX_SHADOW_TILES, FLOATS_PER_TILE), dtype=np.float32)
+
+    @property
+    def bytes(self) -> int:
+        return self.side * self.side * BYTES_PER_TEXEL
+
+    def set_tile(self, index: int, view: ShadowView, settings: ShadowSettings, soft_size: float) -> None:
+        """Fill one tile's record (the ShadowTile struct of shaders/include/shadows.glsl)."""
+        tile, inv = self.tiles[index], 1.0 / self.side
+        rec = self.records[index]
+        rec[0:16] = view.view_projection.T.reshape(-1)
+        rec[16:20] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
+        kernel_radius = max(int(settings.kernel) // 2, 0)
+        rec[20:24] = (FILTERS[settings.filter], kernel_radius, 0.0, float(settings.normal_offset))
+        rec[24:28] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
+        rec[28:32] = (soft_size, view.extent, 0.0, 0.0)
+
+    def render_tile(self, index: int, view: ShadowView, draw_casters, bias: float) -> None:
+        """Depth-only pass of ``draw_casters(view_projection)`` into one tile."""
+        tile = self.tiles[index]
+        viewport = (tile.x, tile.y, tile.size, tile.size)
+        self.fbo.use()
+        self.fbo.viewport = viewport
+        self.fbo.clear(depth=1.0, viewport=viewport)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE)  # both faces cast: thin and open geometry shadows too
+        self.ctx.polygon_offset = (1.5 * bias, 2.0 * bias)
+        draw_casters(view.view_projection)
+        self.ctx.polygon_offset = (0.0, 0.0)
+
+    def upload(self) -> None:
+        self.block.write(self.records.tobytes())
+
+    def bind(self, program: moderngl.Program, block_binding: int, compare_unit: int, raw_unit: int) -> None:
+        self.block.bind_to_uniform_block(block_binding)
+        self.compare.use(compare_unit)
+        self.raw.use(raw_unit)
+        program["u_shadow_compare"].value = compare_unit
+        if "u_shadow_depth" in program:
+            program["u_shadow_depth"].value = raw_unit
+        program["u_atlas_texel"].value = (1.0 / self.side, 1.0 / self.side)
+
+    def release(self) -> None:
+        for obj in (self.fbo, self.compare, self.raw, self.texture, self.block):
+            obj.release()

@@ -1,0 +1,249 @@
+"""The render plan: what this scene needs, decided once over the whole frame range, before any GL.
+
+It is how Luces leaves out what a scene does not use: shader variants (feature #defines), which
+lights cast shadows, which shadow maps must be re-rendered on each frame and which are reused,
+and how much GPU memory all of it takes. ``luces inspect`` prints it; the renderer follows it and
+its counters are checked against it in tests.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .gl import light_block
+from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES, MAX_SOFT_TEXELS, pack_tiles,
+                         validate_settings)
+from .scene import DOME, PHONG, Evaluated, Scene, evaluate
+from .scene.camera import projection_matrix, view_matrix
+from .scene.radiometry import emission
+from .shadow_frusta import ShadowView, cube_views, distant_view, spot_view, uses_cube, world_box
+
+DISTANT_KIND = "distant"
+
+
+@dataclass
+class PlanSettings:
+    """The parts of the render settings that change what is planned."""
+
+    width: int = 1280
+    height: int = 720
+    specular_model: str | None = None
+    shadow_resolution: int | None = None  # overrides every light's luces:shadow:resolution
+    shadow_filter: str | None = None  # overrides every light's luces:shadow:filter
+    shadow_budget_bytes: int = DEFAULT_BUDGET_BYTES
+    shadow_reuse: bool = True
+    aovs: tuple[str, ...] = ()
+
+
+@dataclass
+class ShadowedLight:
+    index: int  # into Scene.lights
+    path: str
+    cube: bool
+    resolution: int
+    first_tile: int
+    filter: str
+    aov_channel: int
+
+    @property
+    def tiles(self) -> int:
+        return 6 if self.cube else 1
+
+
+@dataclass
+class FrameWork:
+    """What one frame does: lights on, shadow maps rendered and reused, and their views."""
+
+    time: float
+    lights_on: list[int]
+    shadow_renders: list[int]  # Scene.lights indices whose maps are drawn this frame
+    shadow_reuses: list[int]  # ... whose maps from an earlier frame are still right
+    views: dict[int, list[ShadowView]] = field(default_factory=dict)
+
+
+@dataclass
+class Plan:
+    defines: dict[str, Any]
+    shadowed: list[ShadowedLight]
+    frames: list[FrameWork]
+    atlas_side: int
+    memory: dict[str, int]
+    left_out: list[str]
+    warnings: list[str]
+
+    def shadowed_by_index(self) -> dict[int, ShadowedLight]:
+        return {s.index: s for s in self.shadowed}
+
+
+def _mesh_bounds(scene: Scene) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [m.bounds for m in scene.meshes]
+
+
+def _outside(corners_clip: np.ndarray) -> bool:
+    """True when a box (corners in clip space) lies wholly outside one frustum plane."""
+    w = corners_clip[:, 3:4]
+    for axis in range(3):
+        if np.all(corners_clip[:, axis:axis + 1] > w) or np.all(corners_clip[:, axis:axis + 1] < -w):
+            return True
+    return False
+
+
+def _intersects(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarray) -> bool:
+    from .shadow_frusta import box_corners
+
+    corners = np.hstack([box_corners(*box), np.ones((8, 1))]) @ view_projection.T
+    return not _outside(corners)
+
+
+def _in_shadow_link(light: Any, path: str) -> bool:
+    link = light.shadow_link
+    if link is None:
+        return True
+    includes, excludes, include_root = link
+    def under(p: str, roots: tuple[str, ...]) -> bool:
+        return any(p == r or p.startswith(r.rstrip("/") + "/") for r in roots)
+    if under(path, excludes):
+        return False
+    return include_root or under(path, includes)
+
+
+class _Planner:
+    def __init__(self, scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> None:
+        self.scene, self.frames, self.settings, self.camera = scene, frames, settings, camera
+        self.bounds = _mesh_bounds(scene)
+        self.warnings: list[str] = []
+        self.left_out: list[str] = []
+
+    def light_on(self, light: Evaluated) -> bool:
+        return bool(light.visible) and float(np.max(np.abs(emission(light).rgb))) > 0.0
+
+    def shadowed_lights(self) -> list[ShadowedLight]:
+        out: list[ShadowedLight] = []
+        tile = 0
+        aov = "shadow" in self.settings.aovs
+        for i, light in enumerate(self.scene.lights):
+            if light.kind == DOME:
+                continue
+            states = [evaluate(light, t) for t in self.frames]
+            if not any(self.light_on(s) for s in states):
+                self.left_out.append(f"{light.path}: light is off on every frame (no light data, no shadow pass)")
+                continue
+            if not any(bool(s.shadow.enable) for s in states):
+                self.left_out.append(f"{light.path}: shadow:enable is false on every frame (no shadow map)")
+                continue
+            validate_settings(light.shadow, light.path)
+            res = int(self.settings.shadow_resolution or light.shadow.resolution)
+            cube = uses_cube(states[0])
+            filt = self.settings.shadow_filter or light.shadow.filter
+            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1))
+            tile += 6 if cube else 1
+        if tile > MAX_SHADOW_TILES:
+            from .errors import RenderError
+            raise RenderError(f"{tile} shadow tiles exceed the limit of {MAX_SHADOW_TILES}",
+                              hint="disable shadows on some point lights (six tiles each)")
+        return out
+
+    def fit_budget(self, shadowed: list[ShadowedLight]) -> int:
+        """Atlas side; halves the largest maps (with a warning) until the atlas fits the budget."""
+        while True:
+            sizes = [s.resolution for s in shadowed for _ in range(s.tiles)]
+            side, _ = pack_tiles(sizes)
+            if side * side * BYTES_PER_TEXEL <= self.settings.shadow_budget_bytes or not sizes:
+                return side
+            biggest = max(shadowed, key=lambda s: s.resolution)
+            if biggest.resolution <= 64:
+                from .errors import RenderError
+                raise RenderError("shadow maps do not fit the shadow memory budget even at 64x64",
+                                  hint="raise --shadow-budget or disable some lights' shadows")
+            self.warnings.append(f"{biggest.path}: shadow map lowered from {biggest.resolution} to "
+                                 f"{biggest.resolution // 2} to fit the {self.settings.shadow_budget_bytes >> 20} MiB "
+                                 "shadow budget")
+            biggest.resolution //= 2
+
+    # -- per frame -----------------------------------------------------------------------------
+    def instance_boxes(self, state: Any) -> list[tuple[np.ndarray, np.ndarray] | None]:
+        boxes = []
+        for inst, data in zip(state.instances, self.scene.instances):
+            if not inst.visible:
+                boxes.append(None)
+                continue
+            boxes.append(world_box(self.bounds[data.mesh], np.asarray(inst.transform, dtype=np.float64)))
+        return boxes
+
+    def views_for(self, light: Evaluated, shadowed: ShadowedLight, state: Any,
+                  boxes: list) -> tuple[list[ShadowView], list[int]]:
+        """The light's shadow views this frame and the casters they can see."""
+        casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
+                   if b is not None and inst.cast_shadows and _in_shadow_link(light, inst.path)]
+        caster_boxes = [boxes[i] for i in casters]
+        if light.kind == DISTANT_KIND:
+            cam = evaluate(self.camera, state.time)
+            aspect = self.settings.width / self.settings.height
+            cam_vp = projection_matrix(cam, aspect) @ view_matrix(cam)
+            seen = [b for b in boxes if b is not None and _intersects(b, cam_vp)]
+            if not seen:
+                seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
+            lo = np.min([b[0] for b in seen], axis=0)
+            hi = np.max([b[1] for b in seen], axis=0)
+            views = [distant_view(light, (lo, hi), caster_boxes, shadowed.resolution)]
+        elif shadowed.cube:
+            all_boxes = [b for b in boxes if b is not None]
+            views = cube_views(light, all_boxes, shadowed.resolution)
+        else:
+            all_boxes = [b for b in boxes if b is not None]
+            views = [spot_view(light, all_boxes, shadowed.resolution)]
+        seen_casters = [i for i in casters if any(_intersects(boxes[i], v.view_projection) for v in views)]
+        return views, seen_casters
+
+    def frame_work(self, shadowed: list[ShadowedLight]) -> list[FrameWork]:
+        out: list[FrameWork] = []
+        last: dict[int, tuple] = {}
+        for t in self.frames:
+            state = self.scene.at(t)
+            boxes = self.instance_boxes(state)
+            on = [i for i, light in enumerate(state.lights) if self.light_on(light)]
+            work = FrameWork(t, on, [], [])
+            for s in shadowed:
+                light = state.lights[s.index]
+                if s.index not in on or not light.shadow.enable:
+                    last.pop(s.index, None)
+                    continue
+                views, casters = self.views_for(light, s, state, boxes)
+                work.views[s.index] = views
+                key = (tuple(v.view_projection.tobytes() for v in views),
+                       tuple((i, np.asarray(state.instances[i].transform).tobytes()) for i in casters))
+                if self.settings.shadow_reuse and last.get(s.index) == key:
+                    work.shadow_reuses.append(s.index)
+                else:
+                    work.shadow_renders.append(s.index)
+                    last[s.index] = key
+            out.append(work)
+        return out
+
+
+def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> Plan:
+    """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
+    planner = _Planner(scene, frames, settings, camera)
+    shadowed = planner.shadowed_lights()
+    side = planner.fit_budget(shadowed)
+    defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS}
+    if (settings.specular_model or scene.specular_model) == PHONG:
+        defines["SPECULAR_PHONG"] = ""
+    if shadowed:
+        defines.update(SHADOWS="", MAX_SHADOW_TILES=MAX_SHADOW_TILES, MAX_SOFT_TEXELS=MAX_SOFT_TEXELS)
+        if any(np.any(scene.lights[s.index].shadow.distance.values > 0) for s in shadowed):
+            defines["SHADOW_DISTANCE"] = ""
+        if "shadow" in settings.aovs:
+            defines["SHADOW_AOV_TARGETS"] = max(1, math.ceil(len(shadowed) / 4))
+    else:
+        planner.left_out.append("shadow code, shadow atlas and depth passes: no light casts shadows")
+    geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)
+    pixels = settings.width * settings.height
+    targets = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0))
+    memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
+              "framebuffer": pixels * (16 * targets + 4), "light_block": light_block.block_size()}
+    work = planner.frame_work(shadowed)
+    return Plan(defines, shadowed, work, side, memory, planner.left_out, planner.warnings)

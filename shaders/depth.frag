@@ -1,0 +1,2 @@
+// Shadow pass: depth only (the depth buffer is the output).
+void main() {}

@@ -1,0 +1,9 @@
+// Shadow pass: positions only, into one tile of the shadow atlas.
+layout(location = 0) in vec3 in_position;
+
+uniform mat4 u_model;
+uniform mat4 u_light_view_projection;
+
+void main() {
+    gl_Position = u_light_view_projection * (u_model * vec4(in_position, 1.0));
+}

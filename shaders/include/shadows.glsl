@@ -1,0 +1,126 @@
+// Shadow lookups into the shadow atlas: one depth texture holding every light's tiles
+// (one tile per distant or spot light, six per point/rect/disk light). Packed by renderer/gl/shadows.py.
+const int FILTER_HARD = 0;
+const int FILTER_PCF = 1;
+const int FILTER_PCSS = 2;
+
+struct ShadowTile {
+    mat4 view_projection;  // world -> clip of this tile's light camera
+    vec4 rect;             // atlas uv offset (xy) and scale (zw)
+    vec4 filter_params;    // x filter, y kernel radius (texels), z depth bias, w normal offset (texels)
+    vec4 projection;       // x near, y far, z 1 = orthographic, w texel world size (ortho) or per metre (persp)
+    vec4 soft;             // x light size for PCSS (m, or tan(angle/2) for distant), y extent, zw unused
+};
+
+layout(std140) uniform ShadowBlock {
+    ShadowTile tiles[MAX_SHADOW_TILES];
+};
+
+uniform sampler2DShadow u_shadow_compare;  // the atlas with hardware depth compare (PCF)
+uniform sampler2D u_shadow_depth;          // the same atlas, raw depths (PCSS blocker search)
+uniform vec2 u_atlas_texel;                // 1 / atlas size
+
+const vec2 POISSON[16] = vec2[](
+    vec2(-0.94201624, -0.39906216), vec2(0.94558609, -0.76890725), vec2(-0.09418410, -0.92938870),
+    vec2(0.34495938, 0.29387760), vec2(-0.91588581, 0.45771432), vec2(-0.81544232, -0.87912464),
+    vec2(-0.38277543, 0.27676845), vec2(0.97484398, 0.75648379), vec2(0.44323325, -0.97511554),
+    vec2(0.53742981, -0.47373420), vec2(-0.26496911, -0.41893023), vec2(0.79197514, 0.19090188),
+    vec2(-0.24188840, 0.99706507), vec2(-0.81409955, 0.91437590), vec2(0.19984126, 0.78641367),
+    vec2(0.14383161, -0.14100617));
+
+// Which of a point light's six tiles holds direction d (+X, -X, +Y, -Y, +Z, -Z).
+int cube_face(vec3 d) {
+    vec3 a = abs(d);
+    if (a.x >= a.y && a.x >= a.z) return d.x > 0.0 ? 0 : 1;
+    if (a.y >= a.z) return d.y > 0.0 ? 2 : 3;
+    return d.z > 0.0 ? 4 : 5;
+}
+
+float linear_depth(ShadowTile t, float depth01) {
+    float n = t.projection.x, f = t.projection.y;
+    if (t.projection.z > 0.5) return n + depth01 * (f - n);
+    float z = depth01 * 2.0 - 1.0;
+    return 2.0 * n * f / (f + n - z * (f - n));
+}
+
+float compare_at(ShadowTile t, vec2 uv, float depth) {
+    // Stay half a texel inside the tile so bilinear compare never reads a neighbour.
+    vec2 lo = t.rect.xy + 0.5 * u_atlas_texel, hi = t.rect.xy + t.rect.zw - 0.5 * u_atlas_texel;
+    return texture(u_shadow_compare, vec3(clamp(uv, lo, hi), depth));
+}
+
+float pcf(ShadowTile t, vec2 uv, float depth, float radius_texels) {
+    int r = int(radius_texels);
+    if (r <= 0) return compare_at(t, uv, depth);
+    float sum = 0.0;
+    for (int y = -r; y <= r; ++y)
+        for (int x = -r; x <= r; ++x)
+            sum += compare_at(t, uv + vec2(x, y) * u_atlas_texel, depth);
+    float n = float(2 * r + 1);
+    return sum / (n * n);
+}
+
+float pcss(ShadowTile t, vec2 uv, float depth) {
+    float receiver = linear_depth(t, depth);
+    // Blocker search: the light's cone seen from the receiver, at the nearest possible blocker.
+    float n = t.projection.x;
+    float search = t.projection.z > 0.5
+        ? 2.0 * (receiver - n) * t.soft.x / t.projection.w
+        : t.soft.x * (receiver - n) / (max(receiver, 1e-6) * n * t.projection.w);
+    search = clamp(search, 1.0, float(MAX_SOFT_TEXELS));
+    float blockers = 0.0, count = 0.0;
+    for (int i = 0; i < 16; ++i) {
+        vec2 p = uv + POISSON[i] * search * u_atlas_texel;
+        float d = texture(u_shadow_depth, clamp(p, t.rect.xy, t.rect.xy + t.rect.zw)).r;
+        if (d < depth) { blockers += linear_depth(t, d); count += 1.0; }
+    }
+    if (count == 0.0) return 1.0;
+    float blocker = blockers / count;
+    float penumbra = t.projection.z > 0.5
+        ? 2.0 * (receiver - blocker) * t.soft.x / t.projection.w
+        : 2.0 * t.soft.x * (receiver - blocker) / max(blocker, 1e-6) / (t.projection.w * receiver);
+    float radius = clamp(0.5 * penumbra, 1.0, float(MAX_SOFT_TEXELS));
+    float sum = 0.0;
+    for (int i = 0; i < 16; ++i)
+        sum += compare_at(t, uv + POISSON[i] * radius * u_atlas_texel, depth);
+    return sum / 16.0;
+}
+
+// Fraction of light `l` reaching point p with geometric normal n (1 lit, 0 shadowed).
+float shadow_visibility(Light l, vec3 p, vec3 n) {
+    int first = int(l.cone.w);
+    int index = first;
+    if (l.shadow_info.x > 0.5) index += cube_face(p - l.position_kind.xyz);
+    ShadowTile t = tiles[index];
+    // Normal offset: move the lookup along the normal by a few texels' world size at p.
+    float texel = t.projection.w;
+    if (t.projection.z < 0.5) texel *= length(p - l.position_kind.xyz);
+    vec4 clip = t.view_projection * vec4(p + n * (t.filter_params.w * texel), 1.0);
+    vec3 ndc = clip.xyz / clip.w;
+    if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
+    vec2 uv = t.rect.xy + (ndc.xy * 0.5 + 0.5) * t.rect.zw;
+    float depth = ndc.z * 0.5 + 0.5 - t.filter_params.z;
+    int kind = int(t.filter_params.x);
+    float visibility;
+    if (kind == FILTER_PCSS) {
+        visibility = pcss(t, uv, depth);
+    } else if (kind == FILTER_HARD) {
+        vec2 centre = (floor(uv / u_atlas_texel) + 0.5) * u_atlas_texel;  // one texel, no blending
+        visibility = compare_at(t, centre, depth);
+    } else {
+        visibility = pcf(t, uv, depth, t.filter_params.y);
+    }
+#ifdef SHADOW_DISTANCE
+    // ShadowAPI shadow:distance / falloff / falloffGamma: occluders far from the receiver fade out.
+    float max_distance = l.shadow_info.z;
+    if (max_distance > 0.0 && visibility < 1.0) {
+        float occluder = linear_depth(t, texture(u_shadow_depth, uv).r);
+        float gap = linear_depth(t, depth) - occluder;
+        float falloff = max(l.shadow_info.w, 0.0);
+        float strength = gap >= max_distance ? 0.0
+            : (falloff > 0.0 ? pow(clamp((max_distance - gap) / falloff, 0.0, 1.0), l.shadow_color.a) : 1.0);
+        visibility = 1.0 - (1.0 - visibility) * strength;
+    }
+#endif
+    return visibility;
+}
