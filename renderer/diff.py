@@ -85,9 +85,9 @@ def match_frames(ref: Sequence, test: Sequence) -> list[tuple[float | None, Path
 
     A single image against a folder is compared with the folder's file of the same name, as idiff does.
     """
-    if ref.single and Path(test.source).is_dir() and not _PATTERN.search(test.source):
+    if ref.single and Path(test.source).is_dir():
         return [(None, ref.files[None], Path(test.source) / ref.files[None].name)]
-    if test.single and Path(ref.source).is_dir() and not _PATTERN.search(ref.source):
+    if test.single and Path(ref.source).is_dir():
         return [(None, Path(ref.source) / test.files[None].name, test.files[None])]
     if ref.single != test.single:
         raise UsageError(f"cannot compare a single image with a sequence ({ref.source} vs {test.source})",

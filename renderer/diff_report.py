@@ -172,7 +172,7 @@ def _plot(result: SequenceDiff, path: Path) -> None:
     """Max, RMSE and mean error per frame (log scale) with the fail threshold, FLIP on the right axis."""
     frames = [f for f in result.frames if f.channels]
     x = [0.0 if f.frame is None else f.frame for f in frames]
-    fig = Figure(figsize=(9, 3.2), dpi=100, layout="constrained")
+    fig = Figure(figsize=(10, 3.2), dpi=100, layout="constrained")
     ax = fig.add_subplot()
     floor = 1e-9  # zero error has no place on a log axis; drawn at the floor
     for name, values, style in (("max", [f.max_error for f in frames], "-o"),
@@ -187,12 +187,13 @@ def _plot(result: SequenceDiff, path: Path) -> None:
     ax.set_xlabel("frame")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("abs error")
+    handles, labels = ax.get_legend_handles_labels()
     flips = [(xi, f.flip) for xi, f in zip(x, frames) if f.flip is not None]
     if flips:
         ax2 = ax.twinx()
-        ax2.plot(*zip(*flips), ":", color="#6a1b9a", label="mean HDR-FLIP")
+        handles += ax2.plot(*zip(*flips), ":", color="#6a1b9a")
+        labels.append("mean HDR-FLIP (right)")
         ax2.set_ylabel("mean HDR-FLIP")
         ax2.set_ylim(bottom=0.0)
-        ax2.legend(loc="upper right", fontsize=8)
-    ax.legend(loc="upper left", fontsize=8)
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8)
     fig.savefig(path)

@@ -40,8 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     limits.add_argument("--warnrelative", type=float, default=default.warn_relative, metavar="VAL",
                         help="relative threshold of warnings (default 0)")
     parser.add_argument("--no-flip", action="store_true", help="skip HDR-FLIP (the slowest measure)")
-    parser.add_argument("--json", nargs="?", const="-", metavar="FILE",
-                        help="write the results as JSON to FILE (or stdout) instead of the table")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the table")
     parser.add_argument("--report", type=Path, metavar="DIR",
                         help="write an HTML report with thumbnails, plots and difference EXRs to DIR")
     parser.add_argument("--top", type=int, default=20, metavar="N", help="rows in the table (worst first)")
@@ -63,11 +62,9 @@ def run(args: argparse.Namespace) -> int:
         page = report.finish(result)
         if not args.quiet:
             print(f"report: {page}", file=sys.stderr)
-    if args.json == "-":
+    if args.json:
         print(result.to_json())
-    elif args.json:
-        Path(args.json).write_text(result.to_json() + "\n")
-    if not args.quiet and args.json != "-":
+    elif not args.quiet:
         print_summary(result, args.top)
     return result.code
 
