@@ -355,7 +355,8 @@ def rotate(coeffs: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 # --- brute force and sun extraction --------------------------------------------------------------
 
 def brute_force_irradiance(image: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """E(n) = sum over pixels of L max(n.d, 0) dOmega: the exact irradiance of the pixel map."""
+    """E(n) = sum over pixels of L max(n.d, 0) dOmega (centre directions, exact cell solid
+    angles): the reference SH irradiance is measured against."""
     img = check_latlong(image)
     h, w = img.shape[:2]
     n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
@@ -391,7 +392,9 @@ def extract_sun(image: np.ndarray, threshold: float = 0.05,
     The sun is every pixel within ``max_radius`` degrees of the brightest pixel whose luminance is
     at least ``threshold`` times the peak. Those pixels are refilled with the mean of the ring of
     pixels around them (up to twice the sun's radius plus a pixel), and their excess over that
-    background becomes the DistantLight, so the residual map plus the light keep the map's energy.
+    background becomes the DistantLight, so the residual map plus the light keep the map's energy
+    (but for channels of sun pixels below the background). A map with no pixel brighter than its
+    surroundings has no sun to extract: a SceneError.
     """
     img = check_latlong(image)
     h, w = img.shape[:2]
@@ -408,6 +411,9 @@ def extract_sun(image: np.ndarray, threshold: float = 0.05,
     background = img[ring].mean(axis=0) if ring.any() else np.zeros(3)
     excess = np.maximum(img[mask] - background, 0.0) * omega[mask][:, None]
     weights = excess @ LUMA
+    if not weights.sum() > 1e-6 * float(lum[mask] @ omega[mask]):  # nothing stands out
+        raise SceneError("environment map has no source brighter than its surroundings",
+                         hint="leave luces:sh:extractSun off for this map")
     centroid = (dirs[mask] * weights[:, None]).sum(axis=0)
     direction = centroid / np.linalg.norm(centroid)
     solid_angle = float(omega[mask].sum())

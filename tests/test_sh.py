@@ -215,6 +215,12 @@ def test_extract_sun_finds_the_procedural_sun():
     assert residual.max() <= image[~disk].max() + 1e-12 and np.array_equal(residual[~disk], image[~disk])
 
 
+def test_extract_sun_refuses_a_map_without_a_sun():
+    for image in (np.zeros((8, 16, 3)), np.full((8, 16, 3), 0.7)):
+        with pytest.raises(SceneError, match="no source brighter than its surroundings"):
+            sh.extract_sun(image)
+
+
 # --- rotation ----------------------------------------------------------------------------------
 
 def test_rotated_coefficients_represent_the_rotated_function():
