@@ -1,7 +1,6 @@
 """Tone mapping against its formulas, and luces preview of real EXR sequences and a real USD stage."""
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
@@ -172,4 +171,3 @@ def test_preview_of_a_scene_renders_small(tmp_path):
     sheet = tmp_path / "scene_sheet.png"
     assert main(["preview", str(scene), "--sheet", "--tile", "40", "--width", "40", "-o", str(sheet), "-q"]) == 0
     assert read_png(sheet).shape[1] == 2 * (40 + SHEET_GAP) + SHEET_GAP   # 3 frames: 2 columns
-    assert math.ceil(3 / 2) == 2
