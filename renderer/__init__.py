@@ -12,6 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from .errors import LucesError, RenderError, SceneError, ShaderError, UsageError
+# Import the frame-loop module now, so that a later ``import renderer.render`` does not replace the
+# ``render`` function below with the module of the same name.
+from . import render as _frame_loop  # noqa: E402,F401
 
 
 def load(path: str | Path, camera: str | None = None):
@@ -32,8 +35,7 @@ def load(path: str | Path, camera: str | None = None):
 def render(scene, frames=None, output: str | None = None, *, width: int = 1280, height: int = 720,
            camera: str | None = None, half: bool = True, show_progress: bool = False, **settings: Any):
     """Render ``frames`` (default: the scene's range) to ``output`` (a ``####`` pattern) or memory."""
-    from .render import RenderSettings, render_sequence
-
+    RenderSettings, render_sequence = _frame_loop.RenderSettings, _frame_loop.render_sequence
     if frames is None:
         frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
     opts = RenderSettings(width=width, height=height, camera=camera, half=half, **settings)

@@ -234,6 +234,8 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         defines["SPECULAR_PHONG"] = ""
     if shadowed:
         defines.update(SHADOWS="", MAX_SHADOW_TILES=MAX_SHADOW_TILES, MAX_SOFT_TEXELS=MAX_SOFT_TEXELS)
+        for filt in sorted({s.filter for s in shadowed}):
+            defines[f"SHADOW_FILTER_{filt.upper()}"] = ""
         if any(np.any(scene.lights[s.index].shadow.distance.values > 0) for s in shadowed):
             defines["SHADOW_DISTANCE"] = ""
         if "shadow" in settings.aovs:

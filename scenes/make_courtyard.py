@@ -99,7 +99,7 @@ def build(path: Path) -> None:
     for name, x in (("SpotLeft", -6.0), ("SpotRight", 6.0)):
         spot = UsdLux.SphereLight.Define(stage, f"/World/Lights/{name}")
         spot.CreateRadiusAttr(0.1)
-        spot.CreateIntensityAttr(1200.0)
+        spot.CreateIntensityAttr(700.0)
         spot.CreateNormalizeAttr(True)
         shaping = UsdLux.ShapingAPI.Apply(spot.GetPrim())
         shaping.CreateShapingConeAngleAttr(25.0)

@@ -39,7 +39,9 @@ void main() {
         float n_dot_l = dot(n, to_light);
 #ifdef SHADOWS
         if (l.cone.w >= 0.0) {
-            float visibility = n_dot_l > 0.0 ? shadow_visibility(l, v_position, n) : 0.0;
+            // Only where the light arrives: outside cones and on back faces the lookup is skipped.
+            bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
+            float visibility = lit ? shadow_visibility(l, v_position, n) : 0.0;
 #ifdef SHADOW_AOV_TARGETS
             if (l.shadow_info.y >= 0.0) aov[int(l.shadow_info.y)] = visibility;
 #endif

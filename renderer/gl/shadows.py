@@ -36,9 +36,9 @@ def validate_settings(settings: ShadowSettings, where: str) -> None:
     if settings.filter not in FILTERS:
         raise SceneError(f"luces:shadow:filter {settings.filter!r} is unknown", where=where,
                          hint=f"use one of {', '.join(FILTERS)}")
-    if not (0 <= settings.kernel <= 15):
-        raise SceneError(f"luces:shadow:kernel {settings.kernel} is outside 0..15", where=where,
-                         hint="use an odd width such as 3 or 5")
+    if not (1 <= settings.kernel <= 8):
+        raise SceneError(f"luces:shadow:kernel {settings.kernel} is outside 1..8", where=where,
+                         hint="taps per axis of the PCF kernel: 2 (default) to 4 are typical")
     for name in ("bias", "normal_offset"):
         value = getattr(settings, name)
         if not (math.isfinite(value) and value >= 0):
@@ -110,8 +110,7 @@ class ShadowAtlas:
         rec = self.records[index]
         rec[0:16] = view.view_projection.T.reshape(-1)
         rec[16:20] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
-        kernel_radius = max(int(settings.kernel) // 2, 0)
-        rec[20:24] = (FILTERS[settings.filter], kernel_radius, 0.0, float(settings.normal_offset))
+        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0, float(settings.normal_offset))
         rec[24:28] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         rec[28:32] = (soft_size, view.extent, 0.0, 0.0)
 
@@ -135,10 +134,10 @@ class ShadowAtlas:
         self.block.bind_to_uniform_block(block_binding)
         self.compare.use(compare_unit)
         self.raw.use(raw_unit)
-        program["u_shadow_compare"].value = compare_unit
-        if "u_shadow_depth" in program:
-            program["u_shadow_depth"].value = raw_unit
-        program["u_atlas_texel"].value = (1.0 / self.side, 1.0 / self.side)
+        for name, value in (("u_shadow_compare", compare_unit), ("u_shadow_depth", raw_unit),
+                            ("u_atlas_texel", (1.0 / self.side, 1.0 / self.side))):
+            if name in program:  # the GLSL compiler drops what a variant does not use
+                program[name].value = value
 
     def release(self) -> None:
         for obj in (self.fbo, self.compare, self.raw, self.texture, self.block):

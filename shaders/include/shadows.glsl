@@ -7,7 +7,7 @@ const int FILTER_PCSS = 2;
 struct ShadowTile {
     mat4 view_projection;  // world -> clip of this tile's light camera
     vec4 rect;             // atlas uv offset (xy) and scale (zw)
-    vec4 filter_params;    // x filter, y kernel radius (texels), z depth bias, w normal offset (texels)
+    vec4 filter_params;    // x filter, y PCF taps per axis, z depth bias, w normal offset (texels)
     vec4 projection;       // x near, y far, z 1 = orthographic, w texel world size (ortho) or per metre (persp)
     vec4 soft;             // x light size for PCSS (m, or tan(angle/2) for distant), y extent, zw unused
 };
@@ -36,49 +36,55 @@ int cube_face(vec3 d) {
     return d.z > 0.0 ? 4 : 5;
 }
 
-float linear_depth(ShadowTile t, float depth01) {
-    float n = t.projection.x, f = t.projection.y;
-    if (t.projection.z > 0.5) return n + depth01 * (f - n);
+float linear_depth(int t, float depth01) {
+    float n = tiles[t].projection.x, f = tiles[t].projection.y;
+    if (tiles[t].projection.z > 0.5) return n + depth01 * (f - n);
     float z = depth01 * 2.0 - 1.0;
     return 2.0 * n * f / (f + n - z * (f - n));
 }
 
-float compare_at(ShadowTile t, vec2 uv, float depth) {
+float compare_at(int t, vec2 uv, float depth) {
     // Stay half a texel inside the tile so bilinear compare never reads a neighbour.
-    vec2 lo = t.rect.xy + 0.5 * u_atlas_texel, hi = t.rect.xy + t.rect.zw - 0.5 * u_atlas_texel;
+    vec4 rect = tiles[t].rect;
+    vec2 lo = rect.xy + 0.5 * u_atlas_texel, hi = rect.xy + rect.zw - 0.5 * u_atlas_texel;
     return texture(u_shadow_compare, vec3(clamp(uv, lo, hi), depth));
 }
 
-float pcf(ShadowTile t, vec2 uv, float depth, float radius_texels) {
-    int r = int(radius_texels);
-    if (r <= 0) return compare_at(t, uv, depth);
+// k x k hardware-compared (bilinear) taps one texel apart, centred on uv: k = 2 covers 3x3 texels
+// with tent weights, k = 3 covers 4x4.
+float pcf(int t, vec2 uv, float depth, float taps) {
+    int k = int(taps);
+    if (k <= 1) return compare_at(t, uv, depth);
+    float centre = 0.5 * float(k - 1);
     float sum = 0.0;
-    for (int y = -r; y <= r; ++y)
-        for (int x = -r; x <= r; ++x)
-            sum += compare_at(t, uv + vec2(x, y) * u_atlas_texel, depth);
-    float n = float(2 * r + 1);
-    return sum / (n * n);
+    for (int y = 0; y < k; ++y)
+        for (int x = 0; x < k; ++x)
+            sum += compare_at(t, uv + (vec2(x, y) - centre) * u_atlas_texel, depth);
+    return sum / float(k * k);
 }
 
-float pcss(ShadowTile t, vec2 uv, float depth) {
+float pcss(int t, vec2 uv, float depth) {
     float receiver = linear_depth(t, depth);
     // Blocker search: the light's cone seen from the receiver, at the nearest possible blocker.
-    float n = t.projection.x;
-    float search = t.projection.z > 0.5
-        ? 2.0 * (receiver - n) * t.soft.x / t.projection.w
-        : t.soft.x * (receiver - n) / (max(receiver, 1e-6) * n * t.projection.w);
+    vec4 proj = tiles[t].projection;
+    float light_size = tiles[t].soft.x;
+    vec4 rect = tiles[t].rect;
+    float n = proj.x;
+    float search = proj.z > 0.5
+        ? 2.0 * (receiver - n) * light_size / proj.w
+        : light_size * (receiver - n) / (max(receiver, 1e-6) * n * proj.w);
     search = clamp(search, 1.0, float(MAX_SOFT_TEXELS));
     float blockers = 0.0, count = 0.0;
     for (int i = 0; i < 16; ++i) {
         vec2 p = uv + POISSON[i] * search * u_atlas_texel;
-        float d = texture(u_shadow_depth, clamp(p, t.rect.xy, t.rect.xy + t.rect.zw)).r;
+        float d = texture(u_shadow_depth, clamp(p, rect.xy, rect.xy + rect.zw)).r;
         if (d < depth) { blockers += linear_depth(t, d); count += 1.0; }
     }
     if (count == 0.0) return 1.0;
     float blocker = blockers / count;
-    float penumbra = t.projection.z > 0.5
-        ? 2.0 * (receiver - blocker) * t.soft.x / t.projection.w
-        : 2.0 * t.soft.x * (receiver - blocker) / max(blocker, 1e-6) / (t.projection.w * receiver);
+    float penumbra = proj.z > 0.5
+        ? 2.0 * (receiver - blocker) * light_size / proj.w
+        : 2.0 * light_size * (receiver - blocker) / max(blocker, 1e-6) / (proj.w * receiver);
     float radius = clamp(0.5 * penumbra, 1.0, float(MAX_SOFT_TEXELS));
     float sum = 0.0;
     for (int i = 0; i < 16; ++i)
@@ -91,25 +97,34 @@ float shadow_visibility(Light l, vec3 p, vec3 n) {
     int first = int(l.cone.w);
     int index = first;
     if (l.shadow_info.x > 0.5) index += cube_face(p - l.position_kind.xyz);
-    ShadowTile t = tiles[index];
+    int t = index;
+    vec4 proj = tiles[t].projection;
+    vec4 filter_params = tiles[t].filter_params;
     // Normal offset: move the lookup along the normal by a few texels' world size at p.
-    float texel = t.projection.w;
-    if (t.projection.z < 0.5) texel *= length(p - l.position_kind.xyz);
-    vec4 clip = t.view_projection * vec4(p + n * (t.filter_params.w * texel), 1.0);
+    float texel = proj.w;
+    if (proj.z < 0.5) texel *= length(p - l.position_kind.xyz);
+    vec4 clip = tiles[t].view_projection * vec4(p + n * (filter_params.w * texel), 1.0);
     vec3 ndc = clip.xyz / clip.w;
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
-    vec2 uv = t.rect.xy + (ndc.xy * 0.5 + 0.5) * t.rect.zw;
-    float depth = ndc.z * 0.5 + 0.5 - t.filter_params.z;
-    int kind = int(t.filter_params.x);
-    float visibility;
-    if (kind == FILTER_PCSS) {
-        visibility = pcss(t, uv, depth);
-    } else if (kind == FILTER_HARD) {
+    vec4 rect = tiles[t].rect;
+    vec2 uv = rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw;
+    float depth = ndc.z * 0.5 + 0.5 - filter_params.z;
+    // Only the filters some light uses are compiled in (SHADOW_FILTER_* from the plan): a CPU
+    // rasterizer runs both sides of a branch, so an unused PCSS path would cost every pixel.
+    int kind = int(filter_params.x);
+    float visibility = 1.0;
+#ifdef SHADOW_FILTER_HARD
+    if (kind == FILTER_HARD) {
         vec2 centre = (floor(uv / u_atlas_texel) + 0.5) * u_atlas_texel;  // one texel, no blending
         visibility = compare_at(t, centre, depth);
-    } else {
-        visibility = pcf(t, uv, depth, t.filter_params.y);
     }
+#endif
+#ifdef SHADOW_FILTER_PCF
+    if (kind == FILTER_PCF) visibility = pcf(t, uv, depth, filter_params.y);
+#endif
+#ifdef SHADOW_FILTER_PCSS
+    if (kind == FILTER_PCSS) visibility = pcss(t, uv, depth);
+#endif
 #ifdef SHADOW_DISTANCE
     // ShadowAPI shadow:distance / falloff / falloffGamma: occluders far from the receiver fade out.
     float max_distance = l.shadow_info.z;
