@@ -145,12 +145,14 @@ class Renderer:
         return _GpuMesh(vao, [vbo, ibo], depth_vao)
 
     def sync_scene_lights(self, t: float) -> None:
-        """Push the scene's lights at time ``t`` into the registry's states."""
+        """Push the scene's lights at time ``t`` into the registry's states.
+
+        The registry's enabled flag stays the caller's switch; the scene's own visibility is
+        part of the values, and a light is drawn only when both say on.
+        """
         for light, light_id in zip(self.scene.lights, self.scene_light_ids):
             if light_id in self.registry.lights:
-                values = evaluate(light, t)
-                self.registry.update_light(light_id, values)
-                self.registry.lights[light_id].enabled = bool(values.visible)
+                self.registry.update_light(light_id, evaluate(light, t))
 
     def work_for(self, t: float) -> FrameWork:
         """The plan's work for ``t``; times outside the planned frames are planned on the spot."""
@@ -209,7 +211,7 @@ class Renderer:
         slots = self.draw_shadows(work, state)
         ids = {light_id: i for i, light_id in enumerate(self.scene_light_ids)}
         lights = [(s.values, slots.get(ids.get(light_id, -1), light_block.NO_SHADOW))
-                  for light_id, s in self.registry.enabled_lights()]
+                  for light_id, s in self.registry.enabled_lights() if s.values.get("visible", True)]
         ambient = np.asarray(state.ambient, dtype=np.float64).copy()
         for light, _ in lights:
             if light.kind == DOME:

@@ -16,6 +16,7 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 from ..errors import SceneError
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, Instance, Light,
                      Material, Mesh, Scene, ShadowSettings, Track)
+from ..scene import shapes
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh
 from ..scene.track import HELD, LINEAR
@@ -202,8 +203,6 @@ class _Loader:
             key = ("mesh", where)
             make = lambda: self.read_mesh(prim)
         else:
-            from ..scene import shapes  # noqa: F401  (tessellation, shared with the JSON loader)
-
             builder = _IMPLICIT.get(type_name)
             if builder is None:
                 self.warn_unsupported(prim, type_name)
