@@ -112,6 +112,23 @@ def ground(path: str = "/Ground", size: float = 100.0, height: float = 0.0, mate
     return mesh(path, pts, [4], [0, 1, 2, 3], *lines, material_path=material_path)
 
 
+def box_mesh(lo, hi) -> tuple[np.ndarray, list[int], list[int]]:
+    """8 shared corners and 6 quads, counter-clockwise seen from outside (right-handed)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    points = np.array([[(lo, hi)[(i >> k) & 1][k] for k in range(3)] for i in range(8)])
+    centre = (lo + hi) / 2
+    faces = []
+    for axis in range(3):
+        for side in (0, 1):
+            quad = [i for i in range(8) if (i >> axis) & 1 == side]
+            quad = [quad[0], quad[1], quad[3], quad[2]]  # a cycle round the face
+            normal = np.cross(points[quad[1]] - points[quad[0]], points[quad[2]] - points[quad[0]])
+            if normal @ (points[quad[0]] - centre) < 0:
+                quad = quad[::-1]
+            faces.append(quad)
+    return points, [4] * 6, [i for f in faces for i in f]
+
+
 _INPUT_TYPES = {"color": "color3f", "normalize": "bool", "enableColorTemperature": "bool", "shadow_enable": "bool"}
 
 

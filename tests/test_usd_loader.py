@@ -15,8 +15,8 @@ import math
 import numpy as np
 import pytest
 
-from conftest import (assert_close, attr, camera, ground, light, material, mesh, pixel_rays, plane_points,
-                      point_irradiance, prim, render, translate, write_stage, xform)
+from conftest import (assert_close, attr, box_mesh, camera, ground, light, material, mesh, pixel_rays,
+                      plane_points, point_irradiance, prim, render, translate, write_stage, xform)
 from renderer.io.usd import load_usd
 from renderer.scene.camera import look_at
 
@@ -127,23 +127,6 @@ def test_implicit_prim_matches_the_analytic_shape(tmp_path, gl_ctx, type_name):
 
 
 # -- orientation ------------------------------------------------------------------------------
-
-def box_mesh(lo, hi) -> tuple[np.ndarray, list[int], list[int]]:
-    """8 shared corners and 6 quads, counter-clockwise seen from outside (right-handed)."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    points = np.array([[(lo, hi)[(i >> k) & 1][k] for k in range(3)] for i in range(8)])
-    centre = (lo + hi) / 2
-    faces = []
-    for axis in range(3):
-        for side in (0, 1):
-            quad = [i for i in range(8) if (i >> axis) & 1 == side]
-            quad = [quad[0], quad[1], quad[3], quad[2]]  # a cycle round the face
-            normal = np.cross(points[quad[1]] - points[quad[0]], points[quad[2]] - points[quad[0]])
-            if normal @ (points[quad[0]] - centre) < 0:
-                quad = quad[::-1]
-            faces.append(quad)
-    return points, [4] * 6, [i for f in faces for i in f]
-
 
 BOX = box_mesh((-0.5, -0.6, -0.4), (0.6, 0.9, 0.3))
 PLACE = translate((0.3, 0.9, 0.2)) @ look_at((0, 0, 0), (-1.0, -0.4, -2.0))  # a rotation + translation
