@@ -16,7 +16,7 @@ import numpy as np
 from .gl import light_block
 from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES, MAX_SOFT_TEXELS, pack_tiles,
                          validate_settings)
-from .scene import DOME, PHONG, Evaluated, Scene, evaluate
+from .scene import DISK, DOME, PHONG, RECT, Evaluated, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
 from .scene.radiometry import emission
 from .shadow_frusta import ShadowView, cube_views, distant_view, spot_view, uses_cube, world_box
@@ -224,6 +224,19 @@ class _Planner:
         return out
 
 
+def light_features(scene: Scene) -> dict[str, str]:
+    """LIGHT_* switches: cone, focus and area-emitter code only for scenes with such lights."""
+    features: dict[str, str] = {}
+    for light in scene.lights:
+        if light.kind in (RECT, DISK):
+            features["LIGHT_AREA"] = ""
+        if light.kind != DOME and light.kind != DISTANT_KIND and np.any(light.cone_angle.values < 90.0):
+            features["LIGHT_CONES"] = ""
+        if light.kind != DOME and np.any(light.focus.values > 0.0):
+            features["LIGHT_FOCUS"] = ""
+    return features
+
+
 def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> Plan:
     """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
     planner = _Planner(scene, frames, settings, camera)
@@ -232,6 +245,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS}
     if (settings.specular_model or scene.specular_model) == PHONG:
         defines["SPECULAR_PHONG"] = ""
+    defines.update(light_features(scene))
     if shadowed:
         defines.update(SHADOWS="", MAX_SHADOW_TILES=MAX_SHADOW_TILES, MAX_SOFT_TEXELS=MAX_SOFT_TEXELS)
         for filt in sorted({s.filter for s in shadowed}):

@@ -205,10 +205,15 @@ class Renderer:
 
         With the shadow AOV on, further channels follow RGBA: one visibility per shadowed light.
         """
+        state = self.prepare(t)
+        self.draw_main(state)
+        return self.read_back()
+
+    def prepare(self, t: float) -> Any:
+        """Everything before the main pass: light states, shadow maps, the light block, uniforms."""
         self.sync_scene_lights(t)
         state = self.scene.at(t)
-        work = self.work_for(t)
-        slots = self.draw_shadows(work, state)
+        slots = self.draw_shadows(self.work_for(t), state)
         ids = {light_id: i for i, light_id in enumerate(self.scene_light_ids)}
         lights = [(s.values, slots.get(ids.get(light_id, -1), light_block.NO_SHADOW))
                   for light_id, s in self.registry.enabled_lights() if s.values.get("visible", True)]
@@ -225,18 +230,21 @@ class Renderer:
 
         cam = evaluate(self.camera, t)
         w, h = self.settings.width, self.settings.height
-        view, proj = view_matrix(cam), projection_matrix(cam, w / h)
-        self.view, self.view_projection = view, proj @ view
+        self.view_projection = projection_matrix(cam, w / h) @ view_matrix(cam)
         prog = self.program
         prog["u_view_projection"].write(self.view_projection.T.astype(np.float32).tobytes())
         prog["u_eye"].value = tuple(np.asarray(cam.transform)[:3, 3])
         prog["u_ambient"].value = tuple(ambient)
+        return state
 
+    def draw_main(self, state: Any) -> None:
+        """The main pass: every visible instance, lit by the light block (and shadow atlas)."""
+        prog = self.program
         self.fbo.use()
-        self.fbo.viewport = (0, 0, w, h)
+        self.fbo.viewport = (0, 0, self.settings.width, self.settings.height)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
-        for inst, gpu_index in zip(state.instances, (i.mesh for i in self.scene.instances)):
+        for inst, data in zip(state.instances, self.scene.instances):
             if not inst.visible:
                 continue
             model = np.asarray(inst.transform, dtype=np.float64)
@@ -244,30 +252,32 @@ class Renderer:
             det = float(np.linalg.det(linear))
             if det == 0.0 or not np.isfinite(det):
                 continue  # zero scale: nothing to see
-            normal_matrix = np.linalg.inv(linear).T
-            kd, ks, exponent = _material_terms(state.materials[inst.material])
-            mat = state.materials[inst.material]
+            material = state.materials[inst.material]
+            kd, ks, exponent = _material_terms(material)
             prog["u_model"].write(model.T.astype(np.float32).tobytes())
-            prog["u_normal_matrix"].write(normal_matrix.T.astype(np.float32).tobytes())
+            prog["u_normal_matrix"].write(np.linalg.inv(linear).astype(np.float32).tobytes())
             prog["u_kd"].value = tuple(kd)
             prog["u_ks"].value = tuple(ks)
             prog["u_exponent"].value = exponent
-            prog["u_emissive"].value = tuple(np.asarray(mat.emissive_color, dtype=np.float64))
+            prog["u_emissive"].value = tuple(np.asarray(material.emissive_color, dtype=np.float64))
             prog["u_double_sided"].value = bool(inst.double_sided)
             if inst.double_sided:
                 self.ctx.disable(moderngl.CULL_FACE)
             else:
                 self.ctx.enable(moderngl.CULL_FACE)
                 self.ctx.front_face = "cw" if det < 0 else "ccw"
-            self.meshes[gpu_index].vao.render(moderngl.TRIANGLES)
+            self.meshes[data.mesh].vao.render(moderngl.TRIANGLES)
         self.ctx.front_face = "ccw"
         self.counters.main_passes += 1
         self.counters.frames += 1
+
+    def read_back(self) -> np.ndarray:
+        """Float32 pixels of the main pass (RGBA, then shadow AOV channels), top row first."""
+        w, h = self.settings.width, self.settings.height
         layers = [np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=i), dtype=np.float32)
                   .reshape(h, w, 4) for i in range(len(self.color_targets))]
         if len(layers) > 1:
-            shadow = np.concatenate(layers[1:], axis=2)[:, :, :len(self.plan.shadowed)]
-            layers = [layers[0], shadow]
+            layers = [layers[0], np.concatenate(layers[1:], axis=2)[:, :, :len(self.plan.shadowed)]]
         return np.concatenate(layers, axis=2)[::-1] if len(layers) > 1 else layers[0][::-1]
 
     def channel_names(self) -> list[str]:
@@ -322,7 +332,8 @@ class RenderResult:
     ms_per_frame: list[float] = field(default_factory=list)
     counters: Counters = field(default_factory=Counters)
     gl_renderer: str = ""
-    wall_seconds: float = 0.0
+    wall_seconds: float = 0.0  # whole call, setup included
+    setup_seconds: float = 0.0  # loading GL, compiling, uploading geometry: before the first frame
 
 
 def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
@@ -331,7 +342,7 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
     """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory)."""
     start = time.perf_counter()
     renderer = Renderer(scene, settings, ctx, frames)
-    result = RenderResult(gl_renderer=renderer.gl_renderer)
+    result = RenderResult(gl_renderer=renderer.gl_renderer, setup_seconds=time.perf_counter() - start)
     writer = None
     if output is not None:
         paths = [expand_pattern(output, f) for f in frames]

@@ -33,24 +33,23 @@ void main() {
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) aov[i] = 1.0;
 #endif
     for (int i = 0; i < light_count.x; ++i) {
-        Light l = lights[i];
         vec3 to_light;
-        vec3 irradiance = incident(l, v_position, to_light);
+        vec3 irradiance = incident(i, v_position, to_light);
         float n_dot_l = dot(n, to_light);
 #ifdef SHADOWS
-        if (l.cone.w >= 0.0) {
+        if (lights[i].cone.w >= 0.0) {
             // Only where the light arrives: outside cones and on back faces the lookup is skipped.
             bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
-            float visibility = lit ? shadow_visibility(l, v_position, n) : 0.0;
+            float visibility = lit ? shadow_visibility(i, v_position, n) : 0.0;
 #ifdef SHADOW_AOV_TARGETS
-            if (l.shadow_info.y >= 0.0) aov[int(l.shadow_info.y)] = visibility;
+            if (lights[i].shadow_info.y >= 0.0) aov[int(lights[i].shadow_info.y)] = visibility;
 #endif
-            irradiance *= mix(l.shadow_color.rgb, vec3(1.0), visibility);
+            irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), visibility);
         }
 #endif
         if (n_dot_l <= 0.0) continue;
-        vec3 diffuse = l.color_diffuse.a * u_kd * (n_dot_l / PI);
-        vec3 specular = l.cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
+        vec3 diffuse = lights[i].color_diffuse.a * u_kd * (n_dot_l / PI);
+        vec3 specular = lights[i].cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
         color += (diffuse + specular) * irradiance;
     }
     out_color = vec4(color, 1.0);

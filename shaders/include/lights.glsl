@@ -18,25 +18,37 @@ layout(std140) uniform LightBlock {
     Light lights[MAX_LIGHTS];
 };
 
-// Irradiance at normal incidence arriving from light `l` at point `p`, and the unit direction to it.
-vec3 incident(Light l, vec3 p, out vec3 to_light) {
-    int kind = int(l.position_kind.w);
+// Irradiance at normal incidence arriving from light `i` at point `p`, and the unit direction to it.
+// Members are read one by one: copying the whole struct out of the block costs a CPU rasterizer dearly.
+vec3 incident(int i, vec3 p, out vec3 to_light) {
+    vec4 position_kind = lights[i].position_kind;
+    vec4 axis_cos_outer = lights[i].axis_cos_outer;
+    vec3 emitted = lights[i].color_diffuse.rgb;
+    int kind = int(position_kind.w);
     if (kind == KIND_DISTANT) {
-        to_light = l.axis_cos_outer.xyz;
-        return l.color_diffuse.rgb;
+        to_light = axis_cos_outer.xyz;
+        return emitted;
     }
-    vec3 d = l.position_kind.xyz - p;
+    vec3 d = position_kind.xyz - p;
     float dist2 = max(dot(d, d), 1e-12);
     to_light = d * inversesqrt(dist2);
-    float cos_axis = dot(-to_light, l.axis_cos_outer.xyz);
+    float cos_axis = dot(-to_light, axis_cos_outer.xyz);
     float shaping = 1.0;
-    if (l.axis_cos_outer.w > -1.0) {
+    // Each feature is compiled only when some light in the scene uses it (LIGHT_* from the plan).
+#ifdef LIGHT_CONES
+    if (axis_cos_outer.w > -1.0) {
         // ShapingAPI cone: smoothstep from the cone angle to the softened inner angle.
-        float cos_outer = l.axis_cos_outer.w, cos_inner = l.cone.x;
+        float cos_outer = axis_cos_outer.w, cos_inner = lights[i].cone.x;
         shaping = cos_inner > cos_outer ? smoothstep(cos_outer, cos_inner, cos_axis)
                                         : step(cos_outer, cos_axis);
     }
-    if (l.cone.y > 0.0) shaping *= pow(max(cos_axis, 0.0), l.cone.y);
+#endif
+#ifdef LIGHT_FOCUS
+    float focus = lights[i].cone.y;
+    if (focus > 0.0) shaping *= pow(max(cos_axis, 0.0), focus);
+#endif
+#ifdef LIGHT_AREA
     if (kind == KIND_AREA) shaping *= max(cos_axis, 0.0);
-    return l.color_diffuse.rgb * (shaping / dist2);
+#endif
+    return emitted * (shaping / dist2);
 }

@@ -92,17 +92,18 @@ float pcss(int t, vec2 uv, float depth) {
     return sum / 16.0;
 }
 
-// Fraction of light `l` reaching point p with geometric normal n (1 lit, 0 shadowed).
-float shadow_visibility(Light l, vec3 p, vec3 n) {
-    int first = int(l.cone.w);
-    int index = first;
-    if (l.shadow_info.x > 0.5) index += cube_face(p - l.position_kind.xyz);
+// Fraction of light number `light` reaching point p with geometric normal n (1 lit, 0 shadowed).
+float shadow_visibility(int light, vec3 p, vec3 n) {
+    vec3 light_position = lights[light].position_kind.xyz;
+    vec4 shadow_info = lights[light].shadow_info;
+    int index = int(lights[light].cone.w);
+    if (shadow_info.x > 0.5) index += cube_face(p - light_position);
     int t = index;
     vec4 proj = tiles[t].projection;
     vec4 filter_params = tiles[t].filter_params;
     // Normal offset: move the lookup along the normal by a few texels' world size at p.
     float texel = proj.w;
-    if (proj.z < 0.5) texel *= length(p - l.position_kind.xyz);
+    if (proj.z < 0.5) texel *= length(p - light_position);
     vec4 clip = tiles[t].view_projection * vec4(p + n * (filter_params.w * texel), 1.0);
     vec3 ndc = clip.xyz / clip.w;
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
@@ -127,13 +128,14 @@ float shadow_visibility(Light l, vec3 p, vec3 n) {
 #endif
 #ifdef SHADOW_DISTANCE
     // ShadowAPI shadow:distance / falloff / falloffGamma: occluders far from the receiver fade out.
-    float max_distance = l.shadow_info.z;
+    float max_distance = shadow_info.z;
     if (max_distance > 0.0 && visibility < 1.0) {
         float occluder = linear_depth(t, texture(u_shadow_depth, uv).r);
         float gap = linear_depth(t, depth) - occluder;
-        float falloff = max(l.shadow_info.w, 0.0);
+        float falloff = max(shadow_info.w, 0.0);
         float strength = gap >= max_distance ? 0.0
-            : (falloff > 0.0 ? pow(clamp((max_distance - gap) / falloff, 0.0, 1.0), l.shadow_color.a) : 1.0);
+            : (falloff > 0.0 ? pow(clamp((max_distance - gap) / falloff, 0.0, 1.0), lights[light].shadow_color.a)
+                             : 1.0);
         visibility = 1.0 - (1.0 - visibility) * strength;
     }
 #endif

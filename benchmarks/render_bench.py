@@ -1,0 +1,197 @@
+"""Times the demo scene and writes docs/BENCHMARKS.md (run: python benchmarks/render_bench.py).
+
+Medians of >= 20 frames, every comparison measured in the same run on the same context:
+main pass vs a trivial 4-light Lambert floor, readback, EXR write, whole `luces render` frames/s
+(writing overlapped), shadow passes per light type and size, shadows on vs off, and shadow-map
+reuse on vs off. GPU work is fenced with ctx.finish() so each timing covers its own pass.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Callable
+
+import moderngl
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import renderer  # noqa: E402
+from renderer.gl.context import create_context, renderer_string  # noqa: E402
+from renderer.gl.registry import ShaderRegistry  # noqa: E402
+from renderer.io.exr import write_exr  # noqa: E402
+from renderer.render import Renderer, RenderSettings, render_sequence  # noqa: E402
+from renderer.scene import Track  # noqa: E402
+
+SCENE = ROOT / "scenes" / "courtyard.usda"
+
+
+def median_ms(fn: Callable[[], None], ctx: moderngl.Context, runs: int, warmup: int = 2) -> float:
+    for _ in range(warmup):
+        fn()
+        ctx.finish()
+    samples = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        fn()
+        ctx.finish()
+        samples.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(samples)
+
+
+def without_shadows(scene):
+    for light in scene.lights:
+        light.shadow = replace(light.shadow, enable=Track.constant(False))
+    return scene
+
+
+class LambertFloor:
+    """The same triangles drawn by benchmarks/shaders/floor_lambert.*: the cost floor of a main pass."""
+
+    def __init__(self, r: Renderer) -> None:
+        self.r = r
+        registry = ShaderRegistry(r.ctx, folder=ROOT / "benchmarks" / "shaders")
+        self.prog = registry.program("floor_lambert")
+        self.vaos = [r.ctx.vertex_array(self.prog, [(m.buffers[0], "3f 3f", "in_position", "in_normal")],
+                                        index_buffer=m.buffers[1], index_element_size=4) for m in r.meshes]
+        self.prog["u_light_position"].write(np.array([[-6, 8, 6], [6, 8, 6], [5, 3, 0], [0, 10, 5]], "f4"))
+        self.prog["u_light_intensity"].write(np.full((4, 3), 50.0, "f4"))
+        self.prog["u_albedo"].value = (0.5, 0.5, 0.5)
+
+    def draw(self, state) -> None:
+        r = self.r
+        self.prog["u_view_projection"].write(r.view_projection.T.astype("f4").tobytes())
+        r.fbo.use()
+        r.fbo.clear(0.0, 0.0, 0.0, 0.0)
+        r.ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        for inst, data in zip(state.instances, r.scene.instances):
+            self.prog["u_model"].write(np.asarray(inst.transform).T.astype("f4").tobytes())
+            self.vaos[data.mesh].render(moderngl.TRIANGLES)
+
+
+def bench(width: int, height: int, runs: int) -> list[str]:
+    ctx = create_context()
+    lines: list[str] = []
+    frames = [float(f) for f in range(1, runs + 1)]
+
+    # --- main pass, floor, readback, EXR write (shadows off) --------------------------------------
+    r = Renderer(without_shadows(renderer.load(SCENE)), RenderSettings(width, height), ctx, frames)
+    floor = LambertFloor(r)
+    state = r.prepare(1.0)
+    main = median_ms(lambda: r.draw_main(state), ctx, runs)
+    floor_ms = median_ms(lambda: floor.draw(state), ctx, runs)
+    r.prepare(1.0)
+    r.draw_main(state)
+    readback = median_ms(r.read_back, ctx, runs)
+    pixels = r.read_back()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "frame.exr"
+        write = median_ms(lambda: write_exr(out, pixels, ["R", "G", "B", "A"], r.metadata(1.0)), ctx, runs)
+    whole = median_ms(lambda: r.frame(1.0), ctx, runs)
+    r.release()
+    lines += ["## Main pass, shadows off (demo courtyard, 4 lights)", "",
+              "| what | ms (median) |", "|---|---|",
+              f"| main pass (Blinn-Phong, light block of 4) | {main:.1f} |",
+              f"| floor: trivial 4-light Lambert, same triangles | {floor_ms:.1f} |",
+              f"| ratio main / floor (target <= 1.5) | {main / floor_ms:.2f} |",
+              f"| readback (RGBA float32) | {readback:.1f} |",
+              f"| EXR write (half, zip, metadata) | {write:.1f} |",
+              f"| whole frame in memory (prepare + main + readback) | {whole:.1f} |", ""]
+
+    # --- whole luces render with the background writer --------------------------------------------
+    scene = without_shadows(renderer.load(SCENE))
+    with tempfile.TemporaryDirectory() as tmp:
+        result = render_sequence(scene, frames, str(Path(tmp) / "c.####.exr"), RenderSettings(width, height),
+                                 show_progress=False, ctx=ctx)
+    per_frame = (result.wall_seconds - result.setup_seconds) * 1e3 / len(frames)
+    slower = max(whole, write)
+    lines += ["## Whole `render_sequence` to EXR (shadows off)", "",
+              "| what | value |", "|---|---|",
+              f"| frames | {len(frames)} |",
+              f"| setup before the first frame (context, compile, upload) ms | {result.setup_seconds * 1e3:.0f} |",
+              f"| wall ms per frame after setup | {per_frame:.1f} |",
+              f"| frames/s | {1e3 / per_frame:.2f} |",
+              f"| ratio wall / max(render, write) (target <= 1.1) | {per_frame / slower:.2f} |", ""]
+
+    # --- shadows -----------------------------------------------------------------------------------
+    lines += ["## Shadow passes (one light's depth pass into the atlas)", "",
+              "| light | type | map size | ms per pass (median) |", "|---|---|---|---|"]
+    for size in (512, 1024, 2048):
+        r = Renderer(renderer.load(SCENE), RenderSettings(width, height, shadow_resolution=size), ctx, [1.0])
+        state = r.scene.at(1.0)
+        work = r.work_for(1.0)
+        for shadowed in r.plan.shadowed:
+            views = work.views[shadowed.index]
+            light = state.lights[shadowed.index]
+
+            def passes() -> None:
+                for face, view in enumerate(views):
+                    r.atlas.render_tile(shadowed.first_tile + face, view,
+                                        lambda vp: r.draw_casters(vp, state, light), 1.0)
+            kind = "cube (6 faces)" if shadowed.cube else ("ortho" if light.kind == "distant" else "spot")
+            lines.append(f"| {shadowed.path} | {kind} | {size} | {median_ms(passes, ctx, runs):.1f} |")
+        r.release()
+    lines.append("")
+
+    r = Renderer(renderer.load(SCENE), RenderSettings(width, height, shadow_reuse=False), ctx, frames)
+    state = r.scene.at(1.0)
+    work = r.work_for(1.0)
+    depth_only = median_ms(lambda: r.draw_shadows(work, state), ctx, runs)
+    r.prepare(1.0)
+    shadowed_main = median_ms(lambda: r.draw_main(state), ctx, runs)
+    shadowed_frame = median_ms(lambda: r.frame(1.0), ctx, runs)
+    r.release()
+    lines += ["## All four lights shadowed (defaults: PCF 2x2 taps, 1024 maps)", "",
+              "| what | ms (median) |", "|---|---|",
+              f"| depth-only passes, all maps | {depth_only:.1f} |",
+              f"| shadowless main pass (above) | {main:.1f} |",
+              f"| main pass with shadow lookups | {shadowed_main:.1f} |",
+              f"| whole frame, shadows re-rendered every frame | {shadowed_frame:.1f} |",
+              f"| ratio frame / (depth passes + shadowless main) (target <= 1.3) | "
+              f"{shadowed_frame / (depth_only + main):.2f} |", ""]
+
+    # --- reuse on / off over the sequence ----------------------------------------------------------
+    rows = []
+    for reuse in (True, False):
+        scene = renderer.load(SCENE)
+        result = render_sequence(scene, frames, None, RenderSettings(width, height, shadow_reuse=reuse),
+                                 show_progress=False, ctx=ctx)
+        c = result.counters
+        rows.append(f"| {'on' if reuse else 'off'} | {statistics.median(result.ms_per_frame):.1f} | "
+                    f"{len(frames) / result.wall_seconds:.2f} | {c.shadow_passes} | {c.shadow_reuses} |")
+    lines += [f"## Shadow-map reuse over frames 1..{len(frames)} (in memory, no EXR)", "",
+              "| reuse | ms/frame (median) | frames/s | tiles drawn | maps reused |", "|---|---|---|---|---|",
+              *rows, ""]
+    return [f"GL renderer: `{renderer_string(ctx)}`", ""] + lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--width", type=int, default=1280)
+    parser.add_argument("--height", type=int, default=720)
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--output", default=str(ROOT / "docs" / "BENCHMARKS.md"))
+    args = parser.parse_args()
+    body = bench(args.width, args.height, args.runs)
+    header = ["# Benchmarks", "",
+              f"Made by `python benchmarks/render_bench.py --width {args.width} --height {args.height} "
+              f"--runs {args.runs}` on {datetime.date.today().isoformat()}.", "",
+              f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+              f"{platform.platform()}.", "",
+              "Timings are medians; every ratio compares numbers taken in the same run on the same GL context. "
+              "The machines are shared, so absolute numbers move by tens of percent between runs.", ""]
+    Path(args.output).write_text("\n".join(header + body) + "\n")
+    print("\n".join(body))
+
+
+if __name__ == "__main__":
+    main()
