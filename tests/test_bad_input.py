@@ -8,7 +8,6 @@ real processes sent SIGINT or SIGKILL while they write.
 from __future__ import annotations
 
 import math
-import os
 import signal
 import subprocess
 import sys

@@ -221,8 +221,7 @@ def test_lights_add(tmp_path, gl_ctx, a, b):
 
 def test_64_lights_in_one_frame(tmp_path, gl_ctx):
     rng = np.random.default_rng(7)
-    prims, expected_E = [], 0.0
-    lights = []
+    prims, lights, expected_E = [], [], 0.0
     for i in range(64):
         pos = rng.uniform([-4.0, 0.5, -4.0], [4.0, 3.0, 4.0])
         color = tuple(rng.uniform(0.2, 1.0, 3))
@@ -230,7 +229,6 @@ def test_64_lights_in_one_frame(tmp_path, gl_ctx):
         L = intensity * np.array(color)
         J = L / 4.0 if normalize else L * math.pi * radius ** 2
         kw = {}
-        cone = 1.0
         if i % 3 == 0:  # every third one a spot aimed at the ground
             aim = np.array([pos[0] + rng.uniform(-1, 1), 0.0, pos[2] + rng.uniform(-1, 1)])
             transform = look_at(pos, aim)
