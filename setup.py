@@ -17,6 +17,8 @@ class BuildWithData(build_py):
         super().run()
         target = Path(self.build_lib) / "renderer" / "_data"
         for folder in ("shaders", "schemas"):
+            if not (HERE / folder).is_dir():
+                continue
             dst = target / folder
             if dst.exists():
                 shutil.rmtree(dst)

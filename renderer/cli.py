@@ -11,6 +11,7 @@ from .errors import LucesError
 # name -> module with ``add_arguments(parser)`` and ``run(args) -> int``.
 COMMANDS = {
     "render": "renderer.commands.render",
+    "inspect": "renderer.commands.inspect",
     "diff": "renderer.commands.diff",
     "preview": "renderer.commands.preview",
 }

@@ -25,7 +25,7 @@ from .gl.context import create_context, renderer_string
 from .gl.registry import ShaderRegistry
 from .io.exr import BackgroundWriter, check_writable
 from .progress import progress
-from .gl.shadows import DEFAULT_BUDGET_BYTES, ShadowAtlas
+from .gl.shadows import DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas
 from .plan import FrameWork, Plan, PlanSettings, make_plan
 from .scene import DOME, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
@@ -59,6 +59,13 @@ class RenderSettings:
             if not isinstance(value, int) or value < 1 or value > MAX_RESOLUTION:
                 raise UsageError(f"{name} {value!r} is outside 1..{MAX_RESOLUTION}",
                                  hint=f"use a resolution of at most {MAX_RESOLUTION}x{MAX_RESOLUTION}")
+        res = self.shadow_resolution
+        if res is not None and (not isinstance(res, int) or not 16 <= res <= MAX_SHADOW_RESOLUTION):
+            raise UsageError(f"shadow resolution {res!r} is not an integer in 16..{MAX_SHADOW_RESOLUTION}",
+                             hint="use a power of two such as 1024")
+        if not isinstance(self.shadow_budget_mib, int) or self.shadow_budget_mib < 1:
+            raise UsageError(f"shadow budget {self.shadow_budget_mib!r} MiB must be a positive integer",
+                             hint="the default is 256")
 
 
 @dataclass
@@ -205,9 +212,13 @@ class Renderer:
 
         With the shadow AOV on, further channels follow RGBA: one visibility per shadowed light.
         """
+        before = asdict(self.counters)
         state = self.prepare(t)
         self.draw_main(state)
-        return self.read_back()
+        pixels = self.read_back()
+        after = asdict(self.counters)
+        self.frame_counters = {k: after[k] - before[k] for k in after if k != "programs_compiled"}
+        return pixels
 
     def prepare(self, t: float) -> Any:
         """Everything before the main pass: light states, shadow maps, the light block, uniforms."""
@@ -299,6 +310,8 @@ class Renderer:
             "luces:settings": json.dumps(asdict(self.settings), sort_keys=True),
             "luces:version": __version__,
             "luces:glRenderer": self.gl_renderer,
+            "luces:counters": json.dumps({"frame": getattr(self, "frame_counters", {}),
+                                          "programs_compiled": self.registry.compiles}, sort_keys=True),
             **(extra or {}),
         }
 
@@ -338,11 +351,14 @@ class RenderResult:
 
 def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
                     show_progress: bool = True, ctx: moderngl.Context | None = None,
-                    on_frame: Callable[[float, np.ndarray], None] | None = None) -> RenderResult:
+                    on_frame: Callable[[float, np.ndarray], None] | None = None,
+                    on_plan: Callable[[Plan], None] | None = None) -> RenderResult:
     """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory)."""
     start = time.perf_counter()
     renderer = Renderer(scene, settings, ctx, frames)
     result = RenderResult(gl_renderer=renderer.gl_renderer, setup_seconds=time.perf_counter() - start)
+    if on_plan is not None:
+        on_plan(renderer.plan)
     writer = None
     if output is not None:
         paths = [expand_pattern(output, f) for f in frames]

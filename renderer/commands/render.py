@@ -22,6 +22,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=int, default=720, help="image height in pixels (default 720)")
     parser.add_argument("--float", dest="float32", action="store_true", help="32-bit float EXRs (default half)")
     parser.add_argument("--specular", choices=["blinn-phong", "phong"], help="override the scene's specular model")
+    parser.add_argument("--aov", action="append", default=[], choices=["shadow"],
+                        help="extra EXR channels: 'shadow' adds shadow.<light> visibility per shadowed light")
+    parser.add_argument("--shadow-resolution", type=int, help="shadow-map size for every light (default: per light, 1024)")
+    parser.add_argument("--shadow-filter", choices=["hard", "pcf", "pcss"], help="shadow filter for every light")
+    parser.add_argument("--shadow-budget", type=int, default=256, metavar="MIB",
+                        help="GPU memory for shadow maps; larger maps are halved to fit (default 256)")
+    parser.add_argument("--no-shadow-reuse", action="store_true",
+                        help="re-render every shadow map on every frame (for checking the plan)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -32,16 +40,25 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="luces: %(message)s")
     scene = renderer.load(args.scene, camera=args.camera)
     for warning in scene.warnings:
-        console.print(f"[yellow]warning:[/] {warning}", highlight=False)
+        console.print(f"[yellow]warning:[/] {warning}", highlight=False, soft_wrap=True)
     frames = parse_frames(args.frames) if args.frames else \
         [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
     output = args.output or f"out/{Path(args.scene).stem}.####.exr"
     settings = RenderSettings(width=args.width, height=args.height, camera=args.camera,
-                              half=not args.float32, specular_model=args.specular)
-    result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet)
+                              half=not args.float32, specular_model=args.specular,
+                              shadow_resolution=args.shadow_resolution, shadow_filter=args.shadow_filter,
+                              shadow_budget_mib=args.shadow_budget, shadow_reuse=not args.no_shadow_reuse,
+                              aovs=tuple(args.aov))
+    result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
+                             on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
+                                                   for w in plan.warnings])
     mean_ms = statistics.fmean(result.ms_per_frame) if result.ms_per_frame else 0.0
     folder = Path(output).parent
+    c = result.counters
     console.print(f"rendered {len(result.files)} frames, {mean_ms:.1f} ms/frame mean, "
                   f"{len(result.files) / result.wall_seconds:.2f} frames/s, into {folder}/  "
-                  f"[dim]({result.gl_renderer})[/]", highlight=False)
+                  f"[dim]({result.gl_renderer})[/]", highlight=False, soft_wrap=True)
+    console.print(f"[dim]programs compiled {c.programs_compiled}, shadow tiles drawn {c.shadow_passes}, "
+                  f"shadow maps reused {c.shadow_reuses}, bytes uploaded {c.bytes_uploaded}[/]",
+                  highlight=False, soft_wrap=True)
     return 0

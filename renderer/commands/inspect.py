@@ -1,0 +1,70 @@
+"""Print the render plan: lights, shader variant, per-frame passes, memory, and what was left out.
+
+Nothing is rendered and no GL context is opened.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..frames import frame_label, parse_frames
+from ..progress import console
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", help="scene file (.usda/.usdc/.usdz/.json)")
+    parser.add_argument("--frames", help="frames to plan, default the scene's whole range")
+    parser.add_argument("--camera", help="camera prim path")
+    parser.add_argument("--width", type=int, default=1280)
+    parser.add_argument("--height", type=int, default=720)
+    parser.add_argument("--aov", action="append", default=[], choices=["shadow"])
+    parser.add_argument("--json", action="store_true", help="stable JSON for pipelines")
+
+
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.1f} MiB"
+
+
+def run(args: argparse.Namespace) -> int:
+    import renderer
+    from ..plan import make_plan, plan_report
+    from ..render import RenderSettings
+
+    scene = renderer.load(args.scene, camera=args.camera)
+    frames = parse_frames(args.frames) if args.frames else \
+        [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
+    settings = RenderSettings(width=args.width, height=args.height, camera=args.camera, aovs=tuple(args.aov))
+    settings.validate()
+    plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(args.camera))
+    report = plan_report(plan, scene)
+    report["warnings"] = list(scene.warnings) + report["warnings"]
+    if args.json:
+        print(json.dumps(report, indent=2, sort_keys=True))
+        return 0
+    def out(text: str, **kwargs) -> None:
+        console.print(text, soft_wrap=True, **kwargs)
+
+    out(f"[bold]{scene.source}[/]  frames {frame_label(frames[0])}..{frame_label(frames[-1])} ({len(frames)})")
+    out("[bold]lights[/]")
+    for light in report["lights"]:
+        shadow = light.get("shadow")
+        detail = (f"shadow {shadow['map']} {shadow['resolution']}px x{shadow['tiles']} {shadow['filter']}"
+                  if shadow else "no shadow")
+        out(f"  {light['path']:<40} {light['kind']:<8}{' spot' if light['spot'] else ''}"
+            f"{' animated' if light['animated'] else ''}  {detail}", highlight=False)
+    out("[bold]shader variant[/] " + " ".join(f"{k}={v}" if v != "" else k for k, v in report["variant"].items()),
+        highlight=False)
+    out("[bold]per frame[/]")
+    for f in report["frames"]:
+        out(f"  {frame_label(f['time']):>5}: {len(f['lights_on'])} lights on; shadow maps drawn "
+            f"{len(f['shadow_renders'])}, reused {len(f['shadow_reuses'])}", highlight=False)
+    t = report["totals"]
+    out(f"[bold]totals[/] shadow maps drawn {t['shadow_renders']} ({t['shadow_tiles_drawn']} tiles), "
+        f"reused {t['shadow_reuses']}")
+    mem = report["memory_bytes"]
+    out("[bold]memory[/] " + ", ".join(f"{k} {_mib(v)}" for k, v in mem.items()) + f"; total {_mib(sum(mem.values()))}")
+    for item in report["left_out"]:
+        out(f"[bold]left out[/] {item}", highlight=False)
+    for item in report["warnings"]:
+        out(f"[yellow]warning:[/] {item}", highlight=False)
+    return 0
