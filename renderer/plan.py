@@ -137,13 +137,14 @@ class _Planner:
             validate_settings(light.shadow, light.path)
             res = int(self.settings.shadow_resolution or light.shadow.resolution)
             cube = uses_cube(states[0])
+            tiles = 6 if cube else 1
+            if tile + tiles > MAX_SHADOW_TILES:
+                self.warnings.append(f"{light.path}: renders without shadows: the shadow atlas holds at most "
+                                     f"{MAX_SHADOW_TILES} tiles (6 per point light) and earlier lights use {tile}")
+                continue
             filt = self.settings.shadow_filter or light.shadow.filter
             out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1))
-            tile += 6 if cube else 1
-        if tile > MAX_SHADOW_TILES:
-            from .errors import RenderError
-            raise RenderError(f"{tile} shadow tiles exceed the limit of {MAX_SHADOW_TILES}",
-                              hint="disable shadows on some point lights (six tiles each)")
+            tile += tiles
         return out
 
     def fit_budget(self, shadowed: list[ShadowedLight]) -> int:

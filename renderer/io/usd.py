@@ -56,9 +56,7 @@ class _Loader:
         try:
             stage = Usd.Stage.Open(str(self.path))
         except Tf.ErrorException as exc:
-            first = str(exc).strip().splitlines()
-            reason = next((ln.strip() for ln in first if "Error" in ln or "error" in ln), first[0] if first else "")
-            raise SceneError(f"cannot read USD: {reason}", file=self.file,
+            raise SceneError(f"cannot read USD: {_usd_reason(str(exc), self.path.name)}", file=self.file,
                              hint="fix the file (usdcat or usdchecker show the problem)") from exc
         if stage is None:
             raise SceneError("cannot open USD stage", file=self.file, hint="is it a valid USD file?")
@@ -408,6 +406,19 @@ class _Loader:
                                      where=str(prim.GetPath()), hint="author finite values")
                 setattr(s, name, type(getattr(s, name))(value))
         return s
+
+
+def _usd_reason(text: str, filename: str) -> str:
+    """The part of a USD error that points into the user's file (not USD's own C++ sources)."""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for ln in lines:
+        at = ln.find(filename + ":")
+        if at >= 0:
+            return ln[at:]
+    for ln in lines:
+        if "pxrInternal" not in ln and not ln.startswith("Error in"):
+            return ln
+    return lines[-1] if lines else "unknown error"
 
 
 def _camel(name: str) -> str:
