@@ -1,0 +1,238 @@
+"""Scene -> USD stage (``luces convert``): what renderer/io/usd.py reads back as the same Scene.
+
+Meshes become UsdGeom Meshes (prototypes under an abstract ``/Prototypes`` class, referenced by
+each instance), materials UsdPreviewSurface networks with bindings, lights UsdLux prims with
+ShapingAPI, ShadowAPI and ``luces:shadow:*`` attributes, cameras UsdGeom Cameras. Tracks become
+time samples; the stage is metres and +Y up, with the scene's start/end time codes and rate. Gf's
+row-vector matrices are our matrices transposed, once, here.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade, Vt
+
+from ..errors import SceneError
+from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Camera, Instance, Light, Material, Scene, Track
+from ..scene.track import HELD
+
+_LIGHT_TYPES = {DISTANT: UsdLux.DistantLight, SPHERE: UsdLux.SphereLight, RECT: UsdLux.RectLight,
+                DISK: UsdLux.DiskLight, DOME: UsdLux.DomeLight}
+_SHAPED = (SPHERE, RECT, DISK)
+_F, _COLOR, _BOOL = Sdf.ValueTypeNames.Float, Sdf.ValueTypeNames.Color3f, Sdf.ValueTypeNames.Bool
+
+
+def _float(v: Any) -> float:
+    return float(v)
+
+
+def _vec3(v: Any) -> Gf.Vec3f:
+    return Gf.Vec3f(*(float(x) for x in v))
+
+
+def _matrix(m: Any) -> Gf.Matrix4d:
+    """Our column-vector matrix as Gf's row-vector one: the one transpose."""
+    return Gf.Matrix4d(np.asarray(m, dtype=np.float64).T.tolist())
+
+
+def _visibility(v: Any) -> str:
+    return UsdGeom.Tokens.inherited if bool(v) else UsdGeom.Tokens.invisible
+
+
+def write_track(attr: Usd.Attribute, track: Track, convert: Callable[[Any], Any]) -> None:
+    """A constant as the default value, samples as time samples. USD interpolates a whole stage
+    one way (linear here), so a held float track is written with an extra sample one ulp before
+    each key, holding the previous value: the same value at every time code."""
+    if not track.is_animated:
+        attr.Set(convert(track.values[0]))
+        return
+    held = track.interpolation == HELD and track.values.dtype.kind != "b"
+    for k, (t, v) in enumerate(zip(track.times, track.values)):
+        if held and k > 0:
+            attr.Set(convert(track.values[k - 1]), Usd.TimeCode(math.nextafter(float(t), -math.inf)))
+        attr.Set(convert(v), Usd.TimeCode(float(t)))
+
+
+def write_usd(scene: Scene, path: str | Path) -> list[str]:
+    """Write ``scene`` to ``path`` (.usda, .usdc or .usd), atomically; returns what USD cannot hold."""
+    path = Path(path)
+    if path.suffix.lower() not in (".usda", ".usdc", ".usd"):
+        raise SceneError(f"cannot write USD to a {path.suffix or 'suffix-less'} file", file=str(path),
+                         hint="name the output .usda (text) or .usdc/.usd (binary)")
+    writer = _Writer(scene)
+    writer.write()
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    try:
+        if not writer.stage.GetRootLayer().Export(str(tmp)):
+            raise SceneError("USD could not write the file", file=str(path), hint="is the folder writable?")
+        os.replace(tmp, path)
+    except (OSError, Tf.ErrorException) as exc:
+        raise SceneError(f"cannot write: {exc}", file=str(path), hint="is the folder writable?") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return writer.warnings
+
+
+class _Writer:
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.stage = Usd.Stage.CreateInMemory()
+        self.warnings: list[str] = []
+        self.used: set[str] = set()
+        self.placed: list[Usd.Prim] = []
+
+    def write(self) -> None:
+        stage, scene = self.stage, self.scene
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+        stage.SetStartTimeCode(scene.start)
+        stage.SetEndTimeCode(scene.end)
+        stage.SetTimeCodesPerSecond(scene.fps)
+        stage.SetFramesPerSecond(scene.fps)
+        stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+        if scene.ambient.is_animated:
+            self.warnings.append("animated ambient cannot be stored in USD customLayerData; "
+                                 f"wrote its value at time {scene.start:g}")
+        data = {"luces:specularModel": scene.specular_model,
+                "luces:ambient": Gf.Vec3d(*(float(x) for x in scene.ambient.at(scene.start)))}
+        stage.GetRootLayer().customLayerData = data
+        materials = [self.material(m) for m in scene.materials]
+        stage.CreateClassPrim("/Prototypes")
+        prototypes = [self.prototype(i) for i in range(len(scene.meshes))]
+        for inst in scene.instances:
+            self.instance(inst, prototypes[inst.mesh], materials[inst.material])
+        for light in scene.lights:
+            self.light(light)
+        for camera in scene.cameras:
+            self.camera(camera)
+        self.isolate()
+
+    # -- paths ---------------------------------------------------------------------------------
+    def path(self, wanted: str, group: str) -> Sdf.Path:
+        """``wanted`` when it is a free absolute prim path, else a valid unique one under ``group``;
+        missing ancestors become Scopes."""
+        candidate = wanted if Sdf.Path.IsValidPathString(wanted) and wanted.startswith("/") else \
+            f"{group}/{Tf.MakeValidIdentifier(wanted.rsplit('/', 1)[-1] or 'prim')}"
+        base, n = candidate, 1
+        while candidate in self.used or Sdf.Path(candidate) == Sdf.Path.absoluteRootPath:
+            candidate, n = f"{base}_{n}", n + 1
+        self.used.add(candidate)
+        sdf = Sdf.Path(candidate)
+        for ancestor in reversed(sdf.GetParentPath().GetPrefixes()):
+            if not self.stage.GetPrimAtPath(ancestor):
+                UsdGeom.Scope.Define(self.stage, ancestor)
+        return sdf
+
+    def xform(self, prim: Usd.Prim, track: Track) -> None:
+        """The world transform as one matrix op."""
+        write_track(UsdGeom.Xformable(prim).AddTransformOp().GetAttr(), track, _matrix)
+        self.placed.append(prim)
+
+    def isolate(self) -> None:
+        """Prims below another placed prim ignore its transform (the Scene's transforms are
+        already world transforms)."""
+        placed = {prim.GetPath() for prim in self.placed}
+        for prim in self.placed:
+            if any(p in placed for p in prim.GetPath().GetParentPath().GetPrefixes()):
+                UsdGeom.Xformable(prim).SetResetXformStack(True)
+
+    # -- parts ---------------------------------------------------------------------------------
+    def material(self, material: Material) -> UsdShade.Material:
+        path = self.path(f"/World/Materials/{Tf.MakeValidIdentifier(material.name.rsplit('/', 1)[-1])}",
+                         "/World/Materials")
+        out = UsdShade.Material.Define(self.stage, path)
+        shader = UsdShade.Shader.Define(self.stage, path.AppendChild("PreviewSurface"))
+        shader.CreateIdAttr("UsdPreviewSurface")
+        for name, usd_name, kind, convert in (
+                ("diffuse_color", "diffuseColor", _COLOR, _vec3), ("specular_color", "specularColor", _COLOR, _vec3),
+                ("metallic", "metallic", _F, _float), ("roughness", "roughness", _F, _float),
+                ("emissive_color", "emissiveColor", _COLOR, _vec3), ("opacity", "opacity", _F, _float)):
+            write_track(shader.CreateInput(usd_name, kind).GetAttr(), getattr(material, name), convert)
+        shader.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(int(material.use_specular_workflow))
+        out.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+        return out
+
+    def prototype(self, index: int) -> Sdf.Path:
+        mesh = self.scene.meshes[index]
+        path = self.path(f"/Prototypes/{Tf.MakeValidIdentifier(mesh.name.rsplit('/', 1)[-1])}", "/Prototypes")
+        usd = UsdGeom.Mesh.Define(self.stage, path)
+        points = mesh.points.astype(np.float32)
+        usd.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points))
+        usd.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.triangles), 3, dtype=np.int32)))
+        usd.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(mesh.triangles.astype(np.int32).ravel()))
+        usd.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        usd.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([points.min(axis=0), points.max(axis=0)])))
+        normals = UsdGeom.PrimvarsAPI(usd).CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray,
+                                                          UsdGeom.Tokens.vertex)
+        normals.Set(Vt.Vec3fArray.FromNumpy(mesh.normals.astype(np.float32)))
+        return path
+
+    def instance(self, inst: Instance, prototype: Sdf.Path, material: UsdShade.Material) -> None:
+        usd = UsdGeom.Mesh.Define(self.stage, self.path(inst.path, "/World/Geometry"))
+        prim = usd.GetPrim()
+        prim.GetReferences().AddInternalReference(prototype)
+        self.xform(prim, inst.transform)
+        write_track(usd.CreateVisibilityAttr(), inst.visible, _visibility)
+        usd.CreateDoubleSidedAttr(bool(inst.double_sided))
+        UsdGeom.PrimvarsAPI(usd).CreatePrimvar("luces:castShadows", _BOOL, UsdGeom.Tokens.constant).Set(
+            bool(inst.cast_shadows))
+        UsdShade.MaterialBindingAPI.Apply(prim).Bind(material)
+
+    def light(self, light: Light) -> None:
+        usd = _LIGHT_TYPES[light.kind].Define(self.stage, self.path(light.path, "/World/Lights"))
+        prim = usd.GetPrim()
+        self.xform(prim, light.transform)
+        write_track(UsdGeom.Imageable(prim).CreateVisibilityAttr(), light.visible, _visibility)
+        api = UsdLux.LightAPI(prim)
+        for attr, track, convert in (
+                (api.CreateIntensityAttr(), light.intensity, _float), (api.CreateExposureAttr(), light.exposure, _float),
+                (api.CreateColorAttr(), light.color, _vec3),
+                (api.CreateEnableColorTemperatureAttr(), light.enable_color_temperature, bool),
+                (api.CreateColorTemperatureAttr(), light.color_temperature, _float),
+                (api.CreateDiffuseAttr(), light.diffuse, _float), (api.CreateSpecularAttr(), light.specular, _float)):
+            write_track(attr, track, convert)
+        api.CreateNormalizeAttr(bool(light.normalize))
+        if light.kind in (SPHERE, DISK):
+            write_track(usd.CreateRadiusAttr(), light.radius, _float)
+        if light.kind == SPHERE:
+            usd.CreateTreatAsPointAttr(bool(light.treat_as_point))
+        if light.kind == RECT:
+            write_track(usd.CreateWidthAttr(), light.width, _float)
+            write_track(usd.CreateHeightAttr(), light.height, _float)
+        if light.kind == DISTANT:
+            write_track(usd.CreateAngleAttr(), light.angle, _float)
+        if light.kind in _SHAPED:
+            shaping = UsdLux.ShapingAPI.Apply(prim)
+            write_track(shaping.CreateShapingConeAngleAttr(), light.cone_angle, _float)
+            write_track(shaping.CreateShapingConeSoftnessAttr(), light.cone_softness, _float)
+            write_track(shaping.CreateShapingFocusAttr(), light.focus, _float)
+        if light.kind != DOME:
+            self.shadow(prim, light)
+
+    def shadow(self, prim: Usd.Prim, light: Light) -> None:
+        s = light.shadow
+        api = UsdLux.ShadowAPI.Apply(prim)
+        write_track(api.CreateShadowEnableAttr(), s.enable, bool)
+        write_track(api.CreateShadowColorAttr(), s.color, _vec3)
+        write_track(api.CreateShadowDistanceAttr(), s.distance, _float)
+        write_track(api.CreateShadowFalloffAttr(), s.falloff, _float)
+        write_track(api.CreateShadowFalloffGammaAttr(), s.falloff_gamma, _float)
+        for name, kind, value in (("resolution", Sdf.ValueTypeNames.Int, int(s.resolution)),
+                                  ("bias", Sdf.ValueTypeNames.Double, float(s.bias)),
+                                  ("normalOffset", Sdf.ValueTypeNames.Double, float(s.normal_offset)),
+                                  ("filter", Sdf.ValueTypeNames.Token, str(s.filter)),
+                                  ("kernel", Sdf.ValueTypeNames.Int, int(s.kernel))):
+            prim.CreateAttribute(f"luces:shadow:{name}", kind, custom=True).Set(value)
+
+    def camera(self, camera: Camera) -> None:
+        usd = UsdGeom.Camera.Define(self.stage, self.path(camera.path, "/World/Cameras"))
+        self.xform(usd.GetPrim(), camera.transform)
+        usd.CreateProjectionAttr(UsdGeom.Tokens.perspective)
+        write_track(usd.CreateFocalLengthAttr(), camera.focal_length, _float)
+        write_track(usd.CreateHorizontalApertureAttr(), camera.horizontal_aperture, _float)
+        write_track(usd.CreateVerticalApertureAttr(), camera.vertical_aperture, _float)
+        usd.CreateClippingRangeAttr(Gf.Vec2f(float(camera.near), float(camera.far)))
