@@ -18,7 +18,9 @@ from . import render as _frame_loop  # noqa: E402,F401
 
 
 def load(path: str | Path, camera: str | None = None):
-    """Load a USD stage or JSON scene into a Scene."""
+    """Load a USD stage or JSON scene into a Scene, with its environments reduced to SH."""
+    from .environment import prepare_environment
+
     path = Path(path)
     if path.suffix.lower() == ".json":
         from .io.json_scene import load_json
@@ -26,10 +28,12 @@ def load(path: str | Path, camera: str | None = None):
         scene, _ = load_json(path)
         if camera is not None:
             scene.cameras.insert(0, scene.cameras.pop(scene.cameras.index(scene.camera(camera))))
-        return scene
-    from .io.usd import load_usd
+    else:
+        from .io.usd import load_usd
 
-    return load_usd(path, camera)
+        scene = load_usd(path, camera)
+    prepare_environment(scene, scene.up_axis)
+    return scene
 
 
 def render(scene, frames=None, output: str | None = None, *, width: int = 1280, height: int = 720,

@@ -18,6 +18,7 @@ from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES
                          validate_settings)
 from .scene import DISK, DOME, PHONG, RECT, Evaluated, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
+from .environment import needs_sh
 from .scene.radiometry import emission
 from .shadow_frusta import ShadowView, cube_views, distant_view, spot_view, uses_cube, world_box
 
@@ -36,6 +37,7 @@ class PlanSettings:
     shadow_budget_bytes: int = DEFAULT_BUDGET_BYTES
     shadow_reuse: bool = True
     aovs: tuple[str, ...] = ()
+    sh_per_vertex: bool | None = None  # None: as the DomeLights say (luces:sh:perVertex)
 
 
 @dataclass
@@ -257,11 +259,22 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
             defines["SHADOW_AOV_TARGETS"] = max(1, math.ceil(len(shadowed) / 4))
     else:
         planner.left_out.append("shadow code, shadow atlas and depth passes: no light casts shadows")
+    domes = [light for light in scene.lights if needs_sh(light)]
+    if domes:
+        defines["SH_LIGHTING"] = ""
+        defines["SH_ORDER"] = max(d.dome.order for d in domes)
+        per_vertex = settings.sh_per_vertex if settings.sh_per_vertex is not None else \
+            any(d.dome.per_vertex for d in domes)
+        if per_vertex:
+            defines["SH_PER_VERTEX"] = ""
+    else:
+        planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
     geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)
     pixels = settings.width * settings.height
     targets = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0))
     memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
-              "framebuffer": pixels * (16 * targets + 4), "light_block": light_block.block_size()}
+              "framebuffer": pixels * (16 * targets + 4), "light_block": light_block.block_size(),
+              "sh_block": 16 * (int(defines["SH_ORDER"]) + 1) ** 2 if domes else 0}
     work = planner.frame_work(shadowed)
     return Plan(defines, shadowed, work, side, memory, planner.left_out, planner.warnings)
 

@@ -26,6 +26,7 @@ from .gl.registry import ShaderRegistry
 from .io.exr import BackgroundWriter, check_writable
 from .progress import progress
 from .gl.shadows import DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas
+from .environment import needs_sh, prepare_environment, shader_coefficients, world_irradiance_sh
 from .plan import FrameWork, Plan, PlanSettings, make_plan
 from .scene import DOME, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
@@ -46,12 +47,13 @@ class RenderSettings:
     shadow_budget_mib: int = DEFAULT_BUDGET_BYTES >> 20
     shadow_reuse: bool = True
     aovs: tuple[str, ...] = ()
+    sh_per_vertex: bool | None = None  # None: as the DomeLights say
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
                             shadow_resolution=self.shadow_resolution, shadow_filter=self.shadow_filter,
                             shadow_budget_bytes=self.shadow_budget_mib << 20, shadow_reuse=self.shadow_reuse,
-                            aovs=tuple(self.aovs))
+                            aovs=tuple(self.aovs), sh_per_vertex=self.sh_per_vertex)
 
     def validate(self) -> None:
         for name in ("width", "height"):
@@ -108,6 +110,8 @@ class Renderer:
         self.scene = scene
         self.settings = settings or RenderSettings()
         self.settings.validate()
+        if any(needs_sh(light) and light.dome.radiance_sh is None for light in scene.lights):
+            prepare_environment(scene, scene.up_axis)
         self.camera = scene.camera(self.settings.camera)
         frames = list(frames) if frames is not None else [float(scene.start)]
         self.plan: Plan = make_plan(scene, frames, self.settings.plan_settings(), self.camera)
@@ -125,10 +129,16 @@ class Renderer:
             sizes = [s.resolution for s in self.plan.shadowed for _ in range(s.tiles)]
             self.atlas = ShadowAtlas(self.ctx, sizes)
             self.program["ShadowBlock"].binding = 1
+        self.sh_ubo: moderngl.Buffer | None = None
+        if "SH_ORDER" in self.plan.defines:
+            self.sh_order = int(self.plan.defines["SH_ORDER"])
+            self.sh_ubo = self.ctx.buffer(reserve=16 * (self.sh_order + 1) ** 2)
+            self.program["SHBlock"].binding = 2
         self.counters.programs_compiled = self.registry.compiles
         self.meshes = [self._upload(mesh) for mesh in scene.meshes]
         self.scene_light_ids = [self.registry.create_light(evaluate(light, scene.start))
                                 for light in scene.lights]
+        self._dome_sources = {light.path: light for light in scene.lights if light.kind == DOME}
         w, h = self.settings.width, self.settings.height
         limit = self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
@@ -229,9 +239,23 @@ class Renderer:
         lights = [(s.values, slots.get(ids.get(light_id, -1), light_block.NO_SHADOW))
                   for light_id, s in self.registry.enabled_lights() if s.values.get("visible", True)]
         ambient = np.asarray(state.ambient, dtype=np.float64).copy()
+        irradiance_sh = None
         for light, _ in lights:
-            if light.kind == DOME:
+            if light.kind != DOME:
+                continue
+            source = self._dome_sources[light.path]
+            if needs_sh(source):
+                term = world_irradiance_sh(light, source) * float(light.diffuse)
+                irradiance_sh = term if irradiance_sh is None else irradiance_sh + _pad(term, len(irradiance_sh))
+            else:
                 ambient += emission(light).rgb * float(light.diffuse)
+        if self.sh_ubo is not None:
+            count = (self.sh_order + 1) ** 2
+            coeffs = np.zeros((count, 3)) if irradiance_sh is None else _pad(irradiance_sh, count)
+            data = shader_coefficients(coeffs).tobytes()
+            self.sh_ubo.write(data)
+            self.sh_ubo.bind_to_uniform_block(2)
+            self.counters.bytes_uploaded += len(data)
         block = light_block.pack(lights)
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
@@ -327,8 +351,18 @@ class Renderer:
         for target in self.color_targets:
             target.release()
         self.light_ubo.release()
+        if self.sh_ubo is not None:
+            self.sh_ubo.release()
         if self.atlas is not None:
             self.atlas.release()
+
+
+def _pad(coeffs: np.ndarray, count: int) -> np.ndarray:
+    """SH coefficients extended with zeros (or cut) to ``count`` rows."""
+    out = np.zeros((count, 3))
+    n = min(count, len(coeffs))
+    out[:n] = coeffs[:n]
+    return out
 
 
 def scene_hash(path: str) -> str:

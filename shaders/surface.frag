@@ -5,6 +5,13 @@
 #ifdef SHADOWS
 #include "shadows.glsl"
 #endif
+#ifdef SH_LIGHTING
+#ifdef SH_PER_VERTEX
+in vec3 v_sh_irradiance;
+#else
+#include "sh.glsl"
+#endif
+#endif
 
 in vec3 v_position;
 in vec3 v_normal;
@@ -28,6 +35,13 @@ void main() {
     if (u_double_sided && dot(n, to_eye) < 0.0) n = -n;
 
     vec3 color = u_emissive + u_kd * u_ambient;
+#ifdef SH_LIGHTING
+#ifdef SH_PER_VERTEX
+    color += u_kd * (v_sh_irradiance / PI);
+#else
+    color += u_kd * (sh_irradiance(n) / PI);
+#endif
+#endif
 #ifdef SHADOW_AOV_TARGETS
     float aov[4 * SHADOW_AOV_TARGETS];
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) aov[i] = 1.0;

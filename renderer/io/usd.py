@@ -14,7 +14,7 @@ import numpy as np
 from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
-from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, Instance, Light,
+from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, ShadowSettings, Track)
 from ..scene import shapes
 from ..scene.camera import look_at
@@ -109,6 +109,7 @@ class _Loader:
                              hint="add a UsdGeom Mesh or implicit prim with purpose default or render")
         self.choose_camera(scene)
         scene.warnings = self.warnings
+        scene.up_axis = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
         return scene
 
     def _layer_settings(self, stage: Usd.Stage, scene: Scene) -> None:
@@ -373,7 +374,45 @@ class _Loader:
             light.focus = self.attr_track(shaping.GetShapingFocusAttr(), 0.0, f)
         light.shadow = self.read_shadow(prim)
         light.shadow_link = self.read_shadow_link(api)
+        if kind == DOME:
+            light.dome = self.read_dome(prim)
         self.scene.lights.append(light)
+
+    def read_dome(self, prim: Usd.Prim) -> DomeSettings:
+        """Texture, pole axis and the ``luces:sh:*`` settings of a DomeLight."""
+        from .. import sh
+
+        where = str(prim.GetPath())
+        dome = DomeSettings()
+
+        def value(name: str, default: Any = None) -> Any:
+            attr = prim.GetAttribute(name)
+            return attr.Get() if attr and attr.HasValue() else default
+
+        asset = value("inputs:texture:file")
+        if asset is not None and asset.path:
+            resolved = asset.resolvedPath or str(Path(prim.GetStage().GetRootLayer().realPath).parent / asset.path)
+            dome.texture = resolved
+            fmt = str(value("inputs:texture:format", "automatic"))
+            if fmt not in ("automatic", "latlong"):
+                raise SceneError(f"inputs:texture:format {fmt!r} is not supported", file=self.file, where=where,
+                                 hint="convert the map to a lat-long (equirectangular) image")
+        dome.pole_axis = str(value("poleAxis", "scene"))
+        coefficients = value("luces:sh:coefficients")
+        preset = value("luces:sh:preset")
+        if coefficients is not None:
+            dome.coefficients = sh.coefficients_from_list(np.asarray(coefficients), where=where, file=self.file)
+        elif preset:
+            dome.coefficients = sh.preset(str(preset), where=where)
+        order = int(value("luces:sh:order", 2))
+        if not 0 <= order <= sh.MAX_ORDER:
+            raise SceneError(f"luces:sh:order {order} is outside 0..{sh.MAX_ORDER}", file=self.file, where=where,
+                             hint="2 (9 coefficients) is the default")
+        dome.order = sh.order_of(dome.coefficients) if dome.coefficients is not None else order
+        dome.extract_sun = bool(value("luces:sh:extractSun", False))
+        dome.shadowed = bool(value("luces:sh:shadowed", False))
+        dome.per_vertex = bool(value("luces:sh:perVertex", False))
+        return dome
 
     def read_shadow_link(self, api: UsdLux.LightAPI) -> tuple | None:
         """collection:shadowLink as (includes, excludes, includeRoot); None when it links everything."""

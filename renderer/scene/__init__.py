@@ -1,8 +1,8 @@
 """Plain-data scene model shared by the USD and JSON loaders (see DESIGN.md)."""
-from .model import (BLINN_PHONG, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, Camera, Evaluated,
+from .model import (BLINN_PHONG, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, Camera, DomeSettings, Evaluated,
                     FrameState, Instance, Light, Material, Mesh, Scene, ShadowSettings, evaluate)
 from .track import HELD, LINEAR, Track
 
-__all__ = ["BLINN_PHONG", "DISK", "DISTANT", "DOME", "PHONG", "RECT", "SPHERE", "Camera", "Evaluated",
+__all__ = ["BLINN_PHONG", "DISK", "DISTANT", "DOME", "PHONG", "RECT", "SPHERE", "Camera", "DomeSettings", "Evaluated",
            "FrameState", "Instance", "Light", "Material", "Mesh", "Scene", "ShadowSettings", "evaluate",
            "HELD", "LINEAR", "Track"]

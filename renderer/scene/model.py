@@ -96,6 +96,25 @@ class ShadowSettings:
 
 
 @dataclass
+class DomeSettings:
+    """What a DomeLight lights with: a lat-long texture or SH coefficients (``luces:sh:*``).
+
+    Neither given: a constant dome of the light's colour (the ambient term, no SH code).
+    ``radiance_sh`` is filled by renderer/environment.py: radiance coefficients of the
+    environment at unit intensity in the dome's local frame.
+    """
+
+    texture: str | None = None
+    pole_axis: str = "scene"  # UsdLux poleAxis: scene, Y or Z
+    coefficients: np.ndarray | None = None  # authored (n, 3) radiance coefficients
+    order: int = 2
+    extract_sun: bool = False
+    shadowed: bool = False
+    per_vertex: bool = False
+    radiance_sh: np.ndarray | None = None
+
+
+@dataclass
 class Light:
     """One UsdLux light. Radiometric inputs are kept as authored; renderer/scene/radiometry.py
     turns them into emitted quantities."""
@@ -123,6 +142,7 @@ class Light:
     shadow: ShadowSettings = field(default_factory=ShadowSettings)
     # collection:shadowLink as (includes, excludes, includeRoot); None: every caster
     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None = None
+    dome: DomeSettings | None = None  # DomeLights only
 
     @property
     def is_spot(self) -> bool:
@@ -145,6 +165,8 @@ class Scene:
     specular_model: str = BLINN_PHONG
     ambient: Track = _track((0.0, 0.0, 0.0))
     warnings: list[str] = field(default_factory=list)
+    up_axis: str = "Y"  # the file's up axis (the Scene itself is always +Y up)
+    environment_stats: Any = None  # renderer/environment.py: projections done, cache hits, suns
 
     def camera(self, path: str | None = None) -> Camera:
         if path is None:

@@ -1,0 +1,115 @@
+"""DomeLights into spherical harmonics: read the texture, cut out the sun, project, once.
+
+Runs after loading (``renderer.load``), so the plan, ``luces inspect`` and the renderer all see
+the same lights: an extracted sun becomes an ordinary shadowed DistantLight that turns with the
+dome. Projections are cached on disk by content hash (renderer/sh.py).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import sh
+from .envmap import read_latlong
+from .scene import DISTANT, DOME, Light, Scene, Track
+from .scene.radiometry import emitted_radiance
+
+# Turns a lat-long map whose pole is the other axis onto +Y (our up): Z-up maps rotate -90 about X.
+_POLE_Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+
+
+@dataclass
+class EnvironmentStats:
+    projections: int = 0
+    cache_hits: int = 0
+    suns: int = 0
+
+
+def needs_sh(light: Light) -> bool:
+    return light.kind == DOME and light.dome is not None and (
+        light.dome.texture is not None or light.dome.coefficients is not None or light.dome.shadowed)
+
+
+def _pole_rotation(pole_axis: str, stage_up: str) -> np.ndarray:
+    if pole_axis == "scene" or pole_axis == stage_up:
+        return np.eye(3)
+    return _POLE_Z_TO_Y if pole_axis == "Z" else _POLE_Z_TO_Y.T
+
+
+def _sun_light(dome: Light, sun: sh.Sun, pole: np.ndarray) -> Light:
+    """A DistantLight standing for the extracted sun, following the dome's transform."""
+    direction = pole @ sun.direction
+    up = np.array([0.0, 1.0, 0.0]) if abs(direction[1]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(up, direction)
+    x /= np.linalg.norm(x)
+    local = np.eye(4)
+    local[:3, 0], local[:3, 1], local[:3, 2] = x, np.cross(direction, x), direction
+    transform = Track(dome.transform.times, np.asarray(dome.transform.values) @ local,
+                      dome.transform.interpolation)
+    # The dome's intensity/exposure/colour scale the sun as they scale the map; angle 0 makes the
+    # irradiance exact (the sun's size only softens its shadows).
+    return replace(dome, path=f"{dome.path}/extractedSun", kind=DISTANT, transform=transform,
+                   color=Track(dome.color.times, np.asarray(dome.color.values) * sun.irradiance,
+                               dome.color.interpolation),
+                   normalize=True, angle=Track.constant(sun.angle), dome=None)
+
+
+def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
+    """Fill ``dome.radiance_sh`` for every DomeLight that needs SH; add extracted suns."""
+    stats = EnvironmentStats()
+    for light in list(scene.lights):
+        if not needs_sh(light):
+            continue
+        dome = light.dome
+        where = light.path
+        pole = _pole_rotation(dome.pole_axis, stage_up)
+        if dome.coefficients is not None:
+            coeffs = np.asarray(dome.coefficients, dtype=np.float64)
+        elif dome.texture is not None:
+            image = read_latlong(dome.texture, where=where)
+            if dome.extract_sun:
+                found, image = sh.extract_sun(image)
+                scene.lights.append(_sun_light(light, found, pole))
+                stats.suns += 1
+            before = _cache_size()
+            coeffs = sh.project_cached(image, dome.order)
+            stats.projections += 1
+            stats.cache_hits += int(_cache_size() == before)
+        else:  # shadowed SH of a constant dome: L00 of a constant is L * sqrt(4 pi)
+            coeffs = np.zeros((sh.count(dome.order), 3))
+            coeffs[0] = math.sqrt(4.0 * math.pi)
+        if not np.array_equal(pole, np.eye(3)):
+            coeffs = sh.rotate(coeffs, pole)
+        dome.radiance_sh = coeffs
+    scene.environment_stats = stats
+    return stats
+
+
+def _cache_size() -> int:
+    folder = sh.cache_dir()
+    return len(list(folder.glob("*.npy"))) if folder.is_dir() else 0
+
+
+def world_irradiance_sh(light_values, dome: Light) -> np.ndarray:
+    """Irradiance coefficients in world space for one frame: rotated by the dome's transform and
+    scaled by its intensity, exposure, colour and colour temperature."""
+    m = np.asarray(light_values.transform, dtype=np.float64)[:3, :3]
+    u, _, vt = np.linalg.svd(m)
+    rotation = u @ vt  # the dome's rotation without scale
+    coeffs = dome.dome.radiance_sh * emitted_radiance(light_values)[None, :]
+    return sh.convolve_lambert(sh.rotate(coeffs, rotation))
+
+
+def shader_coefficients(irradiance_sh: np.ndarray) -> np.ndarray:
+    """(n, 4) float32 for the SHBlock: E_lm times the basis normalisation the shader's
+    recurrence leaves out (shaders/include/sh.glsl)."""
+    order = sh.order_of(irradiance_sh)
+    out = np.zeros((sh.count(order), 4), dtype=np.float32)
+    for l in range(order + 1):
+        for m in range(-l, l + 1):
+            a = abs(m)
+            k = math.sqrt((2 * l + 1) / (4 * math.pi) * math.factorial(l - a) / math.factorial(l + a))
+            out[l * l + l + m, :3] = irradiance_sh[l * l + l + m] * k * (math.sqrt(2.0) if m else 1.0)
+    return out
