@@ -206,10 +206,15 @@ def test_shadow_settings_enable_color_distance_falloff_and_cast_shadows():
     assert np.all(vis == 0.0) and np.allclose(rgb, lit * np.array([0.25, 0.5, 1.0]), rtol=1e-6)
     vis, _ = floor_value(ShadowSettings(distance=Track.constant(1.2)))  # occluder at 1.414 > 1.2
     assert np.all(vis == 1.0)
-    vis, _ = floor_value(ShadowSettings(distance=Track.constant(2.0), falloff=Track.constant(0.5),
+    # falloff is the size of the fading zone just inside the distance (UsdLux ShadowAPI)
+    vis, _ = floor_value(ShadowSettings(distance=Track.constant(2.0), falloff=Track.constant(1.0),
                                         falloff_gamma=Track.constant(2.0)))
-    expected = 1.0 - ((2.0 - math.sqrt(2.0)) / 1.5) ** 2
+    expected = 1.0 - ((2.0 - math.sqrt(2.0)) / 1.0) ** 2
     assert np.allclose(vis, expected, rtol=1e-6)
+    vis, _ = floor_value(ShadowSettings(distance=Track.constant(2.0), falloff=Track.constant(0.5)))
+    assert np.all(vis == 0.0)  # the occluder (1.414) is nearer than the zone (1.5 .. 2): full shadow
+    vis, _ = floor_value(ShadowSettings(distance=Track.constant(2.0), falloff=Track.constant(5.0)))
+    assert np.allclose(vis, 1.0 - (2.0 - math.sqrt(2.0)) / 2.0, rtol=1e-6)  # the zone is clamped to 2
 
 
 def disc(radius: float, height: float, segments: int = 512) -> Mesh:

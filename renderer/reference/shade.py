@@ -84,18 +84,21 @@ def _incidence(light: Evaluated, p: np.ndarray) -> tuple[np.ndarray, np.ndarray,
 def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, dist: np.ndarray,
                 live: np.ndarray) -> np.ndarray:
     """Shadow-ray visibility of ``light`` at the hits selected by ``live``, with UsdLux
-    ``shadow:distance`` (occluders farther are ignored) and ``shadow:falloff`` (the shadow fades
-    as ((distance - x) / (distance - falloff))^falloffGamma for occluders at falloff < x < distance)."""
+    ``shadow:distance`` (occluders farther are ignored) and ``shadow:falloff``, the size of the
+    falloff zone within that distance (UsdLux: "fades from full shadow at the beginning of the
+    falloff zone, to no shadow at the maximum shadow distance"; it cannot exceed the distance): an
+    occluder at x casts full shadow up to distance - falloff, then strength
+    ((distance - x) / falloff)^falloffGamma, none from distance on."""
     shadow = light.shadow
     if not shadow.enable:
         return np.ones(len(live))
     args = (hits.position[live], ld[live])
     normals = dict(normals=hits.geometric_normal[live], scale=hits.scale[live])
-    reach, start = float(shadow.distance), float(shadow.falloff)
+    reach, zone = float(shadow.distance), min(float(shadow.falloff), float(shadow.distance))
     tmax = np.minimum(dist[live], reach) if reach > 0.0 else dist[live]
-    if reach > 0.0 and 0.0 <= start < reach:
+    if reach > 0.0 and zone > 0.0:
         x = rays.occluder_distance(*args, tmax, **normals)
-        ramp = np.clip((reach - x) / (reach - start), 0.0, 1.0)
+        ramp = np.clip((reach - x) / zone, 0.0, 1.0)
         return 1.0 - np.where(ramp > 0.0, ramp, 1.0) ** float(shadow.falloff_gamma) * (ramp > 0.0)
     return np.where(rays.occluded(*args, tmax, **normals), 0.0, 1.0)
 
