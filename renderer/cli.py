@@ -14,6 +14,8 @@ COMMANDS = {
     "inspect": "renderer.commands.inspect",
     "diff": "renderer.commands.diff",
     "preview": "renderer.commands.preview",
+    "validate": "renderer.commands.validate",
+    "convert": "renderer.commands.convert",
 }
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
@@ -21,7 +22,8 @@ from referencing import Registry, Resource
 from ..errors import SceneError, UsageError
 from ..frames import expand_pattern, parse_frames
 from ..resources import schemas_dir
-from ..scene import Camera, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
+from .. import sh
+from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh
 from ..scene.track import HELD, LINEAR
@@ -123,6 +125,12 @@ def load_job(path: str | Path) -> tuple[Scene, dict[str, Any]]:
     return scene, settings
 
 
+def _single(value: Any) -> Any:
+    """A number or vector at float32 precision (booleans unchanged)."""
+    v = np.asarray(value)
+    return v if v.dtype.kind == "b" else v.astype(np.float32).astype(np.float64)
+
+
 def compose_trs(translate: Any, rotate: Any, scale: Any) -> np.ndarray:
     """T @ Rz @ Ry @ Rx @ S: USD's xformOpOrder [translate, rotateXYZ, scale] for column vectors."""
     out = np.diag([*np.asarray(scale, dtype=np.float64), 1.0])
@@ -177,20 +185,28 @@ class _Builder:
         """Distances where a negative value means 'none' (ShadowAPI): only positive ones scale."""
         return float(value) * self.mpu if value > 0 else float(value)
 
-    def fields(self, cls: type, ptr: str, obj: dict, converters: dict[str, Callable] | None = None) -> dict:
-        """Constructor arguments of ``cls`` for the keys of ``obj`` named like its fields; absent keys
-        keep the model's defaults, Track fields take constants or keyframes."""
+    def fields(self, cls: type, ptr: str, obj: dict, converters: dict[str, Callable] | None = None,
+               defaults_given: bool = False) -> dict:
+        """Constructor arguments of ``cls`` for the keys of ``obj`` named like its fields: Track
+        fields take constants or keyframes, absent keys the model's defaults (left out when
+        ``defaults_given``: the object being changed already has its values). Track values are
+        rounded to float32, the precision USD stores these inputs in, so that a JSON scene and its
+        USD conversion are the same Scene."""
         converters = converters or {}
         out = {}
         for f in dataclasses.fields(cls):
-            if f.name not in obj or f.name in ("name", "path", "transform", "shadow", "mesh", "material", "kind"):
+            if f.name in ("name", "path", "transform", "shadow", "shadow_link", "dome", "mesh", "material", "kind"):
                 continue
             default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
-            value = obj[f.name]
-            if isinstance(default, Track):
-                out[f.name] = self.track(f"{ptr}/{f.name}", value, converters.get(f.name, lambda v: v))
+            convert = converters.get(f.name)
+            if f.name not in obj:
+                if isinstance(default, Track) and not defaults_given:
+                    out[f.name] = Track.constant(_single(default.values[0]))
+            elif isinstance(default, Track):
+                out[f.name] = self.track(f"{ptr}/{f.name}", obj[f.name],
+                                         lambda v, c=convert or (lambda x: x): _single(c(v)))
             else:
-                out[f.name] = converters.get(f.name, type(default))(value)
+                out[f.name] = (convert or type(default))(obj[f.name])
         return out
 
     def frames(self) -> np.ndarray:
@@ -273,7 +289,7 @@ class _Builder:
             self.unique(doc.get(group, []), group, what)
         if self.end < self.start:
             self.problem("/end", f"end {show(doc['end'])} is before start {show(doc.get('start', 1))}")
-        scene = Scene(source=str(self.path), start=self.start, end=self.end)
+        scene = Scene(source=str(self.path), start=self.start, end=self.end, up_axis=doc.get("up_axis", "Y"))
         scene.fps = float(doc.get("fps", scene.fps))
         scene.specular_model = doc.get("specular_model", scene.specular_model)
         if "ambient" in doc:
@@ -303,6 +319,7 @@ class _Builder:
             camera = Camera(path=f"{CAMERAS}/{obj['name']}",
                             transform=self.transform(f"{ptr}/transform", obj.get("transform"), True),
                             **self.fields(Camera, ptr, obj, {"near": self.length, "far": self.length}))
+            camera.near, camera.far = float(_single(camera.near)), float(_single(camera.far))
             self.invertible(f"{ptr}/transform", camera.transform, "camera")
             if camera.far <= camera.near:
                 self.problem(f"{ptr}/far", f"far ({show(obj.get('far', Camera.far))}) must be beyond near "
@@ -319,10 +336,53 @@ class _Builder:
         self.invertible(f"{ptr}/transform", light.transform, "light")
         if "shadow" in obj:
             light.shadow = self.shadow(f"{ptr}/shadow", obj["shadow"])
+        if "shadow_link" in obj:
+            light.shadow_link = self.shadow_link(f"{ptr}/shadow_link", obj["shadow_link"])
+        if light.kind == DOME:
+            light.dome = self.dome(f"{ptr}/dome", obj.get("dome", {}))
         return light
 
+    def shadow_link(self, ptr: str, obj: dict) -> tuple[tuple[str, ...], tuple[str, ...], bool] | None:
+        """(includes, excludes, include_root) as prim paths; None links every instance (as USD)."""
+        names = {i["name"] for i in self.doc["instances"]}
+        paths: dict[str, tuple[str, ...]] = {}
+        for group in ("includes", "excludes"):
+            for j, item in enumerate(obj.get(group, [])):
+                if not item.startswith("/") and item not in names:
+                    self.problem(f"{ptr}/{group}/{j}", f"no instance named {show(item)}" + did_you_mean(item, names),
+                                 hint="name an instance, or give a prim path such as /World/Geometry")
+            paths[group] = tuple(item if item.startswith("/") else f"{GEOMETRY}/{item}" for item in obj.get(group, []))
+        include_root = bool(obj.get("include_root", True))
+        if include_root and not paths["excludes"]:
+            return None
+        return paths["includes"], paths["excludes"], include_root
+
+    def dome(self, ptr: str, obj: dict) -> DomeSettings:
+        dome = DomeSettings(**{k: obj[k] for k in ("pole_axis", "order", "extract_sun", "shadowed", "per_vertex")
+                               if k in obj})
+        if "texture" in obj:
+            texture = self.path.parent / obj["texture"]
+            if not texture.is_file():
+                self.problem(f"{ptr}/texture", f"texture {show(obj['texture'])} not found (looked for {texture})",
+                             hint="paths are relative to the JSON file's folder")
+            dome.texture = str(texture)
+        if "coefficients" in obj and "preset" in obj:
+            self.problem(f"{ptr}/preset", "give coefficients or a preset, not both", key=True)
+        try:
+            if "coefficients" in obj:
+                dome.coefficients = sh.coefficients_from_list(obj["coefficients"])
+            elif "preset" in obj:
+                dome.coefficients = sh.preset(obj["preset"])
+            if dome.coefficients is not None:
+                dome.order = sh.order_of(dome.coefficients)
+        except SceneError as exc:
+            self.problem(f"{ptr}/coefficients" if "coefficients" in obj else f"{ptr}/preset", exc.message, hint=exc.hint)
+            dome.coefficients = None
+        return dome
+
     def shadow(self, ptr: str, obj: dict, base: ShadowSettings | None = None) -> ShadowSettings:
-        values = self.fields(ShadowSettings, ptr, obj, {"distance": self.signed_length, "falloff": self.signed_length})
+        values = self.fields(ShadowSettings, ptr, obj, {"distance": self.signed_length, "falloff": self.signed_length},
+                             defaults_given=base is not None)
         return dataclasses.replace(base or ShadowSettings(), **values)
 
     def mesh(self, ptr: str, obj: dict) -> Mesh:
@@ -401,10 +461,8 @@ class _Builder:
         out = dict(base)
         out.update({k: v for k, v in spec.items()})
         out["resolution"] = tuple(out["resolution"])
-        if "output" in spec:
-            out["output"] = str(folder / spec["output"])
-        elif not Path(out["output"]).is_absolute():
-            out["output"] = str(folder / out["output"])
+        if "output" in spec or not Path(out["output"]).is_absolute():
+            out["output"] = os.path.normpath(os.path.abspath(folder / out["output"]))
         try:
             expand_pattern(out["output"], 1)
         except UsageError as exc:
@@ -456,7 +514,7 @@ class _Builder:
                                  hint=f"it applies to {', '.join(k + ' lights' for k in light_kinds_of(name))}")
                 if name == "shadow" and light.kind not in light_kinds_of("shadow"):
                     self.problem(f"{ptr}/shadow", f"{light.kind} lights cast no shadows", key=True)
-            for name, value in self.fields(Light, ptr, change).items():
+            for name, value in self.fields(Light, ptr, change, defaults_given=True).items():
                 setattr(light, name, value)
             if "shadow" in change:
                 light.shadow = self.shadow(f"{ptr}/shadow", change["shadow"], light.shadow)

@@ -17,7 +17,7 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade, Vt
 
 from ..errors import SceneError
-from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Camera, Instance, Light, Material, Scene, Track
+from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Camera, DomeSettings, Instance, Light, Material, Scene, Track
 from ..scene.track import HELD
 
 _LIGHT_TYPES = {DISTANT: UsdLux.DistantLight, SPHERE: UsdLux.SphereLight, RECT: UsdLux.RectLight,
@@ -63,7 +63,7 @@ def write_usd(scene: Scene, path: str | Path) -> list[str]:
     if path.suffix.lower() not in (".usda", ".usdc", ".usd"):
         raise SceneError(f"cannot write USD to a {path.suffix or 'suffix-less'} file", file=str(path),
                          hint="name the output .usda (text) or .usdc/.usd (binary)")
-    writer = _Writer(scene)
+    writer = _Writer(scene, path.resolve().parent)
     writer.write()
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
     try:
@@ -78,8 +78,9 @@ def write_usd(scene: Scene, path: str | Path) -> list[str]:
 
 
 class _Writer:
-    def __init__(self, scene: Scene) -> None:
-        self.scene = scene
+    def __init__(self, scene: Scene, folder: Path) -> None:
+        self.scene, self.folder = scene, folder
+        self.renamed: dict[str, str] = {}  # Scene path -> prim path, where they differ
         self.stage = Usd.Stage.CreateInMemory()
         self.warnings: list[str] = []
         self.used: set[str] = set()
@@ -115,12 +116,16 @@ class _Writer:
     def path(self, wanted: str, group: str) -> Sdf.Path:
         """``wanted`` when it is a free absolute prim path, else a valid unique one under ``group``;
         missing ancestors become Scopes."""
-        candidate = wanted if Sdf.Path.IsValidPathString(wanted) and wanted.startswith("/") else \
+        usable = Sdf.Path.IsValidPathString(wanted) and Sdf.Path(wanted).IsAbsolutePath() and \
+            Sdf.Path(wanted).IsPrimPath()
+        candidate = wanted if usable else \
             f"{group}/{Tf.MakeValidIdentifier(wanted.rsplit('/', 1)[-1] or 'prim')}"
         base, n = candidate, 1
-        while candidate in self.used or Sdf.Path(candidate) == Sdf.Path.absoluteRootPath:
+        while candidate in self.used:
             candidate, n = f"{base}_{n}", n + 1
         self.used.add(candidate)
+        if candidate != wanted:
+            self.renamed[wanted] = candidate
         sdf = Sdf.Path(candidate)
         for ancestor in reversed(sdf.GetParentPath().GetPrefixes()):
             if not self.stage.GetPrimAtPath(ancestor):
@@ -212,6 +217,43 @@ class _Writer:
             write_track(shaping.CreateShapingFocusAttr(), light.focus, _float)
         if light.kind != DOME:
             self.shadow(prim, light)
+        if light.shadow_link is not None:
+            includes, excludes, include_root = light.shadow_link
+            link = api.GetShadowLinkCollectionAPI()
+            link.CreateIncludeRootAttr(bool(include_root))
+            link.CreateIncludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in includes])
+            link.CreateExcludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in excludes])
+        if light.dome is not None:
+            self.dome(usd, light.dome)
+
+    def dome(self, usd: UsdLux.DomeLight, dome: DomeSettings) -> None:
+        """Texture, pole axis and ``luces:sh:*``. The stage is Y up: a pole axis that meant the
+        file's up axis is rewritten so the environment keeps its orientation."""
+        prim = usd.GetPrim()
+        if dome.texture:
+            texture = Path(dome.texture)
+            try:
+                texture = Path(os.path.relpath(texture, self.folder))
+            except ValueError:  # another drive
+                pass
+            usd.CreateTextureFileAttr(Sdf.AssetPath(texture.as_posix()))
+            usd.CreateTextureFormatAttr(UsdLux.Tokens.latlong)
+        up = self.scene.up_axis
+        pole = "scene" if dome.pole_axis in ("scene", up) else dome.pole_axis
+        if pole == "Y":
+            self.warnings.append(f"{prim.GetPath()}: poleAxis Y in a Z-up scene cannot be said in a Y-up stage; "
+                                 "wrote poleAxis scene")
+            pole = "scene"
+        if pole != "scene":
+            prim.CreateAttribute("poleAxis", Sdf.ValueTypeNames.Token, custom=True).Set(pole)
+        if dome.coefficients is not None:
+            prim.CreateAttribute("luces:sh:coefficients", Sdf.ValueTypeNames.Double3Array, custom=True).Set(
+                Vt.Vec3dArray.FromNumpy(np.asarray(dome.coefficients, dtype=np.float64)))
+        for name, kind, value in (("order", Sdf.ValueTypeNames.Int, int(dome.order)),
+                                  ("extractSun", _BOOL, bool(dome.extract_sun)),
+                                  ("shadowed", _BOOL, bool(dome.shadowed)),
+                                  ("perVertex", _BOOL, bool(dome.per_vertex))):
+            prim.CreateAttribute(f"luces:sh:{name}", kind, custom=True).Set(value)
 
     def shadow(self, prim: Usd.Prim, light: Light) -> None:
         s = light.shadow
