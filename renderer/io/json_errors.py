@@ -203,7 +203,8 @@ def read_json(path: Path, kind: str) -> tuple[Any, str]:
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        line, column = _line_column(raw[:exc.start].decode("utf-8", "replace"), exc.start)
+        before = raw[:exc.start].decode("utf-8", "replace")
+        line, column = _line_column(before, len(before))
         raise JsonError(file, [Problem("", f"not UTF-8 text (byte 0x{raw[exc.start]:02x})",
                                        hint="save the file as UTF-8", line=line, column=column)]) from None
     repeated = []

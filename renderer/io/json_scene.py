@@ -34,6 +34,7 @@ SCENE_VERSION = 1  # the newest scene format this loader reads
 JOB_VERSION = 1
 GEOMETRY, LIGHTS, CAMERAS, MATERIALS = "/World/Geometry", "/World/Lights", "/World/Cameras", "/World/Materials"
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+MAX_SAMPLED_FRAMES = 100_000  # frames a moving transform is sampled at
 
 _Z_UP_TO_Y_UP = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], dtype=np.float64)
 _SHAPES: dict[str, Callable[..., Mesh]] = {"sphere": shapes.sphere, "cube": shapes.cube, "cylinder": shapes.cylinder,
@@ -128,7 +129,10 @@ def load_job(path: str | Path) -> tuple[Scene, dict[str, Any]]:
 def _single(value: Any) -> Any:
     """A number or vector at float32 precision (booleans unchanged)."""
     v = np.asarray(value)
-    return v if v.dtype.kind == "b" else v.astype(np.float32).astype(np.float64)
+    if v.dtype.kind == "b":
+        return v
+    with np.errstate(over="ignore"):  # past float32's range: inf, reported by _Builder.finite
+        return v.astype(np.float32).astype(np.float64)
 
 
 def compose_trs(translate: Any, rotate: Any, scale: Any) -> np.ndarray:
@@ -165,7 +169,7 @@ class _Builder:
     def track(self, ptr: str, spec: Any, convert: Callable[[Any], Any] = lambda v: v) -> Track:
         """Constant or keyframed value (linear, or step/hold = held)."""
         if not isinstance(spec, dict):
-            return Track.constant(convert(spec))
+            return self.finite(ptr, Track.constant(convert(spec)))
         keys = spec["keyframes"]
         times = [float(k["time"]) for k in keys]
         for j in range(1, len(times)):
@@ -176,7 +180,14 @@ class _Builder:
                 return Track.constant(convert(keys[0]["value"]))
         values = np.asarray([convert(k["value"]) for k in keys])
         held = spec.get("interpolation", "linear") in ("step", "hold")
-        return Track.sampled(times, values, HELD if held else LINEAR)
+        return self.finite(ptr, Track.sampled(times, values, HELD if held else LINEAR))
+
+    def finite(self, ptr: str, track: Track) -> Track:
+        """Values past float32's range turn infinite when stored at USD's precision: say so."""
+        if track.values.dtype.kind == "f" and not np.all(np.isfinite(track.values)):
+            self.problem(ptr, "a value is too large: inputs are 32-bit floats, at most 3.4e38 (in metres)")
+            return Track.constant(np.zeros(track.values.shape[1:]))
+        return track
 
     def length(self, value: Any) -> float:
         return float(value) * self.mpu
@@ -245,6 +256,11 @@ class _Builder:
             return self.to_world @ local @ unscale
 
         animated = any(track.is_animated for track in parts.values())
+        count = math.ceil(self.end) - math.floor(self.start) + 1
+        if animated and count > MAX_SAMPLED_FRAMES:
+            self.problem(ptr, f"moving transforms are sampled at every frame from start to end: {count} "
+                         f"frames is over the limit of {MAX_SAMPLED_FRAMES}", hint="shorten the frame range")
+            return Track.constant(np.eye(4))
         times = self.frames() if animated else np.array([self.start])
         try:
             with np.errstate(all="ignore"):
@@ -261,7 +277,8 @@ class _Builder:
         return Track.sampled(times, mats) if len(times) > 1 else Track.constant(mats[0])
 
     def invertible(self, ptr: str, track: Track, what: str) -> None:
-        dets = [np.linalg.det(m[:3, :3]) for m in track.values]
+        with np.errstate(all="ignore"):
+            dets = [np.linalg.det(m[:3, :3]) for m in track.values]
         if min(abs(d) for d in dets) < 1e-12:
             self.problem(ptr, f"the {what} transform is singular (zero scale)", hint=f"{what}s need a non-zero scale")
 
@@ -321,7 +338,9 @@ class _Builder:
                             **self.fields(Camera, ptr, obj, {"near": self.length, "far": self.length}))
             camera.near, camera.far = float(_single(camera.near)), float(_single(camera.far))
             self.invertible(f"{ptr}/transform", camera.transform, "camera")
-            if camera.far <= camera.near:
+            if not math.isfinite(camera.far):
+                self.problem(f"{ptr}/far", "far is too large: clipping distances are 32-bit floats, at most 3.4e38")
+            elif camera.far <= camera.near:
                 self.problem(f"{ptr}/far", f"far ({show(obj.get('far', Camera.far))}) must be beyond near "
                              f"({show(obj.get('near', Camera.near))})")
             scene.cameras.append(camera)
