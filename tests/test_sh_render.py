@@ -17,11 +17,12 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from conftest import assert_close, attr, camera, ground, light, material, pixel_rays, prim, write_stage
+from conftest import assert_close, attr, camera, ground, light, material, mesh, pixel_rays, prim, write_stage
 from renderer import envmap, load, sh
 from renderer.cli import main
 from renderer.render import Renderer, RenderSettings
 from renderer.scene import DISTANT
+from renderer.scene.radiometry import emitted_radiance
 
 ENV = Path(__file__).resolve().parents[1] / "scenes" / "env"
 SIZE = 96
@@ -166,6 +167,34 @@ def test_per_vertex_sh_is_close_to_per_pixel(tmp_path, gl_ctx):
     assert not np.array_equal(per_vertex, per_pixel)
 
 
+@pytest.mark.parametrize("order", [0, 1, 2, 4])
+def test_sh_order_of_a_texture_is_rendered_as_projected(tmp_path, gl_ctx, order):
+    """luces:sh:order picks the bands: the render equals sh.irradiance of the projection to that
+    order (the shader's recurrence against numpy's basis, 1%); order 0 is flat."""
+    img, r = render(sphere_stage(tmp_path, dome(texture(ENV / "studio.exr"), f"int luces:sh:order = {order}")), gl_ctx)
+    assert r.plan.defines["SH_ORDER"] == order
+    normals, kept = sphere_normals(r)
+    expected = sh.irradiance(sh.project(envmap.read_latlong(ENV / "studio.exr"), order), normals) / math.pi
+    assert_close(img[kept], expected[kept], rtol=0.01, what=f"order {order}")
+
+
+@pytest.mark.xfail(strict=True, reason="shaders/surface.vert evaluates per-vertex SH at the unflipped normal; "
+                   "surface.frag flips n towards the viewer on double-sided surfaces only for per-pixel SH, "
+                   "so the back of a double-sided surface gets the irradiance of the opposite side")
+def test_per_vertex_sh_on_the_back_of_a_double_sided_surface(tmp_path, gl_ctx):
+    """A double-sided quad whose normal points down, seen from above: both variants must light it
+    with the irradiance of +Y (the normal flipped towards the viewer), as direct lights do."""
+    s = 5.0
+    facing_down = mesh("/Quad", [(-s, 0, -s), (s, 0, -s), (s, 0, s), (-s, 0, s)], [4], [0, 1, 2, 3],
+                       "uniform bool doubleSided = 1")
+    stage = write_stage(tmp_path, facing_down, material(diffuse=(1.0, 1.0, 1.0)), camera(eye=(0.0, 4.0, 3.0)),
+                        dome(PRESET))
+    up = sh.irradiance_quadratic(GRACE, np.array([0.0, 1.0, 0.0])) / math.pi
+    for per_vertex in (False, True):
+        img, _ = render(stage, gl_ctx, size=32, sh_per_vertex=per_vertex)
+        assert_close(img[8:24, 8:24], np.broadcast_to(up, (16, 16, 3)), rtol=0.01, what=f"per_vertex={per_vertex}")
+
+
 # -- transforms and radiometry -------------------------------------------------------------------
 
 STUDIO = ENV / "studio.exr"
@@ -218,14 +247,15 @@ def test_pole_axis_orients_the_map(tmp_path, gl_ctx, up, pole):
     assert_close(img[kept], expected[kept] / math.pi, rtol=0.01, what=f"upAxis {up}, poleAxis {pole}")
 
 
-def test_intensity_exposure_and_colour_scale_the_sh_term(tmp_path, gl_ctx):
-    """L = intensity * 2^exposure * color scales every coefficient: the render scales with it (1e-4)."""
+def test_intensity_exposure_colour_and_diffuse_scale_the_sh_term(tmp_path, gl_ctx):
+    """L = intensity * 2^exposure * color scales every coefficient, and inputs:diffuse the diffuse
+    lobe: the render scales with their product (1e-4)."""
     base, r = render(sphere_stage(tmp_path / "a", dome(texture(STUDIO))), gl_ctx)
     color = (1.0, 0.5, 0.25)
     scaled, _ = render(sphere_stage(tmp_path / "b", dome(texture(STUDIO), intensity=3.0, exposure=-1.0,
-                                                            color=color)), gl_ctx)
+                                                            color=color, diffuse=0.5)), gl_ctx)
     _, kept = sphere_normals(r)
-    assert_close(scaled[kept], (base * 1.5 * np.array(color))[kept], rtol=1e-4, what="scaled dome")
+    assert_close(scaled[kept], (base * 0.75 * np.array(color))[kept], rtol=1e-4, what="scaled dome")
 
 
 def test_two_domes_add(tmp_path, gl_ctx):
@@ -274,8 +304,10 @@ def test_sun_extraction_adds_a_shadowed_sun_and_lowers_the_error(tmp_path, gl_ct
     """On sun_sky.exr (sun 10^4 x the sky): without extraction the 9 coefficients ring; with it the
     sun is a DistantLight with a shadow map and the rendered irradiance is far closer to brute force."""
     sun_sky = ENV / "sun_sky.exr"
-    plain, r_plain = render(sphere_stage(tmp_path / "a", dome(texture(sun_sky))), gl_ctx)
-    split, r = render(sphere_stage(tmp_path / "b", dome(texture(sun_sky), "bool luces:sh:extractSun = 1")), gl_ctx)
+    eye = (3.46, 0.0, -2.0)  # at right angles to the sun: the terminator runs down the middle
+    plain, r_plain = render(sphere_stage(tmp_path / "a", dome(texture(sun_sky)), eye=eye), gl_ctx)
+    split, r = render(sphere_stage(tmp_path / "b", dome(texture(sun_sky), "bool luces:sh:extractSun = 1"), eye=eye),
+                      gl_ctx)
     suns = [light for light in r.scene.lights if light.path == "/Dome/extractedSun"]
     assert len(suns) == 1 and suns[0].kind == DISTANT and r.scene.environment_stats.suns == 1
     assert [s.path for s in r.plan.shadowed] == ["/Dome/extractedSun"] and "SHADOWS" in r.plan.defines
@@ -287,6 +319,20 @@ def test_sun_extraction_adds_a_shadowed_sun_and_lowers_the_error(tmp_path, gl_ct
     print(f"\nsun_sky sphere, relative RMSE against brute force: SH only {error_plain:.2%}, "
           f"sun extracted {error_split:.2%}")
     assert error_split < 0.05 and error_split < error_plain / 5
+
+
+def test_extracted_sun_turns_and_scales_with_the_dome(tmp_path):
+    """The DistantLight points (+Z) where the rotated dome's sun is, with E = intensity * sun.irradiance."""
+    sun_sky = ENV / "sun_sky.exr"
+    lines = (texture(sun_sky), "bool luces:sh:extractSun = 1", "float xformOp:rotateY = 90",
+             'uniform token[] xformOpOrder = ["xformOp:rotateY"]')
+    scene = load(sphere_stage(tmp_path, dome(*lines, intensity=2.0)))
+    found, _ = sh.extract_sun(envmap.read_latlong(sun_sky))
+    (sun,) = [light for light in scene.lights if light.kind == DISTANT]
+    state = scene.at(1.0).lights[scene.lights.index(sun)]
+    assert np.allclose(np.asarray(state.transform)[:3, 2], rotation_y(90.0) @ found.direction, atol=1e-9)
+    assert np.allclose(emitted_radiance(state), 2.0 * found.irradiance, rtol=1e-6)
+    assert math.isclose(float(state.angle), found.angle, rel_tol=1e-6)
 
 
 # -- bad input through `luces render` ------------------------------------------------------------
