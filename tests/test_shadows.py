@@ -1,0 +1,380 @@
+"""Shadow maps against the exact reference (Embree shadow rays) and against closed forms.
+
+The rasterizer's shadow AOV (one visibility channel per shadowed light, in ``plan.shadowed``
+order) is compared with ``renderer.reference.render``'s per-light visibility: a pixel disagrees
+when the two lie on different sides of 0.5; pixels where the reference is NaN (no hit, N.L <= 0,
+outside a cone) and a band around the reference's true shadow edges (its edge mask dilated by one
+pixel) are left out, because there a shadow map's texel grid legitimately moves the edge by up
+to a texel. The metric is benchmarks/shadow_quality.py's, the one docs/ACCURACY.md reports.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchmarks.shadow_quality import edge_band, relative_rmse, visibility_mismatch
+from conftest import attr, box_mesh, camera, ground, light, material, mesh, prim, translate, write_stage, xform
+from renderer.cli import main
+from renderer.errors import RenderError, SceneError
+from renderer.gl.shadows import MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
+from renderer.io.usd import load_usd
+from renderer.plan import PlanSettings, make_plan
+from renderer.reference import render as reference
+from renderer.render import Renderer, RenderSettings
+from renderer.scene.camera import look_at
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+MISMATCH_LIMIT = 0.005  # the issue's 0.5 % of compared pixels
+
+
+def shadowed_render(scene, ctx, size: tuple[int, int], frames=(1.0,), **settings) -> tuple[Renderer, dict]:
+    """Render ``frames`` with the shadow AOV: (renderer, {t: (H, W, 4 + lights) pixels})."""
+    w, h = size
+    renderer = Renderer(scene, RenderSettings(width=w, height=h, aovs=("shadow",), **settings), ctx=ctx,
+                        frames=list(frames))
+    return renderer, {t: renderer.frame(t) for t in frames}
+
+
+def aov(renderer: Renderer, pixels: np.ndarray, path: str) -> np.ndarray:
+    """The visibility channel of the light at ``path``."""
+    index = [s.path for s in renderer.plan.shadowed].index(path)
+    return pixels[..., 4 + index]
+
+
+def sun(towards, *lines: str, path: str = "/Sun", **inputs) -> str:
+    """A distant light whose +Z (the direction towards it) is ``towards``; normalized, so its
+    intensity is the irradiance E at normal incidence."""
+    d = np.asarray(towards, dtype=np.float64)
+    return light("DistantLight", path, look_at(d / np.linalg.norm(d), (0.0, 0.0, 0.0)), *lines,
+                 intensity=inputs.pop("intensity", 3.0), normalize=True, **inputs)
+
+
+def grazing(zenith_degrees: float, azimuth_degrees: float = 0.0) -> np.ndarray:
+    """Unit direction ``zenith_degrees`` from +Y, turned ``azimuth_degrees`` about +Y from +X."""
+    z, a = math.radians(zenith_degrees), math.radians(azimuth_degrees)
+    return np.array([math.sin(z) * math.cos(a), math.cos(z), -math.sin(z) * math.sin(a)])
+
+
+def cube(path: str, centre, size: float, *lines: str) -> str:
+    """A UsdGeom.Cube (flat faces) of edge ``size`` centred at ``centre``."""
+    return prim("Cube", path, attr("double", "size", size), xform(translate(centre)), *lines,
+                "rel material:binding = </Mat>", meta='    prepend apiSchemas = ["MaterialBindingAPI"]')
+
+
+# -- the reference scenes --------------------------------------------------------------------
+
+REFERENCE_SCENES = {"courtyard.usda": (256, 144), "shadow_box.usda": (256, 144),
+                    "pillar_ring.usda": (192, 192), "spot_table.usda": (192, 192)}
+
+
+@pytest.mark.parametrize("name", list(REFERENCE_SCENES))
+def test_visibility_matches_the_reference_at_default_settings(name, gl_ctx):
+    scene = load_usd(SCENES / name)
+    size = REFERENCE_SCENES[name]
+    renderer, frames = shadowed_render(scene, gl_ctx, size)
+    ref = reference(scene, 1.0, *size)
+    delta = [light.path for light in scene.lights if light.kind != "dome"]
+    assert [s.path for s in renderer.plan.shadowed] == delta  # every delta light casts shadows
+    for path in delta:
+        m = visibility_mismatch(aov(renderer, frames[1.0], path), ref.visibility[path])
+        assert m.compared > 0.2 * size[0] * size[1] / len(delta) ** 2 and m.shadowed > 20, (path, m)
+        assert m.fraction < MISMATCH_LIMIT, f"{name} {path}: {m.bad} of {m.compared} pixels disagree"
+
+
+def test_animated_shadows_follow_the_lights_frame_by_frame(gl_ctx):
+    """Three frames of the demo: the sun turns, the orbiting lamp moves, the spots stay (their maps
+    are reused from frame to frame and must still be right)."""
+    scene = load_usd(SCENES / "courtyard.usda")
+    times = (1.0, 17.0, 33.0)
+    renderer, frames = shadowed_render(scene, gl_ctx, (256, 144), times)
+    moved = set()
+    previous = None
+    for t in times:
+        ref = reference(scene, t, 256, 144)
+        for s in renderer.plan.shadowed:
+            m = visibility_mismatch(aov(renderer, frames[t], s.path), ref.visibility[s.path])
+            assert m.fraction < MISMATCH_LIMIT and m.shadowed > 20, (t, s.path, m)
+        if previous is not None:
+            moved |= {p for p, v in ref.visibility.items() if not np.array_equal(v, previous[p], equal_nan=True)}
+        previous = ref.visibility
+    assert moved == {"/World/Lights/Sun", "/World/Lights/Orbit/Lamp"}
+    assert renderer.counters.shadow_reuses == 4  # two spots on frames 17 and 33
+    assert renderer.counters.shadow_passes == 3 * (1 + 6) + 2  # sun + lamp cube each frame, spots once
+
+
+def box_stage(folder: Path, *lines: str, size: float = 1.0, zenith: float = 45.0, azimuth: float = 0.0,
+              extra: tuple[str, ...] = (), start: float | None = None, end: float | None = None,
+              eye=(2.5, 3.0, 3.5), target=(0.8, 0.2, 0.0)) -> Path:
+    """A cube of edge ``size`` resting on a 12 m ground under a distant light with ``lines``."""
+    return write_stage(folder, ground(size=12.0), cube("/Box", (0.0, size / 2.0, 0.0), size), material(),
+                       camera(eye=eye, target=target), sun(grazing(zenith, azimuth + 180.0), *lines),
+                       *extra, start=start, end=end)
+
+
+def test_shadow_enable_time_samples_switch_the_shadow_at_the_right_frames(tmp_path, gl_ctx):
+    """shadow:enable held at true from 1, false from 3, true again from 5 (USD holds bool samples)."""
+    stage = box_stage(tmp_path, attr("bool", "inputs:shadow:enable", {1.0: True, 3.0: False, 5.0: True}),
+                      start=1.0, end=5.0)
+    scene = load_usd(stage)
+    times = (1.0, 2.0, 3.0, 4.0, 5.0)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96), times)
+    for t in times:
+        on = t not in (3.0, 4.0)
+        ref = reference(scene, t, 96, 96).visibility["/Sun"]
+        vis = aov(renderer, frames[t], "/Sun")
+        m = visibility_mismatch(vis, ref)
+        assert m.fraction < MISMATCH_LIMIT and (m.shadowed > 80 if on else m.shadowed == 0), (t, m)
+        if not on:
+            assert np.all(vis[~np.isnan(ref)] == 1.0)
+    assert renderer.counters.shadow_passes == 2 and renderer.counters.shadow_reuses == 1  # drawn 1, 5; reused 2
+
+
+# -- bias: acne, peter-panning, seams --------------------------------------------------------
+
+def rotation(axis, degrees: float) -> np.ndarray:
+    """4x4 rotation about a unit ``axis`` (Rodrigues)."""
+    k = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    a = math.radians(degrees)
+    cross = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    m = np.eye(4)
+    m[:3, :3] = np.eye(3) + math.sin(a) * cross + (1 - math.cos(a)) * cross @ cross
+    return m
+
+
+TILT = rotation((1.0, 0.0, 0.4), 35.0)
+GRAZING = 85.0  # degrees between the plane's normal and the light
+
+
+PCSS_ACNE = pytest.mark.xfail(strict=True, reason=(
+    "shaders/include/shadows.glsl pcss(): the blocker search and the Poisson taps (radius up to MAX_SOFT_TEXELS "
+    "= 24 texels) compare every tap against the receiver's own depth with only the 1-texel polygon offset, so "
+    "on a grazing plane the plane's own texels farther along its slope count as blockers: lone plane at "
+    "82..87 degrees, point light: visibility down to 0.69; spot: 0.76; tilted plane, distant: 0.997"))
+WIDE_PCF_ACNE = pytest.mark.xfail(strict=True, reason=(
+    "renderer/gl/shadows.py render_tile + shaders/include/shadows.glsl pcf(): with luces:shadow:kernel 4 the "
+    "taps reach 2.5 texels (1.5 + the bilinear footprint) from the lookup, beyond what the fixed polygon "
+    "offset (1.5 x bias x slope) covers; a tilted plane lit at 85 degrees by a distant light is darkened to "
+    "0.95 at every pixel (the kernel is not scaled into the offset)"))
+ACNE_XFAIL = {("pcss", "distant-tilted-plane"): PCSS_ACNE, ("pcss", "spot"): PCSS_ACNE, ("pcss", "point"): PCSS_ACNE,
+              ("pcf-kernel-4", "distant-tilted-plane"): WIDE_PCF_ACNE}
+ACNE_CASES = [pytest.param(case, filt, id=f"{filt or 'default'}-{case}",
+                           marks=[ACNE_XFAIL[filt, case]] if (filt, case) in ACNE_XFAIL else [])
+              for filt in (None, "hard", "pcf-kernel-4", "pcss")
+              for case in ("distant", "distant-diagonal", "distant-tilted-plane", "spot", "point")]
+
+
+@pytest.mark.parametrize("case, filt", ACNE_CASES)
+def test_no_acne_on_an_unoccluded_plane_lit_at_85_degrees(tmp_path, gl_ctx, case, filt):
+    """A lone plane, its own only caster: every pixel the light reaches is fully lit. Distant
+    lights at exactly 85 degrees; the spot and point light 0.2 m above the plane light the visible
+    part (1.5 .. 4 m away) at 82 .. 87 degrees."""
+    frame = TILT if case == "distant-tilted-plane" else np.eye(4)
+    up = frame[:3, :3]
+    lines = ['int luces:shadow:kernel = 4'] if filt == "pcf-kernel-4" else []
+    if case.startswith("distant"):
+        towards = up @ grazing(GRAZING, 37.0 if case == "distant-diagonal" else 0.0)
+        lamp = sun(towards, *lines)
+        eye, target = up @ np.array([0.0, 4.0, 5.0]), np.zeros(3)
+    else:
+        position = look_at((0.0, 0.2, 0.0), (0.0, 0.0, 2.7))  # the spot's -Z (its axis) at the view
+        cone = {"shaping_cone_angle": 60.0} if case == "spot" else {}
+        lamp = light("SphereLight", "/Lamp", position, *lines, intensity=50.0, radius=0.05, **cone)
+        eye, target = np.array([2.0, 2.0, -1.0]), np.array([0.0, 0.0, 2.7])
+    stage = write_stage(tmp_path, ground("/Ground", 40.0, 0.0, "/Mat", xform(frame)), material(),
+                        camera(eye=tuple(eye), target=tuple(target)), lamp)
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96), shadow_filter=filt if filt in ("hard", "pcss") else None)
+    ref = reference(scene, 1.0, 96, 96).visibility[renderer.plan.shadowed[0].path]
+    reached = ~np.isnan(ref)
+    assert reached.sum() > 2000 and np.all(ref[reached] == 1.0)
+    vis = aov(renderer, frames[1.0], renderer.plan.shadowed[0].path)
+    assert vis[reached].min() == 1.0, f"{int((vis[reached] < 1).sum())} pixels shadowed, min {vis[reached].min()}"
+
+
+def contact_gap(folder: Path, gl_ctx, zenith: float, resolution: int | None) -> tuple[float, float, float]:
+    """A 1 m cube on the ground, lit from -X: its shadow starts at the face x = 0.5. Returns (gap,
+    texel, finest): the farthest ground point beyond that face, within 8 texels of it and away from
+    the shadow's sides, that the shadow map leaves lit although the reference has it in shadow
+    (0 when none); the shadow texel's world size; the nearest compared point to the face."""
+    stage = box_stage(folder, *([attr("int", "luces:shadow:resolution", resolution)] if resolution else []),
+                      zenith=zenith, eye=(1.6, 1.0, 1.3), target=(0.6, 0.0, 0.0))
+    scene = load_usd(stage)
+    size = 128
+    renderer, frames = shadowed_render(scene, gl_ctx, (size, size))
+    texel = renderer.plan.frames[0].views[renderer.plan.shadowed[0].index][0].texel_world
+    ref = reference(scene, 1.0, size, size)
+    hits = ref.hits
+    vis = aov(renderer, frames[1.0], "/Sun").reshape(-1)[hits.pixels]
+    truth = ref.visibility["/Sun"].reshape(-1)[hits.pixels]
+    x, z = hits.position[:, 0] - 0.5, hits.position[:, 2]
+    strip = (hits.instance == 0) & (x > 0.0) & (x < 8 * texel) & (np.abs(z) < 0.5 - 2 * texel)
+    assert np.all(truth[strip] == 0.0) and strip.sum() > 100
+    leaks = strip & (vis > 0.5)
+    return float(x[leaks].max(initial=0.0)), texel, float(x[strip].min())
+
+
+@pytest.mark.parametrize("zenith", [45.0, 80.0])
+@pytest.mark.parametrize("resolution", [None, 256], ids=["default", "256"])
+def test_shadow_reaches_the_contact_point_of_a_cube_on_the_ground(tmp_path, gl_ctx, zenith, resolution):
+    """Peter-panning: the lit gap between the cube's base and its shadow is under one shadow texel."""
+    gap, texel, finest = contact_gap(tmp_path, gl_ctx, zenith, resolution)
+    assert finest < 0.25 * texel  # the image resolves a quarter texel next to the face
+    assert gap < texel, f"lit gap {gap * 1000:.1f} mm at the contact, one texel is {texel * 1000:.1f} mm"
+
+
+def room_stage(folder: Path, position=(0.4, 1.9, -0.3)) -> Path:
+    """A closed 6 x 3 x 6 m room (faces inward), a pillar and a crate, a point light inside."""
+    points, counts, indices = box_mesh((-3.0, 0.0, -3.0), (3.0, 3.0, 3.0))
+    inward = [i for q in range(6) for i in indices[4 * q:4 * q + 4][::-1]]
+    pillar = prim("Cylinder", "/Pillar", attr("double", "radius", 0.15), attr("double", "height", 2.6),
+                  'uniform token axis = "Y"', xform(translate((1.3, 1.3, 0.6))), "rel material:binding = </Mat>",
+                  meta='    prepend apiSchemas = ["MaterialBindingAPI"]')
+    return write_stage(folder, mesh("/Room", points, counts, inward), pillar,  # on the +X/+Z seam
+                       cube("/Crate", (-1.4, 0.3, 0.3), 0.6), material(),  # across the -Y/-X seam
+                       camera(eye=(-2.6, 2.6, 2.6), target=(1.0, 0.6, -1.2), focal=10.0),
+                       light("SphereLight", "/Lamp", translate(position), intensity=2000.0, radius=0.05))
+
+
+@pytest.mark.parametrize("resolution, filt, exact", [(None, None, True), (256, None, True), (256, "hard", True),
+                                                     (256, "pcss", False), (64, None, False)],
+                         ids=["default", "256-pcf", "256-hard", "256-pcss", "64-pcf"])
+def test_no_seams_between_a_point_lights_cube_faces(tmp_path, gl_ctx, resolution, filt, exact):
+    """Pixels within 8 texels of an edge between two cube faces (the two largest |components| of
+    the direction from the light nearly equal) have the reference's visibility: on the same side of
+    0.5 and, where texels are small against pixels (>= 256) and the filter is PCF or hard, exactly
+    0 or 1 like the reference (a seam would show as a partly shadowed line)."""
+    scene = load_usd(room_stage(tmp_path))
+    size = 128
+    renderer, frames = shadowed_render(scene, gl_ctx, (size, size), shadow_resolution=resolution,
+                                       shadow_filter=filt)
+    res = renderer.plan.shadowed[0].resolution
+    ref = reference(scene, 1.0, size, size)
+    hits = ref.hits
+    d = np.sort(np.abs(hits.position - np.array([0.4, 1.9, -0.3])), axis=1)
+    seam = np.zeros(size * size, dtype=bool)
+    seam[hits.pixels] = 1.0 - d[:, 1] / d[:, 2] < 16.0 / res
+    seam = seam.reshape(size, size)
+    truth = ref.visibility["/Lamp"]
+    compared = seam & ~np.isnan(truth) & ~edge_band(truth)
+    vis = aov(renderer, frames[1.0], "/Lamp")
+    wrong = compared & ((vis > 0.5) != (truth > 0.5))
+    assert compared.sum() > 150 and (compared & (truth == 0.0)).sum() > 20
+    assert wrong.sum() == 0, f"{int(wrong.sum())} of {int(compared.sum())} seam pixels disagree"
+    if exact:
+        assert np.array_equal(vis[compared], truth[compared])
+
+
+# -- ShadowAPI, linking, opting out of casting ------------------------------------------------
+
+DIAGONAL = (1.0, 1.0, 0.0)  # towards the light: a plate at height 1 shadows the floor 1 m towards -X
+PLATES = {"/PlateA": -0.8, "/PlateB": 0.8}  # z of two 1 m plates at height 1 (the occluder is sqrt 2 away)
+E_SUN = 3.0
+LAMBERT = 0.5 / math.pi  # conftest's material: Lambertian, albedo 0.5
+
+
+def plates_stage(folder: Path, *light_lines: str, plate_lines: dict[str, tuple[str, ...]] | None = None,
+                 **light_inputs) -> Path:
+    plates = [ground(path, 1.0, 1.0, "/Mat", xform(translate((0.0, 0.0, z))), *(plate_lines or {}).get(path, ()))
+              for path, z in PLATES.items()]
+    return write_stage(folder, ground(size=8.0), *plates, material(), camera(eye=(-0.5, 5.0, 0.01), target=(-0.5, 0.0, 0.0)),
+                       sun(DIAGONAL, *light_lines, intensity=E_SUN, **light_inputs))
+
+
+def footprints(ref, margin: float = 0.1) -> dict[str, np.ndarray]:
+    """Per plate, the floor pixels at least ``margin`` inside its shadow's square (x in -1.5..-0.5)."""
+    hits = ref.hits
+    x, z = hits.position[:, 0], hits.position[:, 2]
+    out = {}
+    for path, zc in PLATES.items():
+        inside = (hits.instance == 0) & (np.abs(x + 1.0) < 0.5 - margin) & (np.abs(z - zc) < 0.5 - margin)
+        mask = np.zeros(hits.width * hits.height, dtype=bool)
+        mask[hits.pixels[inside]] = True
+        out[path] = mask.reshape(hits.height, hits.width)
+    return out
+
+
+def plates_render(stage: Path, gl_ctx, size: int = 96):
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (size, size))
+    ref = reference(scene, 1.0, size, size)
+    return frames[1.0], aov(renderer, frames[1.0], "/Sun"), ref, footprints(ref)
+
+
+def test_shadow_color_tints_the_shadow(tmp_path, gl_ctx):
+    """Lit floor: rho/pi * E * cos 45; in shadow the light's contribution times shadow:color."""
+    tint = (0.25, 0.5, 1.0)
+    pixels, vis, ref, feet = plates_render(plates_stage(tmp_path, attr("color3f", "inputs:shadow:color", tint)), gl_ctx)
+    lit = LAMBERT * E_SUN * math.cos(math.pi / 4)
+    shade = feet["/PlateA"] | feet["/PlateB"]
+    assert shade.sum() > 300 and np.all(vis[shade] == 0.0)
+    np.testing.assert_allclose(pixels[shade][:, :3], np.tile(np.multiply(lit, tint), (shade.sum(), 1)), rtol=1e-5)
+    np.testing.assert_allclose(ref.beauty[shade][:, :3], pixels[shade][:, :3], rtol=1e-5)
+    hits_floor = np.zeros(ref.hits.width * ref.hits.height, dtype=bool)
+    hits_floor[ref.hits.pixels[ref.hits.instance == 0]] = True
+    open_floor = hits_floor.reshape(shade.shape) & (ref.visibility["/Sun"] == 1.0) & ~edge_band(ref.visibility["/Sun"])
+    np.testing.assert_allclose(pixels[open_floor][:, :3], lit, rtol=1e-5)
+
+
+FALLOFF_CASES = {  # (distance, falloff, gamma) -> visibility under a plate sqrt(2) away (UsdLux ShadowAPI)
+    "beyond-distance": ((1.2, -1.0, 1.0), 1.0),
+    "within-distance": ((1.6, -1.0, 1.0), 0.0),
+    "before-the-zone": ((2.0, 0.5, 1.0), 0.0),  # zone 1.5 .. 2
+    "in-the-zone": ((1.6, 0.4, 1.0), 1.0 - (1.6 - math.sqrt(2.0)) / 0.4),
+    "in-the-zone-gamma-2": ((2.0, 1.0, 2.0), 1.0 - (2.0 - math.sqrt(2.0)) ** 2),
+    "zone-wider-than-distance": ((2.0, 5.0, 1.0), 1.0 - (2.0 - math.sqrt(2.0)) / 2.0),  # clamped to 2
+}
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=(
+        "shaders/include/shadows.glsl shadow_visibility (SHADOW_DISTANCE) does not clamp shadow:falloff to "
+        "shadow:distance as UsdLux requires: falloff 5 > distance 2 gives 0.877 instead of 0.707")))
+    if c == "zone-wider-than-distance" else c for c in FALLOFF_CASES])
+def test_shadow_distance_and_falloff(tmp_path, gl_ctx, case):
+    """Full shadow up to distance - falloff, strength ((distance - x) / falloff)^gamma in the zone,
+    none beyond distance. The shadow map measures x as the depth gap along the light (exact for a
+    distant light) between biased depths: the plate's depth carries the slope-scaled polygon offset
+    (1.5 x bias x its 45-degree slope = 1.5 texels, more where GL sums both slopes) and the floor
+    point moves by the normal offset (1 texel along the normal = 0.7 texel along the light), so x
+    reads short by 2.2 .. 3 texels (2.9 measured at 1024 and 4096). The tolerance is 3.5 texels
+    times the steepest slope of the strength, gamma / falloff, plus 1e-3."""
+    (distance, falloff, gamma), expected = FALLOFF_CASES[case]
+    inputs = {"shadow_distance": distance, "shadow_falloff": falloff, "shadow_falloffGamma": gamma}
+    stage = plates_stage(tmp_path, **inputs)
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96))
+    vis = aov(renderer, frames[1.0], "/Sun")
+    ref = reference(scene, 1.0, 96, 96)
+    shade = footprints(ref)["/PlateA"]
+    assert shade.sum() > 150
+    np.testing.assert_allclose(ref.visibility["/Sun"][shade], expected, atol=1e-6)
+    texel = renderer.plan.frames[0].views[0][0].texel_world
+    slope = gamma / falloff if falloff > 0 else 0.0
+    np.testing.assert_allclose(vis[shade], expected, atol=3.5 * slope * texel + 1e-3)
+
+
+@pytest.mark.parametrize("lines, casting", [
+    (['rel collection:shadowLink:excludes = </PlateA>'], {"/PlateA": False, "/PlateB": True}),
+    (['uniform bool collection:shadowLink:includeRoot = 0', 'rel collection:shadowLink:includes = </PlateA>'],
+     {"/PlateA": True, "/PlateB": False}),
+], ids=["excludes", "includes-without-root"])
+def test_shadow_linking(tmp_path, gl_ctx, lines, casting):
+    """collection:shadowLink picks which prims shadow this light (the reference does not link, so
+    the truth is the plates' analytic shadow squares)."""
+    _, vis, _, feet = plates_render(plates_stage(tmp_path, *lines), gl_ctx)
+    for path, casts in casting.items():
+        assert feet[path].sum() > 150
+        assert np.all(vis[feet[path]] == (0.0 if casts else 1.0)), path
+
+
+@pytest.mark.parametrize("opt_out", ["bool primvars:luces:castShadows = 0",
+                                     "int primvars:ri:attributes:visibility:transmission = 0"],
+                         ids=["luces-castShadows", "renderman-transmission"])
+def test_prims_that_opt_out_of_casting(tmp_path, gl_ctx, opt_out):
+    _, vis, ref, feet = plates_render(plates_stage(tmp_path, plate_lines={"/PlateA": (opt_out,)}), gl_ctx)
+    assert np.all(vis[feet["/PlateA"]] == 1.0) and np.all(vis[feet["/PlateB"]] == 0.0)
+    assert np.all(ref.visibility["/Sun"][feet["/PlateA"]] == 1.0)
+    assert visibility_mismatch(vis, ref.visibility["/Sun"]).fraction < MISMATCH_LIMIT
