@@ -378,3 +378,176 @@ def test_prims_that_opt_out_of_casting(tmp_path, gl_ctx, opt_out):
     assert np.all(vis[feet["/PlateA"]] == 1.0) and np.all(vis[feet["/PlateB"]] == 0.0)
     assert np.all(ref.visibility["/Sun"][feet["/PlateA"]] == 1.0)
     assert visibility_mismatch(vis, ref.visibility["/Sun"]).fraction < MISMATCH_LIMIT
+
+
+# -- bad input ---------------------------------------------------------------------------------
+
+def luces(capsys, *argv) -> tuple[int, str]:
+    """``luces`` in-process: (exit code, its one error line); argparse's own errors exit too."""
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exit_:
+        code = exit_.code
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if "error" in line]
+    assert len(lines) == 1, err
+    return code, lines[0]
+
+
+NON_INTEGER = pytest.mark.xfail(strict=True, reason=(
+    "renderer/io/usd.py read_shadow converts luces:shadow:* with type(default)(value): a float resolution "
+    "512.5 is truncated to 512 without a word, and a string raises a bare ValueError (a traceback from the "
+    "CLI) instead of a SceneError naming the prim"))
+BAD_RESOLUTIONS = [pytest.param("int", 0, id="zero"), pytest.param("int", -512, id="negative"),
+                   pytest.param("int", MAX_SHADOW_RESOLUTION + 1, id="over-the-limit"),
+                   pytest.param("float", 512.5, id="non-integer", marks=NON_INTEGER),
+                   pytest.param("string", '"big"', id="string", marks=NON_INTEGER)]
+
+
+@pytest.mark.parametrize("type_name, value", BAD_RESOLUTIONS)
+def test_bad_shadow_resolution_attribute_names_the_light(tmp_path, type_name, value):
+    stage = box_stage(tmp_path, f"{type_name} luces:shadow:resolution = {value}")
+    with pytest.raises(SceneError) as err:
+        scene = load_usd(stage)
+        make_plan(scene, [1.0], PlanSettings(width=64, height=64), scene.camera())
+    assert err.value.where == "/Sun" and "luces:shadow:resolution" in str(err.value)
+
+
+@pytest.mark.parametrize("type_name, value", BAD_RESOLUTIONS[:3])
+def test_bad_shadow_resolution_attribute_through_the_cli(tmp_path, capsys, type_name, value):
+    stage = box_stage(tmp_path, f"{type_name} luces:shadow:resolution = {value}")
+    code, line = luces(capsys, "render", stage, "-o", tmp_path / "f.####.exr", "--width", "32", "--height", "32",
+                       "--quiet")
+    assert code == 1 and "/Sun" in line and "luces:shadow:resolution" in line and str(value) in line
+    assert not list(tmp_path.glob("f.*.exr"))
+
+
+@pytest.mark.parametrize("value", ["0", "-64", "512.5", str(MAX_SHADOW_RESOLUTION + 1), "lots"])
+def test_bad_shadow_resolution_on_the_command_line(tmp_path, capsys, value):
+    code, line = luces(capsys, "render", box_stage(tmp_path), "-o", tmp_path / "f.####.exr", "--quiet",
+                       "--width", "32", "--height", "32", f"--shadow-resolution={value}")
+    assert code == 2 and "shadow" in line and "resolution" in line and value in line
+    assert not list(tmp_path.glob("f.*.exr"))
+
+
+def point_lights(folder: Path, count: int) -> Path:
+    """``count`` point lights (six cube tiles each) over a ground with a cube."""
+    lamps = [light("SphereLight", f"/Lamp{i}", translate((math.cos(i), 2.0, math.sin(i))), intensity=5.0)
+             for i in range(count)]
+    return write_stage(folder, ground(size=12.0), cube("/Box", (0.0, 0.5, 0.0), 1.0), material(), camera(), *lamps)
+
+
+def test_a_shadow_budget_that_cannot_fit_lowers_the_largest_maps_with_a_warning(tmp_path, gl_ctx, capsys):
+    """The demo's nine 1024 tiles (a 4096^2 atlas, 64 MiB) in 1 MiB: maps are halved, largest first,
+    each step stated in plan.warnings, until the atlas fits (9 x 128^2 in 512^2: 1 MiB)."""
+    scene = load_usd(SCENES / "courtyard.usda")
+    renderer, frames = shadowed_render(scene, gl_ctx, (64, 36), shadow_budget_mib=1)
+    plan = renderer.plan
+    assert plan.memory["shadow_atlas"] <= 1 << 20 and plan.atlas_side == 512
+    assert [s.resolution for s in plan.shadowed] == [128] * 4
+    assert len(plan.warnings) == 12 and all("to fit the 1 MiB shadow budget" in w for w in plan.warnings)
+    assert plan.warnings[0] == "/World/Lights/Sun: shadow map lowered from 1024 to 512 to fit the 1 MiB shadow budget"
+    assert np.all(np.isfinite(frames[1.0]))
+    ref = reference(scene, 1.0, 64, 36)
+    for s in plan.shadowed:  # coarse maps still shadow the right places
+        assert visibility_mismatch(aov(renderer, frames[1.0], s.path), ref.visibility[s.path]).fraction < 0.05
+    code = main(["render", str(SCENES / "courtyard.usda"), "-o", str(tmp_path / "f.####.exr"), "--frames", "1",
+                 "--width", "32", "--height", "18", "--quiet", "--shadow-budget", "1"])
+    err = " ".join(capsys.readouterr().err.split())  # rich wraps long lines
+    assert code == 0 and err.count("to fit the 1 MiB shadow budget") == 12
+
+
+def test_a_shadow_budget_that_cannot_fit_even_64x64_maps_is_an_error(tmp_path, capsys):
+    """Eleven point lights are 66 tiles: at 64^2 they need a 1024^2 atlas (4 MiB) > 1 MiB."""
+    scene = load_usd(point_lights(tmp_path, 11))
+    with pytest.raises(RenderError, match="even at 64x64"):
+        make_plan(scene, [1.0], PlanSettings(width=64, height=64, shadow_budget_bytes=1 << 20), scene.camera())
+    code, line = luces(capsys, "render", point_lights(tmp_path, 11), "-o", tmp_path / "f.####.exr", "--quiet",
+                       "--width", "32", "--height", "32", "--shadow-budget", "1")
+    assert code == 1 and "shadow memory budget" in line and "--shadow-budget" in line
+
+
+def test_lights_beyond_the_shadow_tile_limit_render_unshadowed_with_a_warning(tmp_path):
+    """43 point lights want 258 tiles: the first 42 (252 tiles) keep their shadows."""
+    count = MAX_SHADOW_TILES // 6 + 1
+    scene = load_usd(point_lights(tmp_path, count))
+    plan = make_plan(scene, [1.0], PlanSettings(width=64, height=64), scene.camera())
+    assert [s.path for s in plan.shadowed] == [f"/Lamp{i}" for i in range(count - 1)]
+    assert sum(s.tiles for s in plan.shadowed) == 6 * (count - 1) <= MAX_SHADOW_TILES
+    assert any(w.startswith(f"/Lamp{count - 1}: renders without shadows") and str(MAX_SHADOW_TILES) in w
+               for w in plan.warnings)
+
+
+# -- stress cases ----------------------------------------------------------------------------------
+
+def floor_hits(ref) -> np.ndarray:
+    """(H, W) mask of pixels whose camera ray hits instance 0 (the ground in these stages)."""
+    mask = np.zeros(ref.hits.width * ref.hits.height, dtype=bool)
+    mask[ref.hits.pixels[ref.hits.instance == 0]] = True
+    return mask.reshape(ref.hits.height, ref.hits.width)
+
+
+@pytest.mark.parametrize("kind", ["point", "spot"])
+def test_a_light_inside_a_closed_object_lights_nothing_outside(tmp_path, gl_ctx, kind):
+    """A lamp inside a closed 1 m cube on the floor: the floor and the cube's outside are dark."""
+    cone = {"shaping_cone_angle": 50.0} if kind == "spot" else {}
+    lamp = light("SphereLight", "/Lamp", look_at((0.1, 0.6, 0.2), (1.0, 0.0, 1.0)), intensity=50.0, radius=0.05, **cone)
+    stage = write_stage(tmp_path, ground(size=12.0), cube("/Shell", (0.0, 0.5, 0.0), 1.0), material(),
+                        camera(eye=(3.0, 3.0, 3.0), target=(0.0, 0.3, 0.0)), lamp)
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96))
+    pixels, vis = frames[1.0], aov(renderer, frames[1.0], "/Lamp")
+    ref = reference(scene, 1.0, 96, 96)
+    truth = ref.visibility["/Lamp"]
+    floor = floor_hits(ref)
+    assert np.all(np.isfinite(pixels)) and np.all(pixels[..., :3] == 0.0) and np.all(ref.beauty[..., :3] == 0.0)
+    reached = floor & ~np.isnan(truth)
+    assert reached.sum() > 1000 and np.all(truth[reached] == 0.0) and np.all(vis[reached] == 0.0)
+
+
+@pytest.mark.parametrize("kind", ["point", "spot"])
+def test_a_light_coincident_with_a_surface(tmp_path, gl_ctx, kind):
+    """A lamp exactly on a wall (x = 0) lighting a floor and a cube: the wall through the light
+    neither lights (N.L = 0) nor shadows anything; the cube's shadow is the reference's. On the wall
+    itself N.L is 0 up to rounding, so whether a pixel counts as reached is rounding noise on both
+    sides (the reference reaches ~20 % of them): there only the radiance, 0, is compared."""
+    cone = {"shaping_cone_angle": 70.0} if kind == "spot" else {}
+    lamp = light("SphereLight", "/Lamp", look_at((0.0, 1.0, 0.0), (2.0, 0.0, 0.0)), intensity=300.0, radius=0.05,
+                 **cone)
+    wall = mesh("/Wall", [(0.0, 0.0, -4.0), (0.0, 0.0, 4.0), (0.0, 3.0, 4.0), (0.0, 3.0, -4.0)], [4], [0, 3, 2, 1])
+    stage = write_stage(tmp_path, ground(size=12.0), wall, cube("/Box", (2.0, 0.25, 0.3), 0.5), material(),
+                        camera(eye=(6.0, 3.0, 3.0), target=(1.5, 0.3, 0.0)), lamp)
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96))
+    pixels, vis = frames[1.0], aov(renderer, frames[1.0], "/Lamp")
+    ref = reference(scene, 1.0, 96, 96)
+    on_wall = np.zeros(96 * 96, dtype=bool)
+    on_wall[ref.hits.pixels[ref.hits.instance == 1]] = True
+    on_wall = on_wall.reshape(96, 96)
+    assert on_wall.sum() > 500 and np.all(np.isfinite(pixels))
+    assert np.abs(pixels[on_wall][:, :3]).max() < 1e-6 and np.abs(ref.beauty[on_wall][:, :3]).max() < 1e-12
+    truth = np.where(on_wall, np.nan, ref.visibility["/Lamp"])
+    m = visibility_mismatch(vis, truth)
+    assert m.fraction < MISMATCH_LIMIT and m.shadowed > 50, m
+    open_floor = floor_hits(ref) & (truth == 1.0) & ~edge_band(truth)
+    assert open_floor.sum() > 1000 and np.all(vis[open_floor] == 1.0)  # the wall does not shadow the floor
+    assert relative_rmse(pixels, ref.beauty) < 0.02
+
+
+def test_shadows_on_but_no_casters_is_fully_lit(tmp_path, gl_ctx):
+    """Every prim opts out of casting: the shadowed light's map is empty and the image is the
+    unshadowed reference."""
+    opt_out = "bool primvars:luces:castShadows = 0"
+    stage = write_stage(tmp_path, ground("/Ground", 12.0, 0.0, "/Mat", opt_out), cube("/Box", (0.0, 0.5, 0.0), 1.0, opt_out),
+                        material(), camera(), sun(grazing(60.0, 20.0)),
+                        light("SphereLight", "/Lamp", translate((1.0, 2.0, 1.0)), intensity=20.0))
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96))
+    assert [s.path for s in renderer.plan.shadowed] == ["/Sun", "/Lamp"] and renderer.counters.shadow_passes == 7
+    ref = reference(scene, 1.0, 96, 96)
+    for path in ("/Sun", "/Lamp"):
+        truth, vis = ref.visibility[path], aov(renderer, frames[1.0], path)
+        reached = ~np.isnan(truth)
+        assert reached.sum() > 3000 and np.all(truth[reached] == 1.0) and np.all(vis[reached] == 1.0)
+    assert relative_rmse(frames[1.0], ref.beauty) < 1e-3
