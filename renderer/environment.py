@@ -92,14 +92,14 @@ def _cache_size() -> int:
     return len(list(folder.glob("*.npy"))) if folder.is_dir() else 0
 
 
-def world_irradiance_sh(light_values, dome: Light) -> np.ndarray:
-    """Irradiance coefficients in world space for one frame: rotated by the dome's transform and
-    scaled by its intensity, exposure, colour and colour temperature."""
+def world_radiance_sh(light_values, dome: Light) -> np.ndarray:
+    """Radiance coefficients in world space for one frame: rotated by the dome's transform and
+    scaled by its intensity, exposure, colour, colour temperature and ``inputs:diffuse``."""
     m = np.asarray(light_values.transform, dtype=np.float64)[:3, :3]
     u, _, vt = np.linalg.svd(m)
     rotation = u @ vt  # the dome's rotation without scale
-    coeffs = dome.dome.radiance_sh * emitted_radiance(light_values)[None, :]
-    return sh.convolve_lambert(sh.rotate(coeffs, rotation))
+    scale = emitted_radiance(light_values) * float(light_values.diffuse)
+    return sh.rotate(dome.dome.radiance_sh * scale[None, :], rotation)
 
 
 def shader_coefficients(irradiance_sh: np.ndarray) -> np.ndarray:

@@ -267,6 +267,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
             any(d.dome.per_vertex for d in domes)
         if per_vertex:
             defines["SH_PER_VERTEX"] = ""
+        if any(d.dome.shadowed for d in domes):
+            defines["SH_SHADOWED"] = ""  # transfer vectors are order 2 (renderer/sh_transfer.py)
+            defines["SH_ORDER"] = max(int(defines["SH_ORDER"]), 2)
     else:
         planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
     geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)

@@ -26,11 +26,13 @@ from .gl.registry import ShaderRegistry
 from .io.exr import BackgroundWriter, check_writable
 from .progress import progress
 from .gl.shadows import DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas
-from .environment import needs_sh, prepare_environment, shader_coefficients, world_irradiance_sh
+from . import sh
+from .environment import needs_sh, prepare_environment, shader_coefficients, world_radiance_sh
 from .plan import FrameWork, Plan, PlanSettings, make_plan
 from .scene import DOME, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
 from .scene.radiometry import emission
+from .sh_transfer import compute_transfer
 
 MAX_RESOLUTION = 16384
 
@@ -134,8 +136,27 @@ class Renderer:
             self.sh_order = int(self.plan.defines["SH_ORDER"])
             self.sh_ubo = self.ctx.buffer(reserve=16 * (self.sh_order + 1) ** 2)
             self.program["SHBlock"].binding = 2
+        self.transfer_ubo: moderngl.Buffer | None = None
+        self.transfers = None
+        if "SH_SHADOWED" in self.plan.defines:
+            self.transfers = compute_transfer(scene)
+            self.plan.left_out.extend(self.transfers.left_out)
+            self.transfer_ubo = self.ctx.buffer(reserve=16 * 9)
+            self.program["SHRadianceBlock"].binding = 3
         self.counters.programs_compiled = self.registry.compiles
         self.meshes = [self._upload(mesh) for mesh in scene.meshes]
+        self.transfer_vaos: dict[int, tuple[moderngl.VertexArray, moderngl.Buffer]] = {}
+        if self.transfers is not None:
+            for index, transfer in self.transfers.per_instance.items():
+                mesh = self.meshes[scene.instances[index].mesh]
+                vbo = self.ctx.buffer(np.ascontiguousarray(transfer, dtype=np.float32).tobytes())
+                self.counters.bytes_uploaded += vbo.size
+                vao = self.ctx.vertex_array(
+                    self.program, [(mesh.buffers[0], "3f 3f", "in_position", "in_normal"),
+                                   (vbo, "3f 3f 3f 3f 3f 3f", "in_transfer0", "in_transfer1", "in_transfer2",
+                                    "in_transfer_back0", "in_transfer_back1", "in_transfer_back2")],
+                    index_buffer=mesh.buffers[1], index_element_size=4)
+                self.transfer_vaos[index] = (vao, vbo)
         self.scene_light_ids = [self.registry.create_light(evaluate(light, scene.start))
                                 for light in scene.lights]
         self._dome_sources = {light.path: light for light in scene.lights if light.kind == DOME}
@@ -239,23 +260,26 @@ class Renderer:
         lights = [(s.values, slots.get(ids.get(light_id, -1), light_block.NO_SHADOW))
                   for light_id, s in self.registry.enabled_lights() if s.values.get("visible", True)]
         ambient = np.asarray(state.ambient, dtype=np.float64).copy()
-        irradiance_sh = None
+        radiance_sh = np.zeros((25, 3))
         for light, _ in lights:
             if light.kind != DOME:
                 continue
             source = self._dome_sources[light.path]
             if needs_sh(source):
-                term = world_irradiance_sh(light, source) * float(light.diffuse)
-                irradiance_sh = term if irradiance_sh is None else irradiance_sh + _pad(term, len(irradiance_sh))
+                radiance_sh += _pad(world_radiance_sh(light, source), 25)
             else:
                 ambient += emission(light).rgb * float(light.diffuse)
         if self.sh_ubo is not None:
             count = (self.sh_order + 1) ** 2
-            coeffs = np.zeros((count, 3)) if irradiance_sh is None else _pad(irradiance_sh, count)
-            data = shader_coefficients(coeffs).tobytes()
+            data = shader_coefficients(sh.convolve_lambert(radiance_sh[:count])).tobytes()
             self.sh_ubo.write(data)
             self.sh_ubo.bind_to_uniform_block(2)
             self.counters.bytes_uploaded += len(data)
+        if self.transfer_ubo is not None:
+            block = np.zeros((9, 4), dtype=np.float32)
+            block[:, :3] = radiance_sh[:9]
+            self.transfer_ubo.write(block.tobytes())
+            self.transfer_ubo.bind_to_uniform_block(3)
         block = light_block.pack(lights)
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
@@ -279,7 +303,7 @@ class Renderer:
         self.fbo.viewport = (0, 0, self.settings.width, self.settings.height)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
-        for inst, data in zip(state.instances, self.scene.instances):
+        for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
             if not inst.visible:
                 continue
             model = np.asarray(inst.transform, dtype=np.float64)
@@ -301,7 +325,10 @@ class Renderer:
             else:
                 self.ctx.enable(moderngl.CULL_FACE)
                 self.ctx.front_face = "cw" if det < 0 else "ccw"
-            self.meshes[data.mesh].vao.render(moderngl.TRIANGLES)
+            transfer = self.transfer_vaos.get(index)
+            if self.transfer_ubo is not None:
+                prog["u_has_transfer"].value = transfer is not None
+            (transfer[0] if transfer is not None else self.meshes[data.mesh].vao).render(moderngl.TRIANGLES)
         self.ctx.front_face = "ccw"
         self.counters.main_passes += 1
         self.counters.frames += 1
@@ -353,6 +380,11 @@ class Renderer:
         self.light_ubo.release()
         if self.sh_ubo is not None:
             self.sh_ubo.release()
+        for vao, vbo in self.transfer_vaos.values():
+            vao.release()
+            vbo.release()
+        if self.transfer_ubo is not None:
+            self.transfer_ubo.release()
         if self.atlas is not None:
             self.atlas.release()
 

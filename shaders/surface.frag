@@ -12,6 +12,11 @@ in vec3 v_sh_irradiance;
 #include "sh.glsl"
 #endif
 #endif
+#ifdef SH_SHADOWED
+uniform bool u_has_transfer;
+in vec3 v_transfer_irradiance;
+in vec3 v_transfer_irradiance_back;
+#endif
 
 in vec3 v_position;
 in vec3 v_normal;
@@ -32,15 +37,20 @@ layout(location = 1) out vec4 out_shadow[SHADOW_AOV_TARGETS];  // 4 lights' visi
 void main() {
     vec3 n = normalize(v_normal);
     vec3 to_eye = normalize(u_eye - v_position);
-    if (u_double_sided && dot(n, to_eye) < 0.0) n = -n;
+    bool back_side = u_double_sided && dot(n, to_eye) < 0.0;
+    if (back_side) n = -n;
 
     vec3 color = u_emissive + u_kd * u_ambient;
 #ifdef SH_LIGHTING
 #ifdef SH_PER_VERTEX
-    color += u_kd * (v_sh_irradiance / PI);
+    vec3 sh_e = v_sh_irradiance;
 #else
-    color += u_kd * (sh_irradiance(n) / PI);
+    vec3 sh_e = sh_irradiance(n);
 #endif
+#ifdef SH_SHADOWED
+    if (u_has_transfer) sh_e = back_side ? v_transfer_irradiance_back : v_transfer_irradiance;
+#endif
+    color += u_kd * (sh_e / PI);
 #endif
 #ifdef SHADOW_AOV_TARGETS
     float aov[4 * SHADOW_AOV_TARGETS];

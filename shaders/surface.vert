@@ -12,6 +12,30 @@ out vec3 v_normal;
 #include "sh.glsl"
 out vec3 v_sh_irradiance;  // Gouraud SH, as the original design evaluated it
 #endif
+#ifdef SH_SHADOWED
+// Shadowed SH: precomputed per-vertex transfer T_k (renderer/sh_transfer.py) against the dome's
+// world-space radiance coefficients L_k: E = sum_k T_k L_k.
+// Double-sided surfaces carry a second transfer vector for their back side.
+layout(location = 2) in vec3 in_transfer0;
+layout(location = 3) in vec3 in_transfer1;
+layout(location = 4) in vec3 in_transfer2;
+layout(location = 5) in vec3 in_transfer_back0;
+layout(location = 6) in vec3 in_transfer_back1;
+layout(location = 7) in vec3 in_transfer_back2;
+layout(std140) uniform SHRadianceBlock {
+    vec4 sh_radiance[9];
+};
+uniform bool u_has_transfer;
+out vec3 v_transfer_irradiance;
+out vec3 v_transfer_irradiance_back;
+
+vec3 transferred(vec3 t0, vec3 t1, vec3 t2) {
+    float t[9] = float[](t0.x, t0.y, t0.z, t1.x, t1.y, t1.z, t2.x, t2.y, t2.z);
+    vec3 e = vec3(0.0);
+    for (int k = 0; k < 9; ++k) e += t[k] * sh_radiance[k].rgb;
+    return max(e, vec3(0.0));
+}
+#endif
 
 void main() {
     vec4 world = u_model * vec4(in_position, 1.0);
@@ -19,6 +43,11 @@ void main() {
     v_normal = u_normal_matrix * in_normal;
 #ifdef SH_PER_VERTEX
     v_sh_irradiance = sh_irradiance(normalize(v_normal));
+#endif
+#ifdef SH_SHADOWED
+    v_transfer_irradiance = u_has_transfer ? transferred(in_transfer0, in_transfer1, in_transfer2) : vec3(0.0);
+    v_transfer_irradiance_back = u_has_transfer
+        ? transferred(in_transfer_back0, in_transfer_back1, in_transfer_back2) : vec3(0.0);
 #endif
     gl_Position = u_view_projection * world;
 }
