@@ -10,12 +10,12 @@ to a texel. The metric is benchmarks/shadow_quality.py's, the one docs/ACCURACY.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from benchmarks.shadow_quality import edge_band, relative_rmse, visibility_mismatch
 from conftest import attr, box_mesh, camera, ground, light, material, mesh, prim, translate, write_stage, xform
 from renderer.cli import main
 from renderer.errors import RenderError, SceneError
@@ -26,7 +26,11 @@ from renderer.reference import render as reference
 from renderer.render import Renderer, RenderSettings
 from renderer.scene.camera import look_at
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the metric lives with the benchmark that reports it, benchmarks/shadow_quality.py
+from benchmarks.shadow_quality import edge_band, relative_rmse, visibility_mismatch  # noqa: E402
+
+SCENES = ROOT / "scenes"
 MISMATCH_LIMIT = 0.005  # the 0.5 % of compared pixels
 
 
