@@ -14,7 +14,8 @@ pixel-centre ray meets the analytic plane or sphere) it measures
 - floor: rel. RMSE of the render against what the SH series itself promises at that order
   (numpy sh.irradiance of the dome's coefficients plus the extracted sun), i.e. what facets,
   per-vertex interpolation and float32 cost on top of the truncation;
-- ms/frame: median of light upload + main pass (+ the sun's shadow pass) fenced by ctx.finish(),
+- ms/frame: median of light upload + main pass (+ the sun's shadow pass, which repeating frame 1
+  re-renders every time) fenced by ctx.finish(), in rounds that interleave all configurations,
   against the same scene with a constant dome (no SH code compiled).
 
 Kept pixels: sphere pixels whose normal is within 57 degrees of the view ray (beyond, the 64 x 32
@@ -237,17 +238,20 @@ def sun_shaded(layout: Layout, points: np.ndarray, normals: np.ndarray, towards_
 
 # -- measuring ------------------------------------------------------------------------------------
 
-def fenced_ms(r: Renderer, runs: int) -> float:
-    """Median ms of prepare (light/SH upload, shadow passes) + main pass, fenced by ctx.finish()."""
-    samples = []
+def fenced_ms(renderers: list[Renderer], runs: int) -> list[float]:
+    """Median ms of prepare (light/SH upload, shadow passes) + main pass, fenced by ctx.finish(),
+    for each renderer. Rounds interleave the renderers, so load from other processes on shared
+    CPUs falls on all configurations alike instead of on whichever ran at the time."""
+    samples: list[list[float]] = [[] for _ in renderers]
     for i in range(runs + 2):
-        t0 = time.perf_counter()
-        state = r.prepare(1.0)
-        r.draw_main(state)
-        r.ctx.finish()
-        if i >= 2:  # two warm-up frames
-            samples.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(samples)
+        for r, times in zip(renderers, samples):
+            t0 = time.perf_counter()
+            state = r.prepare(1.0)
+            r.draw_main(state)
+            r.ctx.finish()
+            if i >= 2:  # two warm-up rounds
+                times.append((time.perf_counter() - t0) * 1e3)
+    return [statistics.median(times) for times in samples]
 
 
 def promised_irradiance(scene, normals: np.ndarray) -> np.ndarray:
@@ -272,7 +276,7 @@ def errors(estimate: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
 class Row:
     scene: str
     environment: str
-    order: int | str
+    order: int
     per_vertex: bool
     rmse: float
     max_error: float
@@ -284,12 +288,11 @@ class Row:
 def measure_scene(name: str, layout: Layout, ctx, folder: Path, runs: int) -> tuple[list[Row], float]:
     """All rows of one scene, and the ms/frame of its constant-dome (no SH) baseline."""
     rows: list[Row] = []
+    renderers: list[Renderer] = []
     truths: dict[str, np.ndarray] = {}
     settings = dict(width=SIZE, height=SIZE)
-    base = Renderer(renderer.load(layout_stage(folder / f"{name}-constant.usda", layout, "float inputs:intensity = 0.5")),
-                    RenderSettings(**settings), ctx=ctx)
-    baseline = fenced_ms(base, runs)
-    base.release()
+    constant = layout_stage(folder / f"{name}-constant.usda", layout, "float inputs:intensity = 0.5")
+    renderers.append(Renderer(renderer.load(constant), RenderSettings(**settings), ctx=ctx))
     for env, (file, extract) in ENVIRONMENTS.items():
         for order in ORDERS:
             lines = [f"asset inputs:texture:file = @{ENV / file}@", f"int luces:sh:order = {order}",
@@ -307,12 +310,16 @@ def measure_scene(name: str, layout: Layout, ctx, folder: Path, runs: int) -> tu
                 rendered = image[kept] * math.pi
                 rmse, worst = errors(rendered, truths[file])
                 floor, _ = errors(rendered, promised_irradiance(scene, normals[kept]))
-                rows.append(Row(name, env, order, per_vertex, rmse, worst, floor, fenced_ms(r, runs),
-                                int(kept.sum())))
-                r.release()
-                print(f"{name:14s} {env:22s} order {order} {'vertex' if per_vertex else 'pixel '} "
-                      f"rmse {rmse:8.3%} max {worst:8.2%} floor {floor:7.3%} {rows[-1].ms:6.2f} ms", flush=True)
-    return rows, baseline
+                rows.append(Row(name, env, order, per_vertex, rmse, worst, floor, math.nan, int(kept.sum())))
+                renderers.append(r)
+    timings = fenced_ms(renderers, runs)
+    for row, ms in zip(rows, timings[1:]):
+        row.ms = ms
+        print(f"{name:14s} {row.environment:22s} order {row.order} {'vertex' if row.per_vertex else 'pixel '} "
+              f"rmse {row.rmse:8.3%} max {row.max_error:8.2%} floor {row.floor:7.3%} {ms:6.2f} ms", flush=True)
+    for r in renderers:
+        r.release()
+    return rows, timings[0]
 
 
 def _studio_map(width: int):
@@ -426,7 +433,7 @@ def plot(rows: list[Row], costs) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=15, help="timed frames per configuration (median)")
+    parser.add_argument("--runs", type=int, default=21, help="timed frames per configuration (median)")
     parser.add_argument("--no-write", action="store_true", help="print only; leave docs/ untouched")
     args = parser.parse_args(argv)
     ctx = create_context()
@@ -438,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
             rows += scene_rows
         costs = projection_costs(Path(tmp))
     if not args.no_write:
-        command = "python benchmarks/sh_accuracy.py" + (f" --runs {args.runs}" if args.runs != 15 else "")
+        command = "python benchmarks/sh_accuracy.py" + (f" --runs {args.runs}" if args.runs != 21 else "")
         write_section(section(rows, baselines, costs, renderer_string(ctx), command))
         print("wrote", ACCURACY)
         plot(rows, costs)

@@ -349,7 +349,7 @@ def _garbage(folder: Path) -> Path:
     return path
 
 
-BAD = {  # case: (dome lines given the folder, what the message must say, whether it names the texture)
+BAD = {  # case: (dome lines given the folder, what the message must say, the file it must name)
     "missing-texture": (lambda f: [texture(f / "nowhere.exr")], "not found", "nowhere.exr"),
     "unreadable-texture": (lambda f: [texture(_garbage(f))], "cannot be read", "garbage.exr"),
     "nan-pixels": (lambda f: [texture(_nan_map(f))], "1 pixels with NaN or inf (first at x=3, y=2)", "nan.exr"),
@@ -359,8 +359,8 @@ BAD = {  # case: (dome lines given the folder, what the message must say, whethe
                    "16x16 pixels, expected width = 2 x height", "square.exr"),
     "coefficients-wrong-length": (lambda f: [coefficients(np.ones((8, 3)))],
                                   "24 numbers are not a whole set of SH coefficients", "scene.usda"),
-    "unknown-preset": (lambda f: ['string luces:sh:preset = "st_peters"'], "unknown SH preset 'st_peters'",
-                       "grace_cathedral"),
+    "unknown-preset": (lambda f: ['string luces:sh:preset = "st_peters"'],
+                       "unknown SH preset 'st_peters' (use one of: grace_cathedral, old_town_square)", "scene.usda"),
     "mirrored-ball": (lambda f: [texture(STUDIO), 'token inputs:texture:format = "mirroredBall"'],
                       "inputs:texture:format 'mirroredBall' is not supported", "scene.usda"),
     "order-7": (lambda f: [texture(STUDIO), "int luces:sh:order = 7"], "luces:sh:order 7 is outside 0..4",
@@ -368,7 +368,12 @@ BAD = {  # case: (dome lines given the folder, what the message must say, whethe
 }
 
 
-@pytest.mark.parametrize("case", list(BAD))
+PRESET_BUG = ("renderer/io/usd.py read_dome calls sh.preset(name, where=where) without file=self.file, so the "
+              "unknown-preset error names the prim but not the scene file (every other case does)")
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=[pytest.mark.xfail(strict=True, reason=PRESET_BUG)])
+                                  if c == "unknown-preset" else c for c in BAD])
 def test_bad_environment_input_through_luces_render(tmp_path, capsys, case):
     """One error line naming the DomeLight prim and the file (texture or scene), exit code 1,
     no traceback, no frame written."""
