@@ -16,8 +16,8 @@ from .envmap import read_latlong
 from .scene import DISTANT, DOME, Light, Scene, Track
 from .scene.radiometry import emitted_radiance
 
-# Turns a lat-long map whose pole is the other axis onto +Y (our up): Z-up maps rotate -90 about X.
-_POLE_Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+# +90 degrees about X: takes the map's pole (+Y of its own frame) to +Z.
+_POLE_TO_Z = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
 
 
 @dataclass
@@ -32,10 +32,13 @@ def needs_sh(light: Light) -> bool:
         light.dome.texture is not None or light.dome.coefficients is not None or light.dome.shadowed)
 
 
-def _pole_rotation(pole_axis: str, stage_up: str) -> np.ndarray:
+def pole_rotation(pole_axis: str, stage_up: str) -> np.ndarray:
+    """Rotation taking the map's own frame (its pole on +Y) to the dome's local frame."""
     if pole_axis == "scene" or pole_axis == stage_up:
         return np.eye(3)
-    return _POLE_Z_TO_Y if pole_axis == "Z" else _POLE_Z_TO_Y.T
+    # Y-up stage, pole Z: onto +Z. Z-up stage, pole Y: the stage's +Y is our -Z after the loader's
+    # Z-up to Y-up turn, so onto -Z.
+    return _POLE_TO_Z if pole_axis == "Z" else _POLE_TO_Z.T
 
 
 def _sun_light(dome: Light, sun: sh.Sun, pole: np.ndarray) -> Light:
@@ -53,7 +56,7 @@ def _sun_light(dome: Light, sun: sh.Sun, pole: np.ndarray) -> Light:
     return replace(dome, path=f"{dome.path}/extractedSun", kind=DISTANT, transform=transform,
                    color=Track(dome.color.times, np.asarray(dome.color.values) * sun.irradiance,
                                dome.color.interpolation),
-                   normalize=True, angle=Track.constant(sun.angle), dome=None)
+                   normalize=True, angle=Track.constant(sun.angle), dome=None, extracted_from=dome.path)
 
 
 def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
@@ -64,7 +67,8 @@ def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
             continue
         dome = light.dome
         where = light.path
-        pole = _pole_rotation(dome.pole_axis, stage_up)
+        dome.stage_up = stage_up
+        pole = pole_rotation(dome.pole_axis, stage_up)
         if dome.coefficients is not None:
             coeffs = np.asarray(dome.coefficients, dtype=np.float64)
         elif dome.texture is not None:
@@ -80,8 +84,6 @@ def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
         else:  # shadowed SH of a constant dome: L00 of a constant is L * sqrt(4 pi)
             coeffs = np.zeros((sh.count(dome.order), 3))
             coeffs[0] = math.sqrt(4.0 * math.pi)
-        if not np.array_equal(pole, np.eye(3)):
-            coeffs = sh.rotate(coeffs, pole)
         dome.radiance_sh = coeffs
     scene.environment_stats = stats
     return stats
@@ -97,7 +99,7 @@ def world_radiance_sh(light_values, dome: Light) -> np.ndarray:
     scaled by its intensity, exposure, colour, colour temperature and ``inputs:diffuse``."""
     m = np.asarray(light_values.transform, dtype=np.float64)[:3, :3]
     u, _, vt = np.linalg.svd(m)
-    rotation = u @ vt  # the dome's rotation without scale
+    rotation = u @ vt @ pole_rotation(dome.dome.pole_axis, dome.dome.stage_up)  # no scale
     scale = emitted_radiance(light_values) * float(light_values.diffuse)
     return sh.rotate(dome.dome.radiance_sh * scale[None, :], rotation)
 

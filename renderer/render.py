@@ -50,6 +50,7 @@ class RenderSettings:
     shadow_reuse: bool = True
     aovs: tuple[str, ...] = ()
     sh_per_vertex: bool | None = None  # None: as the DomeLights say
+    supersample: int = 1  # k: render k x k samples per pixel and average them
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
@@ -67,6 +68,12 @@ class RenderSettings:
         if res is not None and (not isinstance(res, int) or not 16 <= res <= MAX_SHADOW_RESOLUTION):
             raise UsageError(f"shadow resolution {res!r} is not an integer in 16..{MAX_SHADOW_RESOLUTION}",
                              hint="use a power of two such as 1024")
+        if not isinstance(self.supersample, int) or not 1 <= self.supersample <= 8:
+            raise UsageError(f"supersample {self.supersample!r} is not an integer in 1..8",
+                             hint="1 (default), 2 or 4 samples per pixel side")
+        if max(self.width, self.height) * self.supersample > MAX_RESOLUTION:
+            raise UsageError(f"{self.width}x{self.height} at {self.supersample}x supersampling exceeds "
+                             f"{MAX_RESOLUTION} pixels per side", hint="lower the resolution or the supersampling")
         if not isinstance(self.shadow_budget_mib, int) or self.shadow_budget_mib < 1:
             raise UsageError(f"shadow budget {self.shadow_budget_mib!r} MiB must be a positive integer",
                              hint="the default is 256")
@@ -160,7 +167,7 @@ class Renderer:
         self.scene_light_ids = [self.registry.create_light(evaluate(light, scene.start))
                                 for light in scene.lights]
         self._dome_sources = {light.path: light for light in scene.lights if light.kind == DOME}
-        w, h = self.settings.width, self.settings.height
+        w, h = self.settings.width * self.settings.supersample, self.settings.height * self.settings.supersample
         limit = self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
             raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
@@ -300,7 +307,8 @@ class Renderer:
         """The main pass: every visible instance, lit by the light block (and shadow atlas)."""
         prog = self.program
         self.fbo.use()
-        self.fbo.viewport = (0, 0, self.settings.width, self.settings.height)
+        k = self.settings.supersample
+        self.fbo.viewport = (0, 0, self.settings.width * k, self.settings.height * k)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
         for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
@@ -335,12 +343,16 @@ class Renderer:
 
     def read_back(self) -> np.ndarray:
         """Float32 pixels of the main pass (RGBA, then shadow AOV channels), top row first."""
-        w, h = self.settings.width, self.settings.height
+        k = self.settings.supersample
+        w, h = self.settings.width * k, self.settings.height * k
         layers = [np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=i), dtype=np.float32)
                   .reshape(h, w, 4) for i in range(len(self.color_targets))]
         if len(layers) > 1:
             layers = [layers[0], np.concatenate(layers[1:], axis=2)[:, :, :len(self.plan.shadowed)]]
-        return np.concatenate(layers, axis=2)[::-1] if len(layers) > 1 else layers[0][::-1]
+        pixels = np.concatenate(layers, axis=2)[::-1] if len(layers) > 1 else layers[0][::-1]
+        if k > 1:  # box filter of the k x k samples of each pixel
+            pixels = pixels.reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+        return np.ascontiguousarray(pixels)
 
     def channel_names(self) -> list[str]:
         names = ["R", "G", "B", "A"]

@@ -16,6 +16,25 @@ from ..scene.radiometry import emission
 from .raycast import Hits, RayScene
 
 
+def dome_irradiance(light: Evaluated, normals: np.ndarray) -> np.ndarray:
+    """Irradiance from a DomeLight at ``normals`` (unoccluded): brute-force integration of its
+    whole lat-long map (the sun included) when it has one, else its SH coefficients exactly."""
+    from .. import sh
+    from ..envmap import read_latlong
+    from ..environment import pole_rotation
+    from ..scene.radiometry import emitted_radiance
+
+    m = np.asarray(light.transform, dtype=np.float64)[:3, :3]
+    u, _, vt = np.linalg.svd(m)
+    rotation = u @ vt @ pole_rotation(light.dome.pole_axis, light.dome.stage_up)
+    local = normals @ rotation  # R^T n: the normal in the map's own frame
+    if light.dome.texture is not None:
+        e = sh.brute_force_irradiance(read_latlong(light.dome.texture), local)
+    else:
+        e = sh.irradiance(light.dome.radiance_sh, local)
+    return e * emitted_radiance(light)[None, :]
+
+
 @dataclass
 class Reference:
     """One exactly rendered image: ``beauty`` (H, W, 4) float32 scene-linear RGBA (background 0)
@@ -129,11 +148,16 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
     ambient = np.asarray(state.ambient, dtype=np.float64).copy()
     rgb = np.array([np.asarray(m.emissive_color, dtype=np.float64) for m in state.materials])[mat]
     visibility: dict[str, np.ndarray] = {}
+    environment = np.zeros((len(p), 3))
     for light in state.lights:
         if light.kind == DOME:
-            if light.visible:
-                ambient += emission(light).rgb
+            if light.visible and light.dome is not None and light.dome.radiance_sh is not None:
+                environment += dome_irradiance(light, n) * float(light.diffuse)
+            elif light.visible:
+                ambient += emission(light).rgb * float(light.diffuse)
             continue
+        if light.extracted_from is not None:
+            continue  # its energy is in the dome's full map, integrated exactly above
         vis = np.full(len(p), np.nan)
         if light.visible:
             ld, dist, factor = _incidence(light, p)
@@ -152,7 +176,7 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
             shade = vis[live, None] + (1.0 - vis[live, None]) * np.asarray(light.shadow.color, dtype=np.float64)
             rgb[live] += lit * shade
         visibility[light.path] = _image(hits, vis[:, None], np.nan)[..., 0]
-    rgb += k_d * ambient
+    rgb += k_d * ambient + k_d * environment / math.pi
     beauty = _image(hits, np.concatenate([rgb, np.ones((len(p), 1))], axis=1), 0.0)
     return Reference(beauty, visibility, hits)
 

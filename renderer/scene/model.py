@@ -111,7 +111,8 @@ class DomeSettings:
     extract_sun: bool = False
     shadowed: bool = False
     per_vertex: bool = False
-    radiance_sh: np.ndarray | None = None
+    stage_up: str = "Y"  # the file's up axis, for poleAxis = "scene"
+    radiance_sh: np.ndarray | None = None  # in the map's own frame (pole rotation not applied)
 
 
 @dataclass
@@ -143,6 +144,7 @@ class Light:
     # collection:shadowLink as (includes, excludes, includeRoot); None: every caster
     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None = None
     dome: DomeSettings | None = None  # DomeLights only
+    extracted_from: str | None = None  # a sun cut out of this DomeLight's map (renderer/environment.py)
 
     @property
     def is_spot(self) -> bool:
