@@ -1,10 +1,10 @@
 """JSON scene / render job -> Scene (and render settings), validated against schemas/*.schema.json.
 
 A JSON scene maps field for field onto renderer/scene/model.py (snake_case names, the model's
-defaults), so it renders exactly like the same USD stage. Names become prim paths (lights
-``/World/Lights/<name>``, instances ``/World/Geometry/<name>``, cameras ``/World/Cameras/<name>``),
-the ones ``luces convert`` writes. Every problem is collected and reported at once with its JSON
-pointer, line and column (renderer/io/json_errors.py).
+defaults), so it renders exactly like the same USD stage. Names become the prim paths that
+``luces convert`` writes: ``/World/Geometry/<instance>``, ``/World/Lights/<light>``,
+``/World/Cameras/<camera>``, ``/World/Materials/<material>``. Every problem is collected and
+reported at once with its JSON pointer, line and column (renderer/io/json_errors.py).
 """
 from __future__ import annotations
 
@@ -311,9 +311,9 @@ class _Builder:
         scene.specular_model = doc.get("specular_model", scene.specular_model)
         if "ambient" in doc:
             scene.ambient = self.track("/ambient", doc["ambient"])
-        scene.materials = [Material(name=m["name"], **self.fields(Material, f"/materials/{i}", m))
+        scene.materials = [Material(name=f"{MATERIALS}/{m['name']}", **self.fields(Material, f"/materials/{i}", m))
                            for i, m in enumerate(doc.get("materials", []))]
-        materials = {m.name: i for i, m in enumerate(scene.materials)}
+        materials = {m["name"]: i for i, m in enumerate(doc.get("materials", []))}
         meshes = {m["name"]: i for i, m in enumerate(doc["meshes"])}
         scene.meshes = [self.mesh(f"/meshes/{i}", m) for i, m in enumerate(doc["meshes"])]
         for i, obj in enumerate(doc["instances"]):
@@ -323,7 +323,8 @@ class _Builder:
             else:
                 if "default" not in materials:
                     materials["default"] = len(scene.materials)
-                    scene.materials.append(Material())
+                    scene.materials.append(Material(name=f"{MATERIALS}/default",
+                                                    **self.fields(Material, "/materials", {})))
                 material = materials["default"]
             scene.instances.append(Instance(
                 path=f"{GEOMETRY}/{obj['name']}", mesh=self.lookup(f"{ptr}/mesh", obj["mesh"], meshes, "mesh"),
@@ -349,9 +350,10 @@ class _Builder:
 
     def light(self, ptr: str, obj: dict) -> Light:
         sizes = {name: self.length for name in ("radius", "width", "height")}
+        values = self.fields(Light, ptr, obj, sizes)
         light = Light(path=f"{LIGHTS}/{obj['name']}", kind=obj["kind"],
                       transform=self.transform(f"{ptr}/transform", obj.get("transform"), True),
-                      **self.fields(Light, ptr, obj, sizes))
+                      **{k: v for k, v in values.items() if obj["kind"] in light_kinds_of(k)})
         self.invertible(f"{ptr}/transform", light.transform, "light")
         if "shadow" in obj:
             light.shadow = self.shadow(f"{ptr}/shadow", obj["shadow"])
@@ -377,7 +379,8 @@ class _Builder:
         return paths["includes"], paths["excludes"], include_root
 
     def dome(self, ptr: str, obj: dict) -> DomeSettings:
-        dome = DomeSettings(**{k: obj[k] for k in ("pole_axis", "order", "extract_sun", "shadowed", "per_vertex")
+        dome = DomeSettings(stage_up=self.doc.get("up_axis", "Y"),
+                            **{k: obj[k] for k in ("pole_axis", "order", "extract_sun", "shadowed", "per_vertex")
                                if k in obj})
         if "texture" in obj:
             texture = self.path.parent / obj["texture"]
