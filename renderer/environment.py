@@ -33,12 +33,13 @@ def needs_sh(light: Light) -> bool:
 
 
 def pole_rotation(pole_axis: str, stage_up: str) -> np.ndarray:
-    """Rotation taking the map's own frame (its pole on +Y) to the dome's local frame."""
-    if pole_axis == "scene" or pole_axis == stage_up:
-        return np.eye(3)
-    # Y-up stage, pole Z: onto +Z. Z-up stage, pole Y: the stage's +Y is our -Z after the loader's
-    # Z-up to Y-up turn, so onto -Z.
-    return _POLE_TO_Z if pole_axis == "Z" else _POLE_TO_Z.T
+    """Rotation taking the map's own frame (its pole on +Y) to the dome's local frame.
+
+    The dome's transform already holds the loader's Z-up to Y-up turn, so the pole is simply the
+    dome's local Y or Z axis ("scene": the stage's up axis).
+    """
+    axis = stage_up if pole_axis == "scene" else pole_axis
+    return _POLE_TO_Z if axis == "Z" else np.eye(3)
 
 
 def _sun_light(dome: Light, sun: sh.Sun, pole: np.ndarray) -> Light:
