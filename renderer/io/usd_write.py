@@ -227,8 +227,8 @@ class _Writer:
             self.dome(usd, light.dome)
 
     def dome(self, usd: UsdLux.DomeLight, dome: DomeSettings) -> None:
-        """Texture, pole axis and ``luces:sh:*``. The stage is Y up: a pole axis that meant the
-        file's up axis is rewritten so the environment keeps its orientation."""
+        """Texture, pole axis and ``luces:sh:*``. The stage is Y up, so a pole axis of "scene" that
+        meant a Z-up file's up axis is written as Z."""
         prim = usd.GetPrim()
         if dome.texture:
             texture = Path(dome.texture)
@@ -238,13 +238,8 @@ class _Writer:
                 pass
             usd.CreateTextureFileAttr(Sdf.AssetPath(texture.as_posix()))
             usd.CreateTextureFormatAttr(UsdLux.Tokens.latlong)
-        up = self.scene.up_axis
-        pole = "scene" if dome.pole_axis in ("scene", up) else dome.pole_axis
-        if pole == "Y":
-            self.warnings.append(f"{prim.GetPath()}: poleAxis Y in a Z-up scene cannot be said in a Y-up stage; "
-                                 "wrote poleAxis scene")
-            pole = "scene"
-        if pole != "scene":
+        pole = self.scene.up_axis if dome.pole_axis == "scene" else dome.pole_axis  # the dome's local axis
+        if pole != "Y":
             prim.CreateAttribute("poleAxis", Sdf.ValueTypeNames.Token, custom=True).Set(pole)
         if dome.coefficients is not None:
             prim.CreateAttribute("luces:sh:coefficients", Sdf.ValueTypeNames.Double3Array, custom=True).Set(
