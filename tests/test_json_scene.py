@@ -470,3 +470,9 @@ def test_luces_validate_reports_usd_stages_and_exit_codes(tmp_path: Path) -> Non
     assert f"{bad}: not usable" in lines
     assert f"  {bad}:1:1: (top level): missing required property 'meshes'" in lines
     assert "Traceback" not in run.stderr
+
+
+def test_json_format_doc_is_generated_from_the_current_schema() -> None:
+    run = subprocess.run([sys.executable, str(ROOT / "docs" / "make_json_format.py"), "--check"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
