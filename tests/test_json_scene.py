@@ -137,6 +137,7 @@ NOT_PROPERTIES = {
     "cameras": "list", "warnings": "loader output", "environment_stats": "renderer output",
     "radiance_sh": "computed by renderer/environment.py", "stage_up": "the file's up_axis",
     "extracted_from": "set by renderer/environment.py for suns cut out of a dome",
+    "render_defaults": "render.samples (as a stage's luces:supersample)",
 }
 
 
@@ -323,6 +324,7 @@ def _assert_same(a, b, where: str, exact: bool = True) -> None:
 def assert_same_scene(a: Scene, b: Scene) -> None:
     """Same values at every frame and between frames; meshes to float32 precision (USD's points)."""
     assert (a.start, a.end, a.fps, a.specular_model) == (b.start, b.end, b.fps, b.specular_model)
+    assert a.render_defaults == b.render_defaults
     assert len(a.instances) == len(b.instances) and len(a.lights) == len(b.lights)
     for ia, ib in zip(a.instances, b.instances):
         ma, mb = a.meshes[ia.mesh], b.meshes[ib.mesh]
