@@ -12,6 +12,7 @@ from .errors import LucesError
 COMMANDS = {
     "render": "renderer.commands.render",
     "inspect": "renderer.commands.inspect",
+    "quality": "renderer.commands.quality",
     "diff": "renderer.commands.diff",
     "preview": "renderer.commands.preview",
     "validate": "renderer.commands.validate",

@@ -30,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="GPU memory for shadow maps; larger maps are halved to fit (default 256)")
     parser.add_argument("--no-shadow-reuse", action="store_true",
                         help="re-render every shadow map on every frame (for checking the plan)")
+    parser.add_argument("--supersample", type=int, help="k x k samples per pixel (default 1, or the scene's "
+                        "luces:supersample layer setting)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -48,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
                               half=not args.float32, specular_model=args.specular,
                               shadow_resolution=args.shadow_resolution, shadow_filter=args.shadow_filter,
                               shadow_budget_mib=args.shadow_budget, shadow_reuse=not args.no_shadow_reuse,
-                              aovs=tuple(args.aov))
+                              aovs=tuple(args.aov),
+                              supersample=args.supersample or int(scene.render_defaults.get("supersample", 1)))
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
                              on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
                                                    for w in plan.warnings])

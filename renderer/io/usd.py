@@ -119,6 +119,8 @@ class _Loader:
             raise SceneError(f"luces:specularModel is {model!r}", file=self.file, where="customLayerData",
                              hint="use 'blinn-phong' or 'phong'")
         scene.specular_model = model
+        if "luces:supersample" in data:
+            scene.render_defaults["supersample"] = int(data["luces:supersample"])
         if "luces:ambient" in data:
             scene.ambient = Track.constant(self._finite(np.array(data["luces:ambient"], dtype=np.float64),
                                                         "customLayerData", "luces:ambient"))

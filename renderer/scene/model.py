@@ -168,6 +168,7 @@ class Scene:
     ambient: Track = _track((0.0, 0.0, 0.0))
     warnings: list[str] = field(default_factory=list)
     up_axis: str = "Y"  # the file's up axis (the Scene itself is always +Y up)
+    render_defaults: dict[str, Any] = field(default_factory=dict)  # e.g. supersample, from the file
     environment_stats: Any = None  # renderer/environment.py: projections done, cache hits, suns
 
     def camera(self, path: str | None = None) -> Camera:

@@ -1,0 +1,211 @@
+"""Error against run time: render one scene at a sweep of quality settings and measure each
+against the exact reference (renderer/reference/), then find the Pareto front.
+
+Used by ``luces quality`` and benchmarks; the reference is supersampled so that antialiasing is
+measured too. Errors: relative RMSE of the beauty (RMSE / RMS of the reference), mean HDR-FLIP, and
+per-light shadow mismatch (share of pixels whose visibility differs by more than 0.5).
+"""
+from __future__ import annotations
+
+import copy
+import statistics
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Callable
+
+import moderngl
+import numpy as np
+
+from .errors import UsageError
+from .render import Renderer, RenderSettings
+from .scene import DOME, Scene
+
+REFERENCE_SAMPLES = 4  # per pixel side: as fine as the finest supersampling swept
+
+
+@dataclass(frozen=True)
+class QualitySetting:
+    """One point of the sweep: render settings plus per-light shadow kernel and SH order."""
+
+    label: str
+    shadow_resolution: int = 1024
+    shadow_filter: str = "pcf"
+    kernel: int = 2
+    supersample: int = 1
+    sh_order: int | None = None
+    sh_per_vertex: bool | None = None
+
+    def render_settings(self, width: int, height: int, camera: str | None) -> RenderSettings:
+        return RenderSettings(width=width, height=height, camera=camera, shadow_resolution=self.shadow_resolution,
+                              shadow_filter=self.shadow_filter, supersample=self.supersample,
+                              sh_per_vertex=self.sh_per_vertex, aovs=("shadow",))
+
+
+@dataclass
+class QualityResult:
+    setting: QualitySetting
+    ms_per_frame: float
+    relative_rmse: float
+    flip: float | None
+    shadow_mismatch: dict[str, float] = field(default_factory=dict)
+    pareto: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"setting": asdict(self.setting), "ms_per_frame": self.ms_per_frame,
+                "relative_rmse": self.relative_rmse, "flip": self.flip,
+                "shadow_mismatch_percent": self.shadow_mismatch, "pareto": self.pareto}
+
+
+def default_sweep(scene: Scene) -> list[QualitySetting]:
+    """Shadow-map size, filter, supersampling, and (with SH domes) SH order and per-vertex/pixel."""
+    sweep = [QualitySetting(f"pcf {size}", shadow_resolution=size) for size in (256, 512, 1024, 2048)]
+    sweep += [QualitySetting("hard 1024", shadow_filter="hard"),
+              QualitySetting("pcf4 1024", kernel=4),
+              QualitySetting("pcss 1024", shadow_filter="pcss"),
+              QualitySetting("pcf 1024 ss2", supersample=2),
+              QualitySetting("pcf 2048 ss2", shadow_resolution=2048, supersample=2),
+              QualitySetting("pcf 1024 ss4", supersample=4)]
+    textured = [light for light in scene.lights if light.kind == DOME and light.dome is not None
+                and light.dome.texture is not None]
+    if textured:
+        sweep += [QualitySetting(f"sh order {order}", sh_order=order) for order in (1, 2, 3, 4)]
+        sweep += [QualitySetting("sh order 2 per-vertex", sh_order=2, sh_per_vertex=True)]
+    return sweep
+
+
+def _scene_for(scene: Scene, setting: QualitySetting) -> Scene:
+    from .environment import prepare_environment
+
+    out = copy.deepcopy(scene)
+    for light in out.lights:
+        light.shadow = replace(light.shadow, kernel=setting.kernel)
+    if setting.sh_order is not None:
+        out.lights = [light for light in out.lights if light.extracted_from is None]
+        for light in out.lights:
+            if light.kind == DOME and light.dome is not None and light.dome.texture is not None:
+                light.dome.order = setting.sh_order
+                light.dome.radiance_sh = None
+        prepare_environment(out, out.up_axis)
+    return out
+
+
+def reference_frames(scene: Scene, frames: list[float], width: int, height: int, camera: str | None,
+                     samples: int = REFERENCE_SAMPLES) -> dict[float, tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """Exact beauty and visibility per frame, box-filtered from ``samples`` x ``samples`` rays a pixel."""
+    try:
+        from .reference.shade import render as reference_render
+    except ImportError as exc:
+        raise UsageError("luces quality needs the exact reference (embreex)",
+                         hint="pip install 'luces[reference]'") from exc
+    out = {}
+    for t in frames:
+        ref = reference_render(scene, t, width * samples, height * samples, camera)
+
+        def down(a: np.ndarray) -> np.ndarray:
+            shape = (height, samples, width, samples) + a.shape[2:]
+            return a.reshape(shape).mean(axis=(1, 3))
+        out[t] = (down(ref.beauty.astype(np.float64)), {k: down(v.astype(np.float64)) for k, v in ref.visibility.items()})
+    return out
+
+
+def relative_rmse(test: np.ndarray, ref: np.ndarray) -> float:
+    err = np.sqrt(np.mean((test[..., :3] - ref[..., :3]) ** 2))
+    scale = np.sqrt(np.mean(ref[..., :3] ** 2))
+    return float(err / scale) if scale > 0 else float(err)
+
+
+def _flip(test: np.ndarray, ref: np.ndarray) -> float | None:
+    luminance = ref[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+    if float(luminance.max(initial=0.0)) <= 1e-30:
+        return None
+    import flip_evaluator
+
+    _, mean, _ = flip_evaluator.evaluate(np.ascontiguousarray(ref[..., :3].clip(0, None), dtype=np.float32),
+                                         np.ascontiguousarray(test[..., :3].clip(0, None), dtype=np.float32),
+                                         "HDR", applyMagma=False)
+    return float(mean)
+
+
+def mark_pareto(results: list[QualityResult]) -> None:
+    """A result is on the front when no other is at least as fast and as accurate, and better in one."""
+    for r in results:
+        r.pareto = not any(o is not r and o.ms_per_frame <= r.ms_per_frame and o.relative_rmse <= r.relative_rmse
+                           and (o.ms_per_frame < r.ms_per_frame or o.relative_rmse < r.relative_rmse)
+                           for o in results)
+
+
+def run_sweep(scene: Scene, frames: list[float], width: int, height: int, camera: str | None = None,
+              sweep: list[QualitySetting] | None = None, ctx: moderngl.Context | None = None,
+              repeats: int = 3, reference_samples: int = REFERENCE_SAMPLES,
+              on_result: Callable[[QualityResult], None] | None = None) -> list[QualityResult]:
+    """Every setting of ``sweep`` rendered on ``frames`` and measured against the reference."""
+    sweep = sweep or default_sweep(scene)
+    refs = reference_frames(scene, frames, width, height, camera, reference_samples)  # exact: independent of the settings
+    results = []
+    for setting in sweep:
+        sc = _scene_for(scene, setting)
+        r = Renderer(sc, setting.render_settings(width, height, camera), ctx, frames)
+        ctx = r.ctx
+        names = [s.path for s in r.plan.shadowed]
+        times, errors, flips, mismatch = [], [], [], {n: [] for n in names}
+        for t in frames:
+            r.frame(t)  # warm-up: first-frame shadow maps and caches
+            samples = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                pixels = r.frame(t)
+                r.ctx.finish()
+                samples.append((time.perf_counter() - t0) * 1e3)
+            times.append(statistics.median(samples))
+            ref_beauty, ref_vis = refs[t]
+            errors.append(relative_rmse(pixels, ref_beauty))
+            flips.append(_flip(pixels, ref_beauty))
+            for i, name in enumerate(names):
+                ref_v = ref_vis.get(name)
+                if ref_v is None:
+                    continue
+                ours = pixels[..., 4 + i]
+                valid = np.isfinite(ref_v)
+                if valid.any():
+                    mismatch[name].append(100.0 * float(np.mean(np.abs(ours[valid] - ref_v[valid]) > 0.5)))
+        r.release()
+        valid_flips = [f for f in flips if f is not None]
+        result = QualityResult(setting, statistics.median(times), float(np.mean(errors)),
+                               float(np.mean(valid_flips)) if valid_flips else None,
+                               {n: float(np.mean(v)) for n, v in mismatch.items() if v})
+        results.append(result)
+        if on_result is not None:
+            on_result(result)
+    mark_pareto(results)
+    return results
+
+
+def cheapest_within(results: list[QualityResult], budget: float) -> QualityResult | None:
+    """The fastest result on the Pareto front whose relative RMSE meets ``budget``."""
+    fitting = [r for r in results if r.pareto and r.relative_rmse <= budget]
+    return min(fitting, key=lambda r: r.ms_per_frame) if fitting else None
+
+
+def plot(results: list[QualityResult], path: str, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    for r in results:
+        ax.scatter(r.ms_per_frame, r.relative_rmse, color="tab:red" if r.pareto else "tab:gray", zorder=3)
+        ax.annotate(r.setting.label, (r.ms_per_frame, r.relative_rmse), fontsize=7, xytext=(4, 3),
+                    textcoords="offset points")
+    front = sorted((r for r in results if r.pareto), key=lambda r: r.ms_per_frame)
+    ax.plot([r.ms_per_frame for r in front], [r.relative_rmse for r in front], color="tab:red", lw=1,
+            label="Pareto front")
+    ax.set_xlabel("ms per frame (median)")
+    ax.set_ylabel("relative RMSE vs exact reference")
+    ax.set_yscale("log")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
