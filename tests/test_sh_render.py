@@ -227,16 +227,9 @@ POLE_CASES = {  # (stage upAxis, poleAxis): rotation of the map in the Y-up worl
     ("Z", "Z"): np.eye(3),
     ("Z", "Y"): rotation_x(-90.0),  # the stage's +Y is our -Z
 }
-POLE_BUG = ("renderer/environment.py _pole_rotation: poleAxis Z uses a -90 degree turn about X (the top "
-            "pole lands on -Z, UsdLux says +Z), and it compares poleAxis with the stage's up axis although "
-            "the dome transform already holds the Z-up conversion, so Z-up stages get their pole on the "
-            "stage's +Y for 'scene'/'Z' and on the stage's +Z for 'Y'")
 
 
-@pytest.mark.parametrize("up, pole", [
-    pytest.param(up, pole, marks=[pytest.mark.xfail(strict=True, reason=POLE_BUG)]
-                 if (up, pole) in {("Y", "Z"), ("Z", "scene"), ("Z", "Z"), ("Z", "Y")} else [])
-    for up, pole in POLE_CASES], ids=lambda v: str(v))
+@pytest.mark.parametrize("up, pole", list(POLE_CASES), ids=lambda v: str(v))
 def test_pole_axis_orients_the_map(tmp_path, gl_ctx, up, pole):
     """The sky's zenith is where UsdLux puts the top pole: irradiance of the turned map within 1%."""
     eye = (0.0, 0.0, 4.0) if up == "Y" else (0.0, -4.0, 0.0)  # the camera in stage coordinates
