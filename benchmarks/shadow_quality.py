@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
+import os
 import platform
 import statistics
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -91,3 +93,238 @@ def relative_rmse(beauty: np.ndarray, reference: np.ndarray) -> float:
     diff = beauty[..., :3].astype(np.float64) - reference[..., :3]
     return float(np.sqrt(np.mean(diff ** 2)) / max(np.sqrt(np.mean(reference[..., :3].astype(np.float64) ** 2)),
                                                     1e-30))
+
+
+# -- the sweep -------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Row:
+    scene: str
+    filter: str  # label: hard, pcf, pcf-wide, pcss
+    size: int
+    mismatch: Mismatch
+    rmse: float
+    ms_pass: float  # one tile
+    ms_frame: float
+
+
+def _median_ms(fn, ctx, runs: int) -> float:
+    fn()
+    ctx.finish()
+    samples = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        fn()
+        ctx.finish()
+        samples.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(samples)
+
+
+def measure(name: str, ctx, ref, width: int, height: int, label: str, filt: str, kernel: int, size: int,
+            runs: int) -> Row:
+    """One scene at one (filter, size): visibility mismatch and beauty error at frame 1, then timings
+    with every shadow map redrawn each frame (shadow reuse off: the cost of moving lights)."""
+    from dataclasses import replace
+
+    import renderer
+    from renderer.render import Renderer, RenderSettings
+
+    scene = renderer.load(ROOT / "scenes" / name)
+    for light in scene.lights:
+        light.shadow = replace(light.shadow, kernel=kernel)
+    settings = RenderSettings(width, height, shadow_resolution=size, shadow_filter=filt, aovs=("shadow",),
+                              shadow_reuse=False, shadow_budget_mib=4096)
+    r = Renderer(scene, settings, ctx=ctx, frames=[1.0])
+    pixels = r.frame(1.0)
+    mismatch = Mismatch(0, 0, 0)
+    for k, s in enumerate(r.plan.shadowed):
+        mismatch = mismatch + visibility_mismatch(pixels[..., 4 + k], ref.visibility[s.path])
+    rmse = relative_rmse(pixels, ref.beauty)
+    work, state = r.work_for(1.0), scene.at(1.0)
+    tiles = sum(s.tiles for s in r.plan.shadowed)
+    ms_pass = _median_ms(lambda: r.draw_shadows(work, state), ctx, runs) / tiles
+    ms_frame = _median_ms(lambda: r.frame(1.0), ctx, runs)
+    r.release()
+    return Row(name, label, size, mismatch, rmse, ms_pass, ms_frame)
+
+
+def summary(rows: list[Row]) -> dict[tuple[str, int], tuple[float, float, float, float]]:
+    """Per (filter, size) over the scenes: pooled mismatch %, mean RMSE %, mean ms/pass, mean ms/frame."""
+    out = {}
+    for label, _, _ in FILTERS:
+        for size in SIZES:
+            sel = [r for r in rows if r.filter == label and r.size == size]
+            pooled = sum((r.mismatch for r in sel), Mismatch(0, 0, 0))
+            out[label, size] = (100 * pooled.fraction, 100 * statistics.fmean(r.rmse for r in sel),
+                                statistics.fmean(r.ms_pass for r in sel), statistics.fmean(r.ms_frame for r in sel))
+    return out
+
+
+def knee(points: list[tuple[float, float]]) -> int:
+    """Index of the knee of a falling error-vs-cost curve: the point farthest below the chord from
+    the first to the last point, both axes scaled to [0, 1] (the Kneedle construction)."""
+    x = np.array([p[0] for p in points], dtype=np.float64)
+    y = np.array([p[1] for p in points], dtype=np.float64)
+    x = (x - x.min()) / max(np.ptp(x), 1e-30)
+    y = (y - y.min()) / max(np.ptp(y), 1e-30)
+    chord = y[0] + (y[-1] - y[0]) * (x - x[0]) / max(x[-1] - x[0], 1e-30)
+    return int(np.argmax(chord - y))
+
+
+def plot(table: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import ticker
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, column, title in ((axes[0], 0, "visibility mismatch (%)"), (axes[1], 1, "beauty RMSE (% of RMS)")):
+        for label, _, _ in FILTERS:
+            xs = [table[label, s][3] for s in SIZES]
+            ys = [table[label, s][column] for s in SIZES]
+            ax.plot(xs, ys, marker="o", label=label)
+            for s, x, y in zip(SIZES, xs, ys):
+                ax.annotate(str(s), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        x, y = table[DEFAULT][3], table[DEFAULT][column]
+        ax.scatter([x], [y], s=180, facecolors="none", edgecolors="black", zorder=5, label="default (pcf, 1024)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+            axis.set_minor_formatter(ticker.NullFormatter())
+        ax.set_xlabel("ms per frame (mean of the four scenes, every map redrawn)")
+        ax.set_ylabel(title)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
+    fig.suptitle("Shadow maps against the exact reference (320x180, frame 1)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def section(rows: list[Row], table: dict, command: str, machine: dict, width: int, height: int) -> str:
+    lines = ["## Shadow maps", "",
+             f"Made by `{command}` on {machine['date']}; {machine['cpu']}, GL renderer `{machine['gl']}`. Each "
+             f"scene ({', '.join(SCENES)}) at {width}x{height}, frame 1, against the exact reference "
+             "(`renderer/reference/`, Embree shadow rays). The machine is shared: its load average was "
+             f"{machine['load'][0]:.1f} at the start and {machine['load'][1]:.1f} at the end, so the times "
+             "are inflated and move by tens of percent between runs; the errors do not move.", "",
+             "- **mismatch**: pixels whose per-light visibility (shadow AOV) lies on the other side of 0.5 "
+             "from the reference's, pooled over the scene's shadowed lights, leaving out pixels where the "
+             "reference is NaN (no hit, N.L <= 0, outside a cone) and a band around the true shadow edges "
+             "(the reference's edge mask dilated by one pixel): what remains are wrong shadows, not edges "
+             "moved by a texel. tests/test_shadows.py asserts < 0.5 % at the defaults.",
+             "- **RMSE**: root mean square of the beauty's RGB difference over the reference beauty's RMS "
+             "(edges included: this is where filtering shows).",
+             "- **ms/pass**: one atlas tile's depth pass (all the light's tiles drawn, divided by their "
+             "number); **ms/frame**: shadow passes + main pass + readback with every map redrawn (shadow "
+             "reuse off), medians, fenced with `ctx.finish()`.",
+             "- filters: `hard` one texel; `pcf` 2x2 hardware-compared bilinear taps (3x3 texels, the "
+             "default); `pcf-wide` `luces:shadow:kernel = 4` (5x5 texels); `pcss` blocker search and "
+             "Poisson taps sized by the light.", "",
+             "![error against time](images/shadow_quality.png)", "",
+             "### Over the four scenes", "",
+             "| filter | size | mismatch % (pooled) | beauty RMSE % (mean) | ms/pass (mean) | ms/frame (mean) |",
+             "|---|---|---|---|---|---|"]
+    for (label, size), (mis, rmse, ms_pass, ms_frame) in table.items():
+        mark = " **(default)**" if (label, size) == DEFAULT else ""
+        lines.append(f"| {label}{mark} | {size} | {mis:.3f} | {rmse:.2f} | {ms_pass:.1f} | {ms_frame:.1f} |")
+    lines += ["", knee_statement(table), "", "### Per scene", "",
+              "| scene | filter | size | mismatch % | wrong / compared px | RMSE % | ms/pass | ms/frame |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.scene} | {r.filter} | {r.size} | {100 * r.mismatch.fraction:.3f} | "
+                     f"{r.mismatch.bad} / {r.mismatch.compared} | {100 * r.rmse:.2f} | {r.ms_pass:.1f} | "
+                     f"{r.ms_frame:.1f} |")
+    return "\n".join(lines)
+
+
+def knee_statement(table: dict) -> str:
+    """Where the default sits on the default filter's curve, in measured numbers."""
+    label, default_size = DEFAULT
+    curve = [(table[label, s][3], table[label, s][0]) for s in SIZES]
+    rmse_curve = [(table[label, s][3], table[label, s][1]) for s in SIZES]
+    k, k_rmse = SIZES[knee(curve)], SIZES[knee(rmse_curve)]
+    i = SIZES.index(default_size)
+    up = table[label, SIZES[i + 1]]
+    here = table[DEFAULT]
+    def verdict(at: int) -> str:
+        return "on it" if at == default_size else ("before it" if at > default_size else "past it")
+
+    return (f"**Knee.** On the `{label}` curve the knee (Kneedle: the point farthest below the chord, both "
+            f"axes normalised) is at {k} for mismatch and at {k_rmse} for beauty RMSE: the defaults "
+            f"({label}, {default_size}) sit {verdict(k)} for mismatch and {verdict(k_rmse)} for RMSE. "
+            f"From {default_size} to {SIZES[i + 1]} the mismatch goes {here[0]:.3f} % -> "
+            f"{up[0]:.3f} % and the RMSE {here[1]:.2f} % -> {up[1]:.2f} % for {here[3]:.1f} -> {up[3]:.1f} "
+            f"ms/frame ({up[3] / here[3]:.2f}x)." + ("" if all(a[0] < b[0] for a, b in zip(curve, curve[1:])) else
+            " The times on this curve do not grow monotonically with the map size (the shared machine's load "
+            "changed during the sweep), so where the knee lies in time is uncertain by that much."))
+
+
+def write_section(path: Path, text: str) -> None:
+    """Replace what lies between the shadow markers of ``path`` (created, or appended to, if needed)."""
+    block = f"{BEGIN}\n{text}\n{END}"
+    old = path.read_text() if path.exists() else "# Accuracy\n\nError against run time, measured against the " \
+        "exact reference. Each section is written by the script it names.\n"
+    if BEGIN in old and END in old:
+        new = old[:old.index(BEGIN)] + block + old[old.index(END) + len(END):]
+    else:
+        new = old.rstrip("\n") + "\n\n" + block + "\n"
+    path.write_text(new)
+
+
+def sweep(width: int, height: int, runs: int) -> tuple[list[Row], dict]:
+    import renderer
+    from renderer.gl.context import create_context
+    from renderer.reference import render as reference
+
+    ctx = create_context()
+    load = os.getloadavg()[0]
+    rows: list[Row] = []
+    for name in SCENES:
+        ref = reference(renderer.load(ROOT / "scenes" / name), 1.0, width, height)
+        for label, filt, kernel in FILTERS:
+            for size in SIZES:
+                row = measure(name, ctx, ref, width, height, label, filt, kernel, size, runs)
+                rows.append(row)
+                print(f"{name:18s} {label:9s} {size:5d}  mismatch {100 * row.mismatch.fraction:7.3f} %  "
+                      f"RMSE {100 * row.rmse:6.2f} %  {row.ms_pass:7.1f} ms/pass  {row.ms_frame:7.1f} ms/frame",
+                      flush=True)
+    machine = {"date": datetime.date.today().isoformat(), "gl": ctx.info["GL_RENDERER"],
+               "cpu": f"{platform.machine()}, {os.cpu_count()} cores", "load": (load, os.getloadavg()[0])}
+    return rows, machine
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--width", type=int, default=320)
+    parser.add_argument("--height", type=int, default=180)
+    parser.add_argument("--runs", type=int, default=3, help="timed repetitions per measurement (median)")
+    parser.add_argument("--output", default=str(ROOT / "docs" / "ACCURACY.md"))
+    parser.add_argument("--plot", default=str(ROOT / "docs" / "images" / "shadow_quality.png"))
+    parser.add_argument("--rows", help="JSON file of measurements: written after a sweep; if it exists, read "
+                                       "instead of measuring (to rewrite the section and the plot)")
+    args = parser.parse_args()
+    command = "python benchmarks/shadow_quality.py" + "".join(
+        f" --{k} {v}" for k, v in (("width", args.width), ("height", args.height), ("runs", args.runs))
+        if v != parser.get_default(k))
+    if args.rows and Path(args.rows).exists():
+        saved = json.loads(Path(args.rows).read_text())
+        rows = [Row(**{**r, "mismatch": Mismatch(**r["mismatch"])}) for r in saved["rows"]]
+        machine, command = saved["machine"], saved["command"]
+    else:
+        rows, machine = sweep(args.width, args.height, args.runs)
+        if args.rows:
+            Path(args.rows).write_text(json.dumps({"command": command, "machine": machine,
+                                                   "rows": [asdict(r) for r in rows]}, indent=1))
+    table = summary(rows)
+    plot(table, Path(args.plot))
+    write_section(Path(args.output), section(rows, table, command, machine, args.width, args.height))
+    print(knee_statement(table))
+
+
+if __name__ == "__main__":
+    main()

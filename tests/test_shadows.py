@@ -62,6 +62,13 @@ def grazing(zenith_degrees: float, azimuth_degrees: float = 0.0) -> np.ndarray:
     return np.array([math.sin(z) * math.cos(a), math.cos(z), -math.sin(z) * math.sin(a)])
 
 
+def floor_hits(ref) -> np.ndarray:
+    """(H, W) mask of pixels whose camera ray hits instance 0 (the ground in these stages)."""
+    mask = np.zeros(ref.hits.width * ref.hits.height, dtype=bool)
+    mask[ref.hits.pixels[ref.hits.instance == 0]] = True
+    return mask.reshape(ref.hits.height, ref.hits.width)
+
+
 def cube(path: str, centre, size: float, *lines: str) -> str:
     """A UsdGeom.Cube (flat faces) of edge ``size`` centred at ``centre``."""
     return prim("Cube", path, attr("double", "size", size), xform(translate(centre)), *lines,
@@ -109,13 +116,12 @@ def test_animated_shadows_follow_the_lights_frame_by_frame(gl_ctx):
     assert renderer.counters.shadow_passes == 3 * (1 + 6) + 2  # sun + lamp cube each frame, spots once
 
 
-def box_stage(folder: Path, *lines: str, size: float = 1.0, zenith: float = 45.0, azimuth: float = 0.0,
-              extra: tuple[str, ...] = (), start: float | None = None, end: float | None = None,
-              eye=(2.5, 3.0, 3.5), target=(0.8, 0.2, 0.0)) -> Path:
-    """A cube of edge ``size`` resting on a 12 m ground under a distant light with ``lines``."""
-    return write_stage(folder, ground(size=12.0), cube("/Box", (0.0, size / 2.0, 0.0), size), material(),
-                       camera(eye=eye, target=target), sun(grazing(zenith, azimuth + 180.0), *lines),
-                       *extra, start=start, end=end)
+def box_stage(folder: Path, *lines: str, zenith: float = 45.0, start: float | None = None,
+              end: float | None = None, eye=(2.5, 3.0, 3.5), target=(0.8, 0.2, 0.0)) -> Path:
+    """A 1 m cube resting on a 12 m ground, lit from -X by a distant light ``zenith`` degrees
+    from the ground's normal, with ``lines`` on the light."""
+    return write_stage(folder, ground(size=12.0), cube("/Box", (0.0, 0.5, 0.0), 1.0), material(),
+                       camera(eye=eye, target=target), sun(grazing(zenith, 180.0), *lines), start=start, end=end)
 
 
 def test_shadow_enable_time_samples_switch_the_shadow_at_the_right_frames(tmp_path, gl_ctx):
@@ -229,7 +235,10 @@ def test_shadow_reaches_the_contact_point_of_a_cube_on_the_ground(tmp_path, gl_c
     assert gap < texel, f"lit gap {gap * 1000:.1f} mm at the contact, one texel is {texel * 1000:.1f} mm"
 
 
-def room_stage(folder: Path, position=(0.4, 1.9, -0.3)) -> Path:
+ROOM_LAMP = (0.4, 1.9, -0.3)
+
+
+def room_stage(folder: Path) -> Path:
     """A closed 6 x 3 x 6 m room (faces inward), a pillar and a crate, a point light inside."""
     points, counts, indices = box_mesh((-3.0, 0.0, -3.0), (3.0, 3.0, 3.0))
     inward = [i for q in range(6) for i in indices[4 * q:4 * q + 4][::-1]]
@@ -239,7 +248,7 @@ def room_stage(folder: Path, position=(0.4, 1.9, -0.3)) -> Path:
     return write_stage(folder, mesh("/Room", points, counts, inward), pillar,  # on the +X/+Z seam
                        cube("/Crate", (-1.4, 0.3, 0.3), 0.6), material(),  # across the -Y/-X seam
                        camera(eye=(-2.6, 2.6, 2.6), target=(1.0, 0.6, -1.2), focal=10.0),
-                       light("SphereLight", "/Lamp", translate(position), intensity=2000.0, radius=0.05))
+                       light("SphereLight", "/Lamp", translate(ROOM_LAMP), intensity=2000.0, radius=0.05))
 
 
 @pytest.mark.parametrize("resolution, filt, exact", [(None, None, True), (256, None, True), (256, "hard", True),
@@ -257,7 +266,7 @@ def test_no_seams_between_a_point_lights_cube_faces(tmp_path, gl_ctx, resolution
     res = renderer.plan.shadowed[0].resolution
     ref = reference(scene, 1.0, size, size)
     hits = ref.hits
-    d = np.sort(np.abs(hits.position - np.array([0.4, 1.9, -0.3])), axis=1)
+    d = np.sort(np.abs(hits.position - np.array(ROOM_LAMP)), axis=1)
     seam = np.zeros(size * size, dtype=bool)
     seam[hits.pixels] = 1.0 - d[:, 1] / d[:, 2] < 16.0 / res
     seam = seam.reshape(size, size)
@@ -316,9 +325,7 @@ def test_shadow_color_tints_the_shadow(tmp_path, gl_ctx):
     assert shade.sum() > 300 and np.all(vis[shade] == 0.0)
     np.testing.assert_allclose(pixels[shade][:, :3], np.tile(np.multiply(lit, tint), (shade.sum(), 1)), rtol=1e-5)
     np.testing.assert_allclose(ref.beauty[shade][:, :3], pixels[shade][:, :3], rtol=1e-5)
-    hits_floor = np.zeros(ref.hits.width * ref.hits.height, dtype=bool)
-    hits_floor[ref.hits.pixels[ref.hits.instance == 0]] = True
-    open_floor = hits_floor.reshape(shade.shape) & (ref.visibility["/Sun"] == 1.0) & ~edge_band(ref.visibility["/Sun"])
+    open_floor = floor_hits(ref) & (ref.visibility["/Sun"] == 1.0) & ~edge_band(ref.visibility["/Sun"])
     np.testing.assert_allclose(pixels[open_floor][:, :3], lit, rtol=1e-5)
 
 
@@ -484,13 +491,6 @@ def test_lights_beyond_the_shadow_tile_limit_render_unshadowed_with_a_warning(tm
 
 
 # -- stress cases ----------------------------------------------------------------------------------
-
-def floor_hits(ref) -> np.ndarray:
-    """(H, W) mask of pixels whose camera ray hits instance 0 (the ground in these stages)."""
-    mask = np.zeros(ref.hits.width * ref.hits.height, dtype=bool)
-    mask[ref.hits.pixels[ref.hits.instance == 0]] = True
-    return mask.reshape(ref.hits.height, ref.hits.width)
-
 
 @pytest.mark.parametrize("kind", ["point", "spot"])
 def test_a_light_inside_a_closed_object_lights_nothing_outside(tmp_path, gl_ctx, kind):
