@@ -11,6 +11,7 @@ import argparse
 import datetime
 import os
 import platform
+import re
 import statistics
 import sys
 import tempfile
@@ -46,6 +47,22 @@ def median_ms(fn: Callable[[], None], ctx: moderngl.Context, runs: int, warmup: 
         ctx.finish()
         samples.append((time.perf_counter() - t0) * 1e3)
     return statistics.median(samples)
+
+
+def paired_ms(fns: list[Callable[[], None]], ctx: moderngl.Context, runs: int) -> list[float]:
+    """Medians of several passes timed in turn (A B C A B C ...), so that load from other
+    processes on a shared machine falls on all of them alike and their ratios stay honest."""
+    for fn in fns:
+        fn()
+        ctx.finish()
+    samples: list[list[float]] = [[] for _ in fns]
+    for _ in range(runs):
+        for fn, out in zip(fns, samples):
+            t0 = time.perf_counter()
+            fn()
+            ctx.finish()
+            out.append((time.perf_counter() - t0) * 1e3)
+    return [statistics.median(s) for s in samples]
 
 
 def without_shadows(scene):
@@ -87,8 +104,7 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     r = Renderer(without_shadows(renderer.load(SCENE)), RenderSettings(width, height), ctx, frames)
     floor = LambertFloor(r)
     state = r.prepare(1.0)
-    main = median_ms(lambda: r.draw_main(state), ctx, runs)
-    floor_ms = median_ms(lambda: floor.draw(state), ctx, runs)
+    main, floor_ms = paired_ms([lambda: r.draw_main(state), lambda: floor.draw(state)], ctx, runs)
     r.prepare(1.0)
     r.draw_main(state)
     readback = median_ms(r.read_back, ctx, runs)
@@ -174,6 +190,16 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     return [f"GL renderer: `{renderer_string(ctx)}`", ""] + lines
 
 
+def _marked_sections(path: Path) -> str:
+    """Sections other benchmarks own (between <!-- name:begin --> and <!-- name:end -->), kept as they are."""
+    if not path.exists():
+        return ""
+    text = path.read_text()
+    blocks = re.findall(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", text, flags=re.S)
+    spans = [m.group(0) for m in re.finditer(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", text, flags=re.S)]
+    return "".join(f"\n{span}\n" for span in spans) if blocks else ""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--width", type=int, default=1280)
@@ -182,6 +208,7 @@ def main() -> None:
     parser.add_argument("--output", default=str(ROOT / "docs" / "BENCHMARKS.md"))
     args = parser.parse_args()
     body = bench(args.width, args.height, args.runs)
+    kept = _marked_sections(Path(args.output))
     header = ["# Benchmarks", "",
               f"Made by `python benchmarks/render_bench.py --width {args.width} --height {args.height} "
               f"--runs {args.runs}` on {datetime.date.today().isoformat()}.", "",
@@ -189,7 +216,7 @@ def main() -> None:
               f"{platform.platform()}.", "",
               "Timings are medians; every ratio compares numbers taken in the same run on the same GL context. "
               "The machines are shared, so absolute numbers move by tens of percent between runs.", ""]
-    Path(args.output).write_text("\n".join(header + body) + "\n")
+    Path(args.output).write_text("\n".join(header + body) + "\n" + kept)
     print("\n".join(body))
 
 

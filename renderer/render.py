@@ -299,7 +299,8 @@ class Renderer:
         self.view_projection = projection_matrix(cam, w / h) @ view_matrix(cam)
         prog = self.program
         prog["u_view_projection"].write(self.view_projection.T.astype(np.float32).tobytes())
-        prog["u_eye"].value = tuple(np.asarray(cam.transform)[:3, 3])
+        self._eye = np.asarray(cam.transform, dtype=np.float64)[:3, 3]
+        prog["u_eye"].value = tuple(self._eye)
         prog["u_ambient"].value = tuple(ambient)
         return state
 
@@ -311,9 +312,8 @@ class Renderer:
         self.fbo.viewport = (0, 0, self.settings.width * k, self.settings.height * k)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.ctx.enable(moderngl.DEPTH_TEST)
-        for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
-            if not inst.visible:
-                continue
+        for index in self._front_to_back(state):
+            inst, data = state.instances[index], self.scene.instances[index]
             model = np.asarray(inst.transform, dtype=np.float64)
             linear = model[:3, :3]
             det = float(np.linalg.det(linear))
@@ -340,6 +340,19 @@ class Renderer:
         self.ctx.front_face = "ccw"
         self.counters.main_passes += 1
         self.counters.frames += 1
+
+    def _front_to_back(self, state: Any) -> list[int]:
+        """Visible instances nearest first (by their bounds' centre), so early depth testing skips
+        the shading of what later, farther surfaces would have drawn underneath."""
+        eye = self._eye
+        order = []
+        for index, inst in enumerate(state.instances):
+            if inst.visible:
+                lo, hi = self.scene.meshes[self.scene.instances[index].mesh].bounds
+                m = np.asarray(inst.transform, dtype=np.float64)
+                centre = m[:3, :3] @ ((lo + hi) / 2) + m[:3, 3]
+                order.append((float(np.sum((centre - eye) ** 2)), index))
+        return [index for _, index in sorted(order)]
 
     def read_back(self) -> np.ndarray:
         """Float32 pixels of the main pass (RGBA, then shadow AOV channels), top row first."""

@@ -428,12 +428,12 @@ def extract_sun(image: np.ndarray, threshold: float = 0.05,
 
 # --- presets, authored coefficients, disk cache --------------------------------------------------
 
-def preset(name: str, where: str | None = None) -> np.ndarray:
+def preset(name: str, where: str | None = None, file: str | None = None) -> np.ndarray:
     """A bundled coefficient table by name ('grace_cathedral', 'old_town_square'; case, spaces and
     dashes are ignored)."""
     key = name.strip().lower().replace("-", "_").replace(" ", "_")
     if key not in PRESETS:
-        raise SceneError(f"unknown SH preset '{name}'", where=where,
+        raise SceneError(f"unknown SH preset '{name}'", file=file, where=where,
                          hint="use one of: " + ", ".join(sorted(PRESETS)))
     return PRESETS[key].copy()
 

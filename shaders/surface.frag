@@ -8,6 +8,7 @@
 #ifdef SH_LIGHTING
 #ifdef SH_PER_VERTEX
 in vec3 v_sh_irradiance;
+in vec3 v_sh_irradiance_back;
 #else
 #include "sh.glsl"
 #endif
@@ -43,7 +44,7 @@ void main() {
     vec3 color = u_emissive + u_kd * u_ambient;
 #ifdef SH_LIGHTING
 #ifdef SH_PER_VERTEX
-    vec3 sh_e = v_sh_irradiance;
+    vec3 sh_e = back_side ? v_sh_irradiance_back : v_sh_irradiance;
 #else
     vec3 sh_e = sh_irradiance(n);
 #endif

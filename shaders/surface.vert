@@ -10,7 +10,9 @@ out vec3 v_position;
 out vec3 v_normal;
 #ifdef SH_PER_VERTEX
 #include "sh.glsl"
-out vec3 v_sh_irradiance;  // Gouraud SH, as the original design evaluated it
+out vec3 v_sh_irradiance;       // Gouraud SH, as the original design evaluated it
+out vec3 v_sh_irradiance_back;  // ... for the back of a double-sided surface
+uniform bool u_double_sided;
 #endif
 #ifdef SH_SHADOWED
 // Shadowed SH: precomputed per-vertex transfer T_k (renderer/sh_transfer.py) against the dome's
@@ -43,6 +45,7 @@ void main() {
     v_normal = u_normal_matrix * in_normal;
 #ifdef SH_PER_VERTEX
     v_sh_irradiance = sh_irradiance(normalize(v_normal));
+    v_sh_irradiance_back = u_double_sided ? sh_irradiance(-normalize(v_normal)) : vec3(0.0);
 #endif
 #ifdef SH_SHADOWED
     v_transfer_irradiance = u_has_transfer ? transferred(in_transfer0, in_transfer1, in_transfer2) : vec3(0.0);

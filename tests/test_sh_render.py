@@ -178,9 +178,6 @@ def test_sh_order_of_a_texture_is_rendered_as_projected(tmp_path, gl_ctx, order)
     assert_close(img[kept], expected[kept], rtol=0.01, what=f"order {order}")
 
 
-@pytest.mark.xfail(strict=True, reason="shaders/surface.vert evaluates per-vertex SH at the unflipped normal; "
-                   "surface.frag flips n towards the viewer on double-sided surfaces only for per-pixel SH, "
-                   "so the back of a double-sided surface gets the irradiance of the opposite side")
 def test_per_vertex_sh_on_the_back_of_a_double_sided_surface(tmp_path, gl_ctx):
     """A double-sided quad whose normal points down, seen from above: both variants must light it
     with the irradiance of +Y (the normal flipped towards the viewer), as direct lights do."""
@@ -361,12 +358,7 @@ BAD = {  # case: (dome lines given the folder, what the message must say, the fi
 }
 
 
-PRESET_BUG = ("renderer/io/usd.py read_dome calls sh.preset(name, where=where) without file=self.file, so the "
-              "unknown-preset error names the prim but not the scene file (every other case does)")
-
-
-@pytest.mark.parametrize("case", [pytest.param(c, marks=[pytest.mark.xfail(strict=True, reason=PRESET_BUG)])
-                                  if c == "unknown-preset" else c for c in BAD])
+@pytest.mark.parametrize("case", list(BAD))
 def test_bad_environment_input_through_luces_render(tmp_path, capsys, case):
     """One error line naming the DomeLight prim and the file (texture or scene), exit code 1,
     no traceback, no frame written."""

@@ -405,7 +405,7 @@ class _Loader:
         if coefficients is not None:
             dome.coefficients = sh.coefficients_from_list(np.asarray(coefficients), where=where, file=self.file)
         elif preset:
-            dome.coefficients = sh.preset(str(preset), where=where)
+            dome.coefficients = sh.preset(str(preset), where=where, file=self.file)
         order = int(value("luces:sh:order", 2))
         if not 0 <= order <= sh.MAX_ORDER:
             raise SceneError(f"luces:sh:order {order} is outside 0..{sh.MAX_ORDER}", file=self.file, where=where,
