@@ -19,6 +19,7 @@ from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES
 from .scene import DISK, DOME, PHONG, RECT, Evaluated, Scene, evaluate
 from .scene.camera import projection_matrix, view_matrix
 from .environment import needs_sh
+from .errors import SceneError
 from .scene.radiometry import emission
 from .shadow_frusta import ShadowView, cube_views, distant_view, spot_view, uses_cube, world_box
 
@@ -136,7 +137,11 @@ class _Planner:
             if not any(bool(s.shadow.enable) for s in states):
                 self.left_out.append(f"{light.path}: shadow:enable is false on every frame (no shadow map)")
                 continue
-            validate_settings(light.shadow, light.path)
+            try:
+                validate_settings(light.shadow, light.path)
+            except SceneError as err:
+                err.file = err.file or self.scene.source
+                raise
             res = int(self.settings.shadow_resolution or light.shadow.resolution)
             cube = uses_cube(states[0])
             tiles = 6 if cube else 1
@@ -253,6 +258,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         defines.update(SHADOWS="", MAX_SHADOW_TILES=MAX_SHADOW_TILES, MAX_SOFT_TEXELS=MAX_SOFT_TEXELS)
         for filt in sorted({s.filter for s in shadowed}):
             defines[f"SHADOW_FILTER_{filt.upper()}"] = ""
+        if any(s.filter == "pcss" or (s.filter == "pcf" and scene.lights[s.index].shadow.kernel > 2)
+               for s in shadowed):
+            defines["SHADOW_RECEIVER_PLANE"] = ""  # wide kernels follow the receiver's slope
         if any(np.any(scene.lights[s.index].shadow.distance.values > 0) for s in shadowed):
             defines["SHADOW_DISTANCE"] = ""
         if "shadow" in settings.aovs:

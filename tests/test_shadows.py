@@ -158,20 +158,7 @@ TILT = rotation((1.0, 0.0, 0.4), 35.0)
 GRAZING = 85.0  # degrees between the plane's normal and the light
 
 
-PCSS_ACNE = pytest.mark.xfail(strict=True, reason=(
-    "shaders/include/shadows.glsl pcss(): the blocker search and the Poisson taps (radius up to MAX_SOFT_TEXELS "
-    "= 24 texels) compare every tap against the receiver's own depth with only the 1-texel polygon offset, so "
-    "on a grazing plane the plane's own texels farther along its slope count as blockers: lone plane at "
-    "82..87 degrees, point light: visibility down to 0.69; spot: 0.76; tilted plane, distant: 0.997"))
-WIDE_PCF_ACNE = pytest.mark.xfail(strict=True, reason=(
-    "renderer/gl/shadows.py render_tile + shaders/include/shadows.glsl pcf(): with luces:shadow:kernel 4 the "
-    "taps reach 2.5 texels (1.5 + the bilinear footprint) from the lookup, beyond what the fixed polygon "
-    "offset (1.5 x bias x slope) covers; a tilted plane lit at 85 degrees by a distant light is darkened to "
-    "0.95 at every pixel (the kernel is not scaled into the offset)"))
-ACNE_XFAIL = {("pcss", "distant-tilted-plane"): PCSS_ACNE, ("pcss", "spot"): PCSS_ACNE, ("pcss", "point"): PCSS_ACNE,
-              ("pcf-kernel-4", "distant-tilted-plane"): WIDE_PCF_ACNE}
-ACNE_CASES = [pytest.param(case, filt, id=f"{filt or 'default'}-{case}",
-                           marks=[ACNE_XFAIL[filt, case]] if (filt, case) in ACNE_XFAIL else [])
+ACNE_CASES = [pytest.param(case, filt, id=f"{filt or 'default'}-{case}")
               for filt in (None, "hard", "pcf-kernel-4", "pcss")
               for case in ("distant", "distant-diagonal", "distant-tilted-plane", "spot", "point")]
 
@@ -339,11 +326,7 @@ FALLOFF_CASES = {  # (distance, falloff, gamma) -> visibility under a plate sqrt
 }
 
 
-@pytest.mark.parametrize("case", [
-    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=(
-        "shaders/include/shadows.glsl shadow_visibility (SHADOW_DISTANCE) does not clamp shadow:falloff to "
-        "shadow:distance as UsdLux requires: falloff 5 > distance 2 gives 0.877 instead of 0.707")))
-    if c == "zone-wider-than-distance" else c for c in FALLOFF_CASES])
+@pytest.mark.parametrize("case", list(FALLOFF_CASES))
 def test_shadow_distance_and_falloff(tmp_path, gl_ctx, case):
     """Full shadow up to distance - falloff, strength ((distance - x) / falloff)^gamma in the zone,
     none beyond distance. The shadow map measures x as the depth gap along the light (exact for a
@@ -363,7 +346,7 @@ def test_shadow_distance_and_falloff(tmp_path, gl_ctx, case):
     assert shade.sum() > 150
     np.testing.assert_allclose(ref.visibility["/Sun"][shade], expected, atol=1e-6)
     texel = renderer.plan.frames[0].views[0][0].texel_world
-    slope = gamma / falloff if falloff > 0 else 0.0
+    slope = gamma / min(falloff, distance) if falloff > 0 else 0.0  # the zone is clamped to the distance
     np.testing.assert_allclose(vis[shade], expected, atol=3.5 * slope * texel + 1e-3)
 
 
@@ -406,14 +389,10 @@ def luces(capsys, *argv) -> tuple[int, str]:
     return code, lines[0]
 
 
-NON_INTEGER = pytest.mark.xfail(strict=True, reason=(
-    "renderer/io/usd.py read_shadow converts luces:shadow:* with type(default)(value): a float resolution "
-    "512.5 is truncated to 512 without a word, and a string raises a bare ValueError (a traceback from the "
-    "CLI) instead of a SceneError naming the prim"))
 BAD_RESOLUTIONS = [pytest.param("int", 0, id="zero"), pytest.param("int", -512, id="negative"),
                    pytest.param("int", MAX_SHADOW_RESOLUTION + 1, id="over-the-limit"),
-                   pytest.param("float", 512.5, id="non-integer", marks=NON_INTEGER),
-                   pytest.param("string", '"big"', id="string", marks=NON_INTEGER)]
+                   pytest.param("float", 512.5, id="non-integer"),
+                   pytest.param("string", '"big"', id="string")]
 
 
 @pytest.mark.parametrize("type_name, value", BAD_RESOLUTIONS)

@@ -18,6 +18,7 @@ from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Came
                      Material, Mesh, Scene, ShadowSettings, Track)
 from ..scene import shapes
 from ..scene.camera import look_at
+from ..gl.shadows import validate_settings
 from ..scene.meshprep import build_mesh
 from ..scene.track import HELD, LINEAR
 
@@ -441,12 +442,32 @@ class _Loader:
         for name in ("resolution", "bias", "normal_offset", "filter", "kernel"):
             attr = prim.GetAttribute(f"luces:shadow:{_camel(name)}")
             if attr and attr.HasValue():
-                value = attr.Get()
-                if isinstance(value, float) and not math.isfinite(value):
-                    raise SceneError(f"attribute {attr.GetName()} holds NaN or inf", file=self.file,
-                                     where=str(prim.GetPath()), hint="author finite values")
-                setattr(s, name, type(getattr(s, name))(value))
+                setattr(s, name, self._shadow_value(attr, type(getattr(s, name))))
+        try:
+            validate_settings(s, str(prim.GetPath()))
+        except SceneError as err:
+            err.file = self.file
+            raise
         return s
+
+    def _shadow_value(self, attr: Usd.Attribute, wanted: type) -> Any:
+        """A ``luces:shadow:*`` value of the type its setting needs, or a SceneError saying why not."""
+        value = attr.Get()
+        where, name = str(attr.GetPrim().GetPath()), attr.GetName()
+        if wanted is str:
+            if isinstance(value, str):
+                return value
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            pass
+        elif not math.isfinite(value):
+            raise SceneError(f"attribute {name} holds NaN or inf", file=self.file, where=where,
+                             hint="author finite values")
+        elif wanted is float:
+            return float(value)
+        elif float(value).is_integer():
+            return int(value)
+        raise SceneError(f"attribute {name} is {value!r}, not {'an integer' if wanted is int else 'a ' + wanted.__name__}",
+                         file=self.file, where=where, hint="see docs/shadows.md for each setting's type")
 
 
 def _usd_reason(text: str, filename: str) -> str:

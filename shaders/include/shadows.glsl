@@ -43,6 +43,32 @@ float linear_depth(int t, float depth01) {
     return 2.0 * n * f / (f + n - z * (f - n));
 }
 
+// Atlas uv and depth of world point x in tile t.
+vec3 project_to_tile(int t, vec3 x) {
+    vec4 clip = tiles[t].view_projection * vec4(x, 1.0);
+    vec3 ndc = clip.xyz / clip.w;
+    vec4 rect = tiles[t].rect;
+    return vec3(rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw, ndc.z * 0.5 + 0.5);
+}
+
+// Receiver-plane depth bias (Isidoro 2006): how the receiver's depth changes per unit of atlas uv
+// on the plane through q with normal n, so that wide kernels compare each tap against the
+// receiver's own depth there instead of the centre's (no acne from PCSS or wide PCF on slopes).
+vec2 receiver_slope(int t, vec3 q, vec3 n, vec3 centre, float h) {
+#ifdef SHADOW_RECEIVER_PLANE
+    vec3 t1 = normalize(cross(n, abs(n.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0)));
+    vec3 t2 = cross(n, t1);
+    vec3 a = project_to_tile(t, q + t1 * h) - centre;
+    vec3 b = project_to_tile(t, q + t2 * h) - centre;
+    mat2 m = mat2(a.xy, b.xy);
+    float det = determinant(m);
+    if (abs(det) < 1e-24) return vec2(0.0);
+    return transpose(inverse(m)) * vec2(a.z, b.z);
+#else
+    return vec2(0.0);
+#endif
+}
+
 float compare_at(int t, vec2 uv, float depth) {
     // Stay half a texel inside the tile so bilinear compare never reads a neighbour.
     vec4 rect = tiles[t].rect;
@@ -52,18 +78,20 @@ float compare_at(int t, vec2 uv, float depth) {
 
 // k x k hardware-compared (bilinear) taps one texel apart, centred on uv: k = 2 covers 3x3 texels
 // with tent weights, k = 3 covers 4x4.
-float pcf(int t, vec2 uv, float depth, float taps) {
+float pcf(int t, vec2 uv, float depth, float taps, vec2 slope) {
     int k = int(taps);
     if (k <= 1) return compare_at(t, uv, depth);
     float centre = 0.5 * float(k - 1);
     float sum = 0.0;
     for (int y = 0; y < k; ++y)
-        for (int x = 0; x < k; ++x)
-            sum += compare_at(t, uv + (vec2(x, y) - centre) * u_atlas_texel, depth);
+        for (int x = 0; x < k; ++x) {
+            vec2 offset = (vec2(x, y) - centre) * u_atlas_texel;
+            sum += compare_at(t, uv + offset, depth + dot(slope, offset));
+        }
     return sum / float(k * k);
 }
 
-float pcss(int t, vec2 uv, float depth) {
+float pcss(int t, vec2 uv, float depth, vec2 slope) {
     float receiver = linear_depth(t, depth);
     // Blocker search: the light's cone seen from the receiver, at the nearest possible blocker.
     vec4 proj = tiles[t].projection;
@@ -76,9 +104,9 @@ float pcss(int t, vec2 uv, float depth) {
     search = clamp(search, 1.0, float(MAX_SOFT_TEXELS));
     float blockers = 0.0, count = 0.0;
     for (int i = 0; i < 16; ++i) {
-        vec2 p = uv + POISSON[i] * search * u_atlas_texel;
-        float d = texture(u_shadow_depth, clamp(p, rect.xy, rect.xy + rect.zw)).r;
-        if (d < depth) { blockers += linear_depth(t, d); count += 1.0; }
+        vec2 offset = POISSON[i] * search * u_atlas_texel;
+        float d = texture(u_shadow_depth, clamp(uv + offset, rect.xy, rect.xy + rect.zw)).r;
+        if (d < depth + dot(slope, offset)) { blockers += linear_depth(t, d); count += 1.0; }
     }
     if (count == 0.0) return 1.0;
     float blocker = blockers / count;
@@ -87,8 +115,10 @@ float pcss(int t, vec2 uv, float depth) {
         : 2.0 * light_size * (receiver - blocker) / max(blocker, 1e-6) / (proj.w * receiver);
     float radius = clamp(0.5 * penumbra, 1.0, float(MAX_SOFT_TEXELS));
     float sum = 0.0;
-    for (int i = 0; i < 16; ++i)
-        sum += compare_at(t, uv + POISSON[i] * radius * u_atlas_texel, depth);
+    for (int i = 0; i < 16; ++i) {
+        vec2 offset = POISSON[i] * radius * u_atlas_texel;
+        sum += compare_at(t, uv + offset, depth + dot(slope, offset));
+    }
     return sum / 16.0;
 }
 
@@ -104,12 +134,14 @@ float shadow_visibility(int light, vec3 p, vec3 n) {
     // Normal offset: move the lookup along the normal by a few texels' world size at p.
     float texel = proj.w;
     if (proj.z < 0.5) texel *= length(p - light_position);
-    vec4 clip = tiles[t].view_projection * vec4(p + n * (filter_params.w * texel), 1.0);
+    vec3 q = p + n * (filter_params.w * texel);
+    vec4 clip = tiles[t].view_projection * vec4(q, 1.0);
     vec3 ndc = clip.xyz / clip.w;
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
     vec4 rect = tiles[t].rect;
     vec2 uv = rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw;
     float depth = ndc.z * 0.5 + 0.5 - filter_params.z;
+    vec2 slope = receiver_slope(t, q, n, vec3(uv, ndc.z * 0.5 + 0.5), texel);
     // Only the filters some light uses are compiled in (SHADOW_FILTER_* from the plan): a CPU
     // rasterizer runs both sides of a branch, so an unused PCSS path would cost every pixel.
     int kind = int(filter_params.x);
@@ -121,10 +153,10 @@ float shadow_visibility(int light, vec3 p, vec3 n) {
     }
 #endif
 #ifdef SHADOW_FILTER_PCF
-    if (kind == FILTER_PCF) visibility = pcf(t, uv, depth, filter_params.y);
+    if (kind == FILTER_PCF) visibility = pcf(t, uv, depth, filter_params.y, slope);
 #endif
 #ifdef SHADOW_FILTER_PCSS
-    if (kind == FILTER_PCSS) visibility = pcss(t, uv, depth);
+    if (kind == FILTER_PCSS) visibility = pcss(t, uv, depth, slope);
 #endif
 #ifdef SHADOW_DISTANCE
     // ShadowAPI shadow:distance / falloff / falloffGamma: occluders far from the receiver fade out.
@@ -132,7 +164,7 @@ float shadow_visibility(int light, vec3 p, vec3 n) {
     if (max_distance > 0.0 && visibility < 1.0) {
         float occluder = linear_depth(t, texture(u_shadow_depth, uv).r);
         float gap = linear_depth(t, depth) - occluder;
-        float falloff = max(shadow_info.w, 0.0);
+        float falloff = clamp(shadow_info.w, 0.0, max_distance);  // the fade lies within the distance
         float strength = gap >= max_distance ? 0.0
             : (falloff > 0.0 ? pow(clamp((max_distance - gap) / falloff, 0.0, 1.0), lights[light].shadow_color.a)
                              : 1.0);
