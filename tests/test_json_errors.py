@@ -241,3 +241,10 @@ def test_cli_prints_one_line_per_problem_and_no_traceback(tmp_path: Path, capsys
     assert main(["render", str(path), "-o", str(tmp_path / "x.####.exr")]) == 1
     err = capsys.readouterr().err
     assert "Traceback" not in err and "lights/0/cone_angle: 120 is above the maximum 90" in err
+
+
+def test_start_after_the_default_end(tmp_path: Path) -> None:
+    text = json.dumps({**BASE, "start": 10}, indent=2)
+    (p,) = problems(write(tmp_path, text))
+    assert (p.where, p.reason, p.hint) == ("start", "end 1 is before start 10", "end defaults to 1")
+    assert (p.line, p.column) == where(text, "10")

@@ -307,7 +307,8 @@ class _Builder:
                             ("lights", "light"), ("cameras", "camera")):
             self.unique(doc.get(group, []), group, what)
         if self.end < self.start:
-            self.problem("/end", f"end {show(doc['end'])} is before start {show(doc.get('start', 1))}")
+            self.problem("/end" if "end" in doc else "/start", f"end {self.end:g} is before start {self.start:g}",
+                         hint="end defaults to 1" if "end" not in doc else None)
         scene = Scene(source=str(self.path), start=self.start, end=self.end, up_axis=doc.get("up_axis", "Y"))
         scene.fps = float(doc.get("fps", scene.fps))
         scene.specular_model = doc.get("specular_model", scene.specular_model)
