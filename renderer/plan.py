@@ -16,7 +16,7 @@ import numpy as np
 from .gl import light_block
 from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES, MAX_SOFT_TEXELS, pack_tiles,
                          validate_settings)
-from .scene import DISK, DOME, PHONG, RECT, Evaluated, Scene, evaluate
+from .scene import DISK, DOME, PHONG, RECT, Evaluated, Scene, evaluate, in_shadow_link
 from .scene.camera import projection_matrix, view_matrix
 from .environment import needs_sh
 from .errors import SceneError
@@ -101,18 +101,6 @@ def _intersects(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarray)
     return not _outside(corners)
 
 
-def _in_shadow_link(light: Any, path: str) -> bool:
-    link = light.shadow_link
-    if link is None:
-        return True
-    includes, excludes, include_root = link
-    def under(p: str, roots: tuple[str, ...]) -> bool:
-        return any(p == r or p.startswith(r.rstrip("/") + "/") for r in roots)
-    if under(path, excludes):
-        return False
-    return include_root or under(path, includes)
-
-
 class _Planner:
     def __init__(self, scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> None:
         self.scene, self.frames, self.settings, self.camera = scene, frames, settings, camera
@@ -185,7 +173,7 @@ class _Planner:
                   boxes: list) -> tuple[list[ShadowView], list[int]]:
         """The light's shadow views this frame and the casters they can see."""
         casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                   if b is not None and inst.cast_shadows and _in_shadow_link(light, inst.path)]
+                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow_link, inst.path)]
         caster_boxes = [boxes[i] for i in casters]
         if light.kind == DISTANT_KIND:
             cam = evaluate(self.camera, state.time)

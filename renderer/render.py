@@ -29,7 +29,7 @@ from .gl.shadows import DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas
 from . import sh
 from .environment import needs_sh, prepare_environment, shader_coefficients, world_radiance_sh
 from .plan import FrameWork, Plan, PlanSettings, make_plan
-from .scene import DOME, Scene, evaluate
+from .scene import DOME, Scene, evaluate, in_shadow_link
 from .scene.camera import projection_matrix, view_matrix
 from .scene.radiometry import emission
 from .sh_transfer import compute_transfer
@@ -236,11 +236,9 @@ class Renderer:
         return slots
 
     def draw_casters(self, view_projection: np.ndarray, state: Any, light: Any) -> None:
-        from .plan import _in_shadow_link
-
         self.depth_program["u_light_view_projection"].write(view_projection.T.astype(np.float32).tobytes())
         for inst, data in zip(state.instances, self.scene.instances):
-            if not inst.visible or not data.cast_shadows or not _in_shadow_link(light, data.path):
+            if not inst.visible or not data.cast_shadows or not in_shadow_link(light.shadow_link, data.path):
                 continue
             self.depth_program["u_model"].write(np.asarray(inst.transform).T.astype(np.float32).tobytes())
             self.meshes[data.mesh].depth_vao.render(moderngl.TRIANGLES)

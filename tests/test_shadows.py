@@ -356,12 +356,14 @@ def test_shadow_distance_and_falloff(tmp_path, gl_ctx, case):
      {"/PlateA": True, "/PlateB": False}),
 ], ids=["excludes", "includes-without-root"])
 def test_shadow_linking(tmp_path, gl_ctx, lines, casting):
-    """collection:shadowLink picks which prims shadow this light (the reference does not link, so
-    the truth is the plates' analytic shadow squares)."""
-    _, vis, _, feet = plates_render(plates_stage(tmp_path, *lines), gl_ctx)
+    """collection:shadowLink picks which prims shadow this light: the plates' analytic shadow
+    squares, and the reference, which links the same way."""
+    _, vis, ref, feet = plates_render(plates_stage(tmp_path, *lines), gl_ctx)
     for path, casts in casting.items():
         assert feet[path].sum() > 150
         assert np.all(vis[feet[path]] == (0.0 if casts else 1.0)), path
+        assert np.all(ref.visibility["/Sun"][feet[path]] == (0.0 if casts else 1.0)), path
+    assert visibility_mismatch(vis, ref.visibility["/Sun"]).fraction < MISMATCH_LIMIT
 
 
 @pytest.mark.parametrize("opt_out", ["bool primvars:luces:castShadows = 0",

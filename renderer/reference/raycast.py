@@ -8,6 +8,7 @@ itself through float32 rounding.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from ..errors import RenderError, SceneError
 from ..scene.camera import vertical_fov
-from ..scene.model import Evaluated, Scene
+from ..scene.model import Evaluated, Scene, in_shadow_link
 
 try:
     from embreex import mesh_construction, rtcore_scene
@@ -101,6 +102,22 @@ class RayScene:
         self._camera = self._embree(self._camera_ids)
         self._casters = (self._camera if len(self._caster_ids) == len(self._camera_ids)
                          else self._embree(self._caster_ids))
+        self._casts = casts
+        self._linked: dict[tuple, tuple] = {}
+
+    def linked(self, link: tuple | None) -> "RayScene":
+        """This scene seen by a light with ``collection:shadowLink`` ``link``: only the casters
+        the link includes occlude (a view sharing the camera geometry)."""
+        if link is None:
+            return self
+        if link not in self._linked:
+            paths = [inst.path for inst in self.scene.instances]
+            allowed = np.array([c and in_shadow_link(link, p) for c, p in zip(self._casts, paths)], dtype=bool)
+            ids = np.flatnonzero(allowed[self.triangle_instance])
+            self._linked[link] = (ids, self._embree(ids))
+        view = copy.copy(self)
+        view._caster_ids, view._casters = self._linked[link]
+        return view
 
     def _embree(self, ids: np.ndarray):
         if len(ids) == 0:

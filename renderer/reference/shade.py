@@ -111,6 +111,7 @@ def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, di
     shadow = light.shadow
     if not shadow.enable:
         return np.ones(len(live))
+    rays = rays.linked(light.shadow_link)
     args = (hits.position[live], ld[live])
     normals = dict(normals=hits.geometric_normal[live], scale=hits.scale[live])
     reach, zone = float(shadow.distance), min(float(shadow.falloff), float(shadow.distance))

@@ -194,6 +194,20 @@ class Scene:
         )
 
 
+def in_shadow_link(link: tuple[tuple[str, ...], tuple[str, ...], bool] | None, path: str) -> bool:
+    """Whether the prim at ``path`` casts shadows for a light with this ``collection:shadowLink``."""
+    if link is None:
+        return True
+    includes, excludes, include_root = link
+
+    def under(roots: tuple[str, ...]) -> bool:
+        return any(path == r or path.startswith(r.rstrip("/") + "/") for r in roots)
+
+    if under(excludes):
+        return False
+    return include_root or under(includes)
+
+
 class Evaluated(dict):
     """A dataclass with every Track replaced by its value at one time (attribute access)."""
 
