@@ -370,8 +370,8 @@ class _Loader:
             light.angle = self.attr_track(prim.GetAttribute("inputs:angle"), 0.53, f)
         if kind == SPHERE:
             light.treat_as_point = bool(prim.GetAttribute("treatAsPoint").Get() or False)
-        if prim.HasAPI(UsdLux.ShapingAPI):
-            shaping = UsdLux.ShapingAPI(prim)
+        shaping = UsdLux.ShapingAPI(prim)
+        if prim.HasAPI(UsdLux.ShapingAPI) or shaping.GetShapingConeAngleAttr().HasAuthoredValue():
             light.cone_angle = self.attr_track(shaping.GetShapingConeAngleAttr(), 90.0, f)
             light.cone_softness = self.attr_track(shaping.GetShapingConeSoftnessAttr(), 0.0, f)
             light.focus = self.attr_track(shaping.GetShapingFocusAttr(), 0.0, f)
