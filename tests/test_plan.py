@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import attr, box_mesh, camera, ground, light, material, mesh, translate, write_stage, xform
+from conftest import (attr, box_mesh, camera, ground, light, material, mesh, plane_points, prim, translate, write_stage,
+                      xform)
 import renderer
 from renderer.cli import main
 from renderer.errors import SceneError
@@ -53,9 +54,9 @@ def cache_dir(tmp_path, monkeypatch) -> None:
 # -- stages ------------------------------------------------------------------------------------
 
 def box(path: str, transform, centre=(0.0, 0.5, 0.0), size: float = 1.0) -> str:
-    """A cube mesh of edge ``size`` around ``centre`` (object space), placed by ``transform``."""
+    """A flat-shaded cube mesh of edge ``size`` around ``centre`` (object space), placed by ``transform``."""
     points, counts, indices = box_mesh(np.subtract(centre, size / 2), np.add(centre, size / 2))
-    return mesh(path, points, counts, indices, xform(transform))
+    return mesh(path, points, counts, indices, xform(transform), 'uniform token subdivisionScheme = "none"')
 
 
 def spot(*lines: str, path: str = "/Spot", eye=(0.0, 6.0, 1.0), target=(0.0, 0.0, 0.0), cone: float = 30.0,
@@ -271,3 +272,266 @@ def test_inspect_outside_the_stage_range_plans_held_frames_without_error(capsys)
     assert [f["time"] for f in report["frames"]] == [100.0, 101.0, 102.0]
     assert [len(f["shadow_renders"]) for f in report["frames"]] == [4, 0, 0]
     assert [len(f["shadow_reuses"]) for f in report["frames"]] == [0, 4, 4]
+
+
+def moving_caster_stage(folder: Path, b_end=(4.5, 0.0, 3.5), name: str = "scene.usda") -> Path:
+    """A spot over the origin (30 degree cone, about 3.5 m wide on the ground) and two boxes: /A
+    inside the cone moves between frames 3 and 5; /B outside it (at x = z = 4.5) moves between 5
+    and 7 to ``b_end``."""
+    a = box("/A", {1.0: np.eye(4), 3.0: np.eye(4), 5.0: translate((0.5, 0.0, 0.0))})
+    b = box("/B", {1.0: translate((4.5, 0.0, 4.5)), 5.0: translate((4.5, 0.0, 4.5)), 7.0: translate(b_end)})
+    return stage(folder, spot(), extra=(a, b), end=7.0, name=name)
+
+
+def test_a_caster_moving_inside_a_spots_frustum_forces_its_rerender_on_exactly_those_frames(tmp_path):
+    plan, scene = plan_of(moving_caster_stage(tmp_path), range(1, 8))
+    # /A moves on 4 and 5 (linear from 3 to 5, held after); /B's move on 6 and 7 is outside the cone
+    assert passes(plan, scene, "shadow_renders") == [["/Spot"], [], [], ["/Spot"], ["/Spot"], [], []]
+
+
+@pytest.mark.xfail(strict=True, reason="renderer/shadow_frusta.py _near_far fits a spot's (and a cube's) near/far "
+                   "planes to the union of ALL instance boxes, so a caster moving outside the frustum but beyond "
+                   "the other boxes changes far, hence the plan's reuse key (the view_projection), and the spot "
+                   "is re-rendered on frames 6 and 7 although nothing inside its frustum changed")
+def test_a_caster_moving_outside_a_spots_frustum_and_the_scene_bounds_does_not_rerender_it(tmp_path):
+    plan, scene = plan_of(moving_caster_stage(tmp_path, b_end=(9.0, 0.0, 9.0)), range(1, 8))
+    assert passes(plan, scene, "shadow_renders") == [["/Spot"], [], [], ["/Spot"], ["/Spot"], [], []]
+
+
+def test_shadow_enable_samples_switch_the_pass_on_at_frame_ten(tmp_path):
+    plan, scene = plan_of(stage(tmp_path, spot(shadow_enable={1.0: False, 10.0: True}), end=12.0), range(1, 13))
+    assert [s.path for s in plan.shadowed] == ["/Spot"]
+    assert passes(plan, scene, "shadow_renders") == [[]] * 9 + [["/Spot"], [], []]
+    assert passes(plan, scene, "shadow_reuses") == [[]] * 9 + [[], ["/Spot"], ["/Spot"]]
+    assert all(w.lights_on == [0] for w in plan.frames)  # the light itself is on throughout
+
+
+# -- with a GL context: the renderer does what the plan says -----------------------------------
+
+def planned(plan: Plan, t: float) -> dict[str, int]:
+    """The counters one frame must report: tiles drawn and maps reused, as the plan says."""
+    work = next(w for w in plan.frames if w.time == t)
+    tiles = plan.shadowed_by_index()
+    return {"shadow_passes": sum(tiles[i].tiles for i in work.shadow_renders),
+            "shadow_reuses": len(work.shadow_reuses), "main_passes": 1, "frames": 1}
+
+
+def render_frames(path: Path, ctx, frames, **settings) -> tuple[Renderer, dict[float, np.ndarray]]:
+    """Render ``frames`` in order (W x H): (the renderer, {t: pixels}), checking every frame's
+    counters against the plan as it goes."""
+    r = Renderer(load_usd(path), RenderSettings(width=W, height=H, **settings), ctx=ctx, frames=[float(f) for f in frames])
+    images = {}
+    for t in frames:
+        images[float(t)] = r.frame(float(t))
+        got = {k: r.frame_counters[k] for k in ("shadow_passes", "shadow_reuses", "main_passes", "frames")}
+        assert got == planned(r.plan, float(t)), f"frame {t}"
+    return r, images
+
+
+def test_no_shadowed_light_means_no_atlas_and_no_shadow_code(tmp_path, gl_ctx):
+    bare = stage(tmp_path, lamp(shadow_enable=False), spot(shadow_enable=False), name="bare.usda")
+    r, images = render_frames(bare, gl_ctx, (1, 2))
+    assert r.atlas is None and "SHADOWS" not in r.plan.defines
+    members = set(r.program)
+    assert "ShadowBlock" not in members and not any("shadow" in m.lower() or "atlas" in m for m in members)
+    assert r.registry.compiles == r.counters.programs_compiled == 1  # the surface program; no depth program
+    assert r.counters.shadow_passes == 0 and r.counters.shadow_reuses == 0
+    assert float(images[1.0][..., :3].max()) > 0.0  # it did light the scene
+    # the same stage with the spot's shadow on: the atlas and the shadow code are there
+    shadowed = stage(tmp_path, lamp(shadow_enable=False), spot(), name="shadowed.usda")
+    r, _ = render_frames(shadowed, gl_ctx, (1, 2))
+    assert r.atlas is not None and "ShadowBlock" in set(r.program) and r.registry.compiles == 2
+    assert r.counters.shadow_passes == 1 and r.counters.shadow_reuses == 1
+
+
+@pytest.mark.parametrize("case, lines, sh", [
+    ("no-dome", [], False),
+    ("constant-dome", [dome()], False),
+    ("preset-dome", [dome('string luces:sh:preset = "grace_cathedral"')], True),
+])
+def test_sh_code_only_with_a_dome_that_needs_it(tmp_path, gl_ctx, case, lines, sh):
+    r, images = render_frames(stage(tmp_path, lamp(shadow_enable=False), *lines), gl_ctx, (1,))
+    assert ("SHBlock" in set(r.program)) == sh and (r.sh_ubo is not None) == sh
+    assert ("SH_LIGHTING" in r.plan.defines) == sh and r.registry.compiles == 1
+    assert float(images[1.0][..., :3].max()) > 0.0
+
+
+def test_the_demo_sequence_follows_its_plan_and_reuse_changes_no_pixel(tmp_path, gl_ctx):
+    """All 48 frames of courtyard.usda at 32x18 into float EXRs, with reuse and without: the spots'
+    maps are drawn once, the sun's and the lamp's on every frame; every EXR's luces:counters is
+    the plan's; the two sequences' pixels are identical bit for bit."""
+    from renderer.gl import light_block
+    from renderer.render import render_sequence
+
+    scene = renderer.load(COURTYARD)
+    frames = [float(f) for f in range(1, 49)]
+    results, plans = {}, {}
+    for reuse in (True, False):
+        out = tmp_path / ("reuse" if reuse else "fresh")
+        settings = RenderSettings(width=32, height=18, half=False, shadow_reuse=reuse)
+        results[reuse] = render_sequence(scene, frames, str(out / "demo.####.exr"), settings, show_progress=False,
+                                         ctx=gl_ctx, on_plan=lambda p, r=reuse: plans.__setitem__(r, p))
+    plan = plans[True]
+    assert [len(w.shadow_renders) for w in plan.frames] == [4] + [2] * 47  # sun, spots, lamp; then sun, lamp
+    totals = {reuse: results[reuse].counters for reuse in results}
+    assert (totals[True].shadow_passes, totals[True].shadow_reuses) == (48 * (1 + 6) + 2, 2 * 47)
+    assert (totals[False].shadow_passes, totals[False].shadow_reuses) == (48 * (1 + 1 + 1 + 6), 0)
+    block = light_block.block_size()
+    for reuse in results:  # geometry once, then one light block per frame
+        assert totals[reuse].bytes_uploaded == plan.memory["geometry"] + 48 * block
+        assert totals[reuse].programs_compiled == 2
+    for t in frames:
+        name = f"demo.{int(t):04d}.exr"
+        pixels = {}
+        for reuse in (True, False):
+            image, spec = read_exr(tmp_path / ("reuse" if reuse else "fresh") / name)
+            pixels[reuse] = image
+            counters = json.loads(spec.getattribute("luces:counters"))
+            assert counters["programs_compiled"] == 2
+            frame = counters["frame"]
+            assert {k: frame[k] for k in planned(plans[reuse], t)} == planned(plans[reuse], t), (reuse, t)
+            assert frame["bytes_uploaded"] == block
+        assert pixels[True].dtype == np.float32 and pixels[True].tobytes() == pixels[False].tobytes(), t
+    assert float(pixels[True][..., :3].max()) > 0.0
+
+
+def test_a_moving_caster_rerenders_the_spot_and_reuse_stays_exact(tmp_path, gl_ctx):
+    path = moving_caster_stage(tmp_path)
+    frames = range(1, 8)
+    reused, with_reuse = render_frames(path, gl_ctx, frames)
+    _, fresh = render_frames(path, gl_ctx, frames, shadow_reuse=False)
+    assert reused.counters.shadow_passes == 3 and reused.counters.shadow_reuses == 4  # drawn on 1, 4, 5
+    for t in with_reuse:
+        assert with_reuse[t].tobytes() == fresh[t].tobytes(), t
+    assert with_reuse[3.0].tobytes() == with_reuse[2.0].tobytes()  # nothing moves before frame 3
+    assert with_reuse[5.0].tobytes() != with_reuse[3.0].tobytes()  # /A (and its shadow) moved
+
+
+def test_the_shadow_appears_exactly_at_frame_ten(tmp_path, gl_ctx):
+    path = stage(tmp_path, spot(eye=(3.0, 4.0, 0.0), shadow_enable={1.0: False, 10.0: True}), end=12.0)
+    r, images = render_frames(path, gl_ctx, range(1, 13))
+    assert r.counters.shadow_passes == 1 and r.counters.shadow_reuses == 2
+    for t in range(2, 10):
+        assert images[float(t)].tobytes() == images[1.0].tobytes(), t
+    before, after = images[9.0][..., :3], images[10.0][..., :3]
+    # light from (3, 4, 0) over the box's far top edge (x = -0.5, y = 1) reaches the ground at
+    # x = -0.5 - 3.5 / 3 = -1.67: the ground strip -1.5 < x < -0.75, |z| < 0.3 is deep in shadow
+    ground_hit = plane_points(r, t=10.0)
+    umbra = (ground_hit[..., 0] > -1.5) & (ground_hit[..., 0] < -0.75) & (np.abs(ground_hit[..., 2]) < 0.3)
+    assert umbra.sum() >= 6
+    assert np.all(before[umbra] > 0.05) and np.all(after[umbra] == 0.0)
+    assert np.all(after <= before)  # a shadow only takes light away
+    assert images[11.0].tobytes() == images[10.0].tobytes() == images[12.0].tobytes()
+
+
+# -- frames outside the authored samples -------------------------------------------------------
+
+def test_frames_outside_the_samples_are_held(tmp_path, gl_ctx):
+    """A 1..48 stage whose light moves and brightens from 1 to 48: frame 100 is frame 48's image,
+    frame -5 frame 1's."""
+    moving = lamp(transform={1.0: translate((2.0, 3.0, 0.0)), 48.0: translate((-2.0, 3.0, 1.0))},
+                  intensity={1.0: 50.0, 48.0: 150.0})
+    path = stage(tmp_path, moving, spot(), end=48.0)
+    _, images = render_frames(path, gl_ctx, (47, 48, 100, 1, -5))
+    assert images[100.0].tobytes() == images[48.0].tobytes()
+    assert images[-5.0].tobytes() == images[1.0].tobytes()
+    assert images[47.0].tobytes() != images[48.0].tobytes()
+
+
+@pytest.mark.xfail(strict=True, reason="renderer/io/usd.py world_track samples moving transforms only at the "
+                   "stage's whole frames start..end, so a transform authored past endTimeCode is held at its "
+                   "endTimeCode value instead of USD's (last authored sample), while attr_track holds plain "
+                   "attributes at their last authored sample: the demo's orbit (rotateY 1: 0, 49: 360) puts the "
+                   "lamp at 352.5 degrees on frame 100 where USD says 360")
+def test_a_transform_authored_past_the_end_is_held_at_its_last_sample_like_usd():
+    from pxr import Usd, UsdGeom
+
+    scene = load_usd(COURTYARD)
+    lamp_light = next(light for light in scene.lights if light.path == LAMP)
+    stage_ = Usd.Stage.Open(str(COURTYARD))
+    usd = UsdGeom.Xformable(stage_.GetPrimAtPath(LAMP)).ComputeLocalToWorldTransform(100.0)
+    expected = np.array(usd.ExtractTranslation())  # (5, 3, 0): a full turn
+    assert np.allclose(np.asarray(evaluate(lamp_light, 100.0).transform)[:3, 3], expected, atol=1e-6)
+
+
+# -- bad input ---------------------------------------------------------------------------------
+
+def test_usd_text_sorts_out_of_order_samples_and_keeps_the_last_duplicate(tmp_path):
+    """USD's text reader orders timeSamples and lets a repeated time's last value win: Luces sees
+    strictly increasing times, and plans with those values."""
+    path = stage(tmp_path, "def SphereLight \"A\"\n{\n    float inputs:intensity.timeSamples = {5: 10, 1: 2, 3: 4}\n}\n",
+                 "def SphereLight \"B\"\n{\n    float inputs:intensity.timeSamples = {1: 2, 3: 0, 3: 9}\n}\n")
+    plan, scene = plan_of(path, FRAMES)
+    a, b = scene.lights
+    assert a.intensity.times.tolist() == [1.0, 3.0, 5.0] and a.intensity.values.tolist() == [2.0, 4.0, 10.0]
+    assert b.intensity.times.tolist() == [1.0, 3.0] and b.intensity.values.tolist() == [2.0, 9.0]
+    assert all(w.lights_on == [0, 1] for w in plan.frames)  # /B's 0 at frame 3 was overwritten by 9
+
+
+def json_scene(folder: Path, keyframes: list[dict]) -> Path:
+    doc = json.loads((ROOT / "scenes" / "lambert_plane.json").read_text())
+    doc.pop("$schema")
+    doc.pop("render")
+    doc["lights"][0]["intensity"] = {"keyframes": keyframes}
+    path = folder / "scene.json"
+    path.write_text(json.dumps(doc, indent=2))
+    return path
+
+
+@pytest.mark.parametrize("times, message", [
+    ((1, 5, 3), "keyframe time 3 is not after the previous one (5)"),
+    ((1, 3, 3), "keyframe time 3 is not after the previous one (3)"),
+])
+def test_json_keyframes_out_of_order_or_duplicated_are_located_errors(tmp_path, capsys, times, message):
+    path = json_scene(tmp_path, [{"time": t, "value": 1.0} for t in times])
+    with pytest.raises(SceneError) as err:
+        load_json(path)
+    assert err.value.where == "lights/0/intensity/keyframes/2/time" and err.value.message == message
+    assert err.value.hint == "list keyframes in increasing time, each time once"
+    assert main(["inspect", str(path)]) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"luces inspect: error: {path}:") and message in lines[0], lines
+
+
+@pytest.mark.parametrize("times", [(1.0, 3.0, 2.0), (1.0, 2.0, 2.0)])
+def test_a_track_refuses_times_that_do_not_increase(times):
+    with pytest.raises(ValueError, match="time samples must be strictly increasing"):
+        Track.sampled(times, [1.0, 2.0, 3.0])
+
+
+def test_a_sample_whose_shape_changes_is_a_scene_error(tmp_path, capsys):
+    """An array-valued input whose length changes from one sample to the next."""
+    shader = prim("Shader", "S", 'uniform token info:id = "UsdPreviewSurface"', "token outputs:surface",
+                  "color3f[] inputs:diffuseColor.timeSamples = {1: [(1, 0, 0)], 2: [(1, 0, 0), (0, 1, 0)]}")
+    mat = prim("Material", "/Mat", "token outputs:surface.connect = </Mat/S.outputs:surface>", shader)
+    path = write_stage(tmp_path, ground(), mat, camera(), lamp(), start=1.0, end=2.0)
+    with pytest.raises(SceneError) as err:
+        load_usd(path)
+    assert err.value.message == "attribute inputs:diffuseColor changes type between time samples"
+    assert err.value.file == str(path) and err.value.where == "/Mat/S"
+    assert main(["inspect", str(path)]) == 1
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def clip_stage(folder: Path) -> Path:
+    """A light whose intensity comes from two value clips: float samples, then color3f samples
+    (the one way a real stage gives one attribute samples of two types)."""
+    (folder / "a.usda").write_text('#usda 1.0\ndef SphereLight "L"\n{\n'
+                                   "    float inputs:intensity.timeSamples = {1: 5, 2: 6}\n}\n")
+    (folder / "b.usda").write_text('#usda 1.0\ndef SphereLight "L"\n{\n'
+                                   "    color3f inputs:intensity.timeSamples = {3: (1, 2, 3), 4: (1, 2, 3)}\n}\n")
+    clips = ('    clips = {\n        dictionary default = {\n'
+             '            asset[] assetPaths = [@./a.usda@, @./b.usda@]\n'
+             '            double2[] active = [(1, 0), (3, 1)]\n            string primPath = "/L"\n        }\n    }')
+    return write_stage(folder, ground(), material(), camera(), f'def SphereLight "L" (\n{clips}\n)\n{{\n}}\n',
+                       start=1.0, end=4.0)
+
+
+@pytest.mark.xfail(strict=True, reason="renderer/io/usd.py attr_track converts each sample (float(Gf.Vec3f)) before "
+                   "comparing shapes, so an attribute whose value clips change its type raises a bare ValueError "
+                   "('could not convert string to float: Gf.Vec3f(1.0, 2.0, 3.0)') and the CLI prints a traceback "
+                   "instead of 'changes type between time samples'")
+def test_an_attribute_whose_clips_change_its_type_is_a_scene_error(tmp_path):
+    path = clip_stage(tmp_path)
+    with pytest.raises(SceneError, match="attribute inputs:intensity changes type between time samples"):
+        load_usd(path)
