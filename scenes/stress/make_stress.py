@@ -395,21 +395,22 @@ _register("normals_zero_flipped", "Authored normals: zero-length ones (repaired 
 
 
 def _transforms(a: Author) -> None:
+    """Scaled instances in front; behind them, where no shadow of theirs falls, the zero scales."""
     a.ground(6.0)
     warm = a.material((0.7, 0.4, 0.2))
-    a.cube("/World/NonUniform", translate_scale((-1.0, 0.3, -0.6), (1.2, 0.6, 0.3), rotate_y=30.0), warm)
-    a.sphere("/World/Squashed", translate_scale((0.9, 0.5, -0.7), (0.25, 0.5, 0.4), rotate_y=-20.0), warm)
-    a.cube("/World/Mirrored", translate_scale((-0.8, 0.25, 0.9), (-0.5, 0.5, 0.5), rotate_y=15.0))
-    a.cube("/World/Inverted", translate_scale((0.8, 0.3, 0.8), (-0.6, -0.6, -0.6)))
-    a.sphere("/World/FlatY", translate_scale((0.0, 1.2, 0.0), (0.6, 0.0, 0.6)))
-    a.cube("/World/Vanished", translate_scale((0.0, 0.5, -1.5), (0.0, 0.0, 0.0)))
+    a.cube("/World/NonUniform", translate_scale((-1.0, 0.3, 0.4), (1.2, 0.6, 0.3), rotate_y=30.0), warm)
+    a.sphere("/World/Squashed", translate_scale((1.0, 0.5, 0.4), (0.25, 0.5, 0.4), rotate_y=-20.0), warm)
+    a.cube("/World/Mirrored", translate_scale((-0.7, 0.25, 1.4), (-0.5, 0.5, 0.5), rotate_y=15.0))
+    a.cube("/World/Inverted", translate_scale((0.6, 0.3, 1.4), (-0.6, -0.6, -0.6)))
+    a.sphere("/World/FlatY", translate_scale((1.4, 0.8, -1.6), (0.4, 0.0, 0.4)))
+    a.cube("/World/Vanished", translate_scale((-1.5, 0.5, -1.5), (0.0, 0.0, 0.0)))
     a.camera((0.0, 3.5, 3.5), (0.0, 0.0, 0.0))
     a.sphere_light("/World/Lamp", (0.3, 2.5, 0.4), 60.0, radius=0.02)
     a.sun("/World/Sun", direction(35.0, 120.0), 1.0)
 
 
 _register("transforms", "Non-uniform (1.2, 0.6, 0.3), mirrored (-1, 1, 1), inverted (-1, -1, -1) and zero scales "
-          "(a sphere flattened to y-scale 0 at 1.2 m, a cube scaled to 0): the first three shade and shadow as the "
+          "(a sphere flattened to y-scale 0 at 0.8 m, a cube scaled to 0): the first three shade and shadow as the "
           "exact reference; the zero-scale ones are neither seen nor cast shadows.", _transforms)
 
 

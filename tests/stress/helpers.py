@@ -196,6 +196,13 @@ def exr_twice(scene: Scene, frames: list[float], folder: Path, ctx: moderngl.Con
     return differ, [read_exr(f)[0] for f in files]
 
 
+def _rmse(image: np.ndarray, ref: np.ndarray) -> float:
+    """RGB RMSE relative to the reference's RMS; absolute where the reference is all black."""
+    if not np.any(ref[..., :3]):
+        return float(np.sqrt(np.mean(image[..., :3].astype(np.float64) ** 2)))
+    return relative_rmse(image, ref)
+
+
 # -- the per-case check -------------------------------------------------------------------------
 
 @dataclass
@@ -227,7 +234,7 @@ def run_case(name: str, ctx: moderngl.Context, folder: Path, record_property: Re
     - determinism: the EXRs of two renders are byte-identical.
 
     Also measures, without asserting (the case's test does, with its own tolerance), against the
-    exact reference: the beauty's relative RMSE, its largest interior error (:func:`interior_error`)
+    exact reference: the beauty's relative RMSE (absolute against an all-black reference), its largest interior error (:func:`interior_error`)
     and each shadowed light's AOV mismatch (worst frame).
     """
     scene = load_case(name)
@@ -241,7 +248,7 @@ def run_case(name: str, ctx: moderngl.Context, folder: Path, record_property: Re
     n = run.numbers
     n.update(nonfinite=sum(nonfinite(p) for p in images.values()), exr_nonfinite=sum(nonfinite(p) for p in written),
              exr_frames_differing=differ, peak_radiance=peak, radiance_bound=max(limits),
-             rel_rmse=max(relative_rmse(images[t], refs[t].beauty) for t in frames),
+             rel_rmse=max(_rmse(images[t], refs[t].beauty) for t in frames),
              interior_error=max(interior_error(images[t], refs[t]) for t in frames))
     for s in r.plan.shadowed:
         worst = max((run.mismatch(t, s.path) for t in frames), key=lambda m: m.fraction)

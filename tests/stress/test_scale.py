@@ -1,0 +1,84 @@
+"""Stress cases about size: one scene at 1 mm and 10 km scale (written with scaled coordinates and
+with metersPerUnit), and camera clipping ranges from 0.1..100 m to 1e-4..1e5 m."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, record, render_frames,
+                     run_case, visibility_mismatch)
+from make_stress import CLIP_RANGES, PLATE_GAP, SCALES, tag
+
+SCALE_CASES = [f"scale_{tag(s)}_{how}" for s in SCALES for how in ("coords", "mpu")]
+DEPTH_BITS = 24  # the main pass's depth renderbuffer (moderngl's depth_renderbuffer: GL_DEPTH_COMPONENT24)
+
+
+@pytest.fixture(scope="module")
+def unit_scale(gl_ctx):
+    """scale_1 rendered once: (renderer, pixels)."""
+    r, frames = render_frames(load_case("scale_1"), gl_ctx, [1.0])
+    return r, frames[1.0]
+
+
+@pytest.mark.parametrize("name", SCALE_CASES)
+def test_a_scaled_scene_renders_the_same_image(gl_ctx, tmp_path, record_property, unit_scale, name):
+    """The same image as scale_1 within 1e-4 of its peak on interior pixels, the same shadows (AOV
+    mismatch against scale_1's < 0.5 %), the reference's shadows."""
+    run = run_case(name, gl_ctx, tmp_path, record_property)
+    base_r, base = unit_scale
+    image, ref = run.frames[1.0], run.refs[1.0]
+    use = interior(ref)
+    difference = float(np.max(np.abs(image[..., :3] - base[..., :3])[use])) / float(np.max(base[..., :3]))
+    worst = max(visibility_mismatch(aov(run.renderer, image, s.path), aov(base_r, base, s.path)).fraction
+                for s in run.renderer.plan.shadowed)
+    record(record_property, difference_to_scale_1=difference, aov_mismatch_to_scale_1=worst)
+    assert use.sum() > 2000 and difference < 1e-4
+    assert worst < MISMATCH_LIMIT
+    assert all(run.numbers[k] < MISMATCH_LIMIT for k in run.numbers if k.startswith("mismatch["))
+    assert run.numbers["interior_error"] < 1e-4
+
+
+@pytest.mark.parametrize("scale", SCALES, ids=tag)
+def test_metres_per_unit_and_scaled_coordinates_agree(gl_ctx, scale):
+    """Writing the scale with metersPerUnit or into the coordinates gives the same Scene up to
+    float rounding, hence the same image within float32 rounding."""
+    _, by_coords = render_frames(load_case(f"scale_{tag(scale)}_coords"), gl_ctx, [1.0])
+    _, by_units = render_frames(load_case(f"scale_{tag(scale)}_mpu"), gl_ctx, [1.0])
+    a, b = by_coords[1.0], by_units[1.0]
+    assert np.max(np.abs(a[..., :3] - b[..., :3])) <= 1e-5 * np.max(a[..., :3])
+    assert np.count_nonzero(a[..., 4:] != b[..., 4:]) <= 0.001 * a[..., 4:].size
+
+
+def _clip_params() -> list:
+    params = []
+    for near, far in CLIP_RANGES:
+        name = f"clip_{tag(near)}_{tag(far)}"
+        marks = [pytest.mark.xfail(strict=True, reason=(
+            "depth fighting: with the 24-bit depth buffer and a standard (not reversed) projection, near 1e-4 m "
+            "resolves only z^2 / (near 2^24) = 17 mm at the plate's 5.3 m, more than its 2 mm gap: 168 of the "
+            "plate's 368 interior pixels (46 %, 128x128) show the ground"))] if near < 1e-3 else []
+        params.append(pytest.param(name, near, marks=marks, id=name))
+    return params
+
+
+@pytest.mark.parametrize("name, near", _clip_params())
+def test_clipping_range_keeps_visibility_and_shadows(gl_ctx, tmp_path, record_property, name, near):
+    """Every interior pixel of the red plate 2 mm above the ground shows the plate (within 5 % of
+    the reference); the sun's shadow AOV as the reference (shadow maps do not use the camera's
+    clipping range)."""
+    size = 128  # depth fighting comes in stripes narrower than 64x64's pixels
+    run = run_case(name, gl_ctx, tmp_path, record_property, size=size)
+    image, ref = run.frames[1.0], run.refs[1.0]
+    plate = interior(ref) & hit_mask(ref, instance_index(run.scene, "/World/Plate"))
+    error = np.max(np.abs(image[plate][:, :3] - ref.beauty[plate][:, :3]), axis=-1) / \
+        np.max(ref.beauty[plate][:, :3], axis=-1)
+    wrong = int(np.count_nonzero(error > 0.05))
+    depth = np.full(size * size, np.nan)
+    depth[ref.hits.pixels] = ref.hits.depth
+    z = float(np.nanmax(depth.reshape(size, size)[plate]))
+    resolution = z * z / (near * 2 ** DEPTH_BITS)
+    record(record_property, plate_pixels=int(plate.sum()), wrong_surface=wrong, depth_step_at_plate_m=resolution,
+           plate_gap_m=PLATE_GAP)
+    assert plate.sum() > 300
+    assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
+    assert wrong == 0, f"{wrong} of {int(plate.sum())} plate pixels show another surface"
