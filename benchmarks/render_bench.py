@@ -166,7 +166,7 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     shadowed_main = median_ms(lambda: r.draw_main(state), ctx, runs)
     shadowed_frame = median_ms(lambda: r.frame(1.0), ctx, runs)
     r.release()
-    lines += ["## All four lights shadowed (defaults: PCF 2x2 taps, 1024 maps)", "",
+    lines += ["## All four lights shadowed (defaults: one hardware PCF tap, 1024 maps)", "",
               "| what | ms (median) |", "|---|---|",
               f"| depth-only passes, all maps | {depth_only:.1f} |",
               f"| shadowless main pass (above) | {main:.1f} |",

@@ -18,14 +18,21 @@ from . import render as _frame_loop  # noqa: E402,F401
 
 
 def load(path: str | Path, camera: str | None = None):
-    """Load a USD stage or JSON scene into a Scene, with its environments reduced to SH."""
+    """Load a USD stage, JSON scene or JSON render job into a Scene, environments reduced to SH."""
+    return load_with_settings(path, camera)[0]
+
+
+def load_with_settings(path: str | Path, camera: str | None = None) -> tuple[Any, dict[str, Any] | None]:
+    """(Scene, the file's render settings) — settings from a JSON scene's ``render`` object or a
+    render job; None for USD stages, whose settings are the CLI's."""
     from .environment import prepare_environment
 
     path = Path(path)
+    settings = None
     if path.suffix.lower() == ".json":
-        from .io.json_scene import load_json
+        from .io.json_scene import is_job, load_job, load_json
 
-        scene, _ = load_json(path)
+        scene, settings = (load_job if is_job(path) else load_json)(path)
         if camera is not None:
             scene.cameras.insert(0, scene.cameras.pop(scene.cameras.index(scene.camera(camera))))
     else:
@@ -33,7 +40,7 @@ def load(path: str | Path, camera: str | None = None):
 
         scene = load_usd(path, camera)
     prepare_environment(scene, scene.up_axis)
-    return scene
+    return scene, settings
 
 
 def render(scene, frames=None, output: str | None = None, *, width: int = 1280, height: int = 720,
@@ -46,5 +53,5 @@ def render(scene, frames=None, output: str | None = None, *, width: int = 1280, 
     return render_sequence(scene, [float(f) for f in frames], output, opts, show_progress=show_progress)
 
 
-__all__ = ["load", "render", "LucesError", "RenderError", "SceneError", "ShaderError", "UsageError",
+__all__ = ["load", "load_with_settings", "render", "LucesError", "RenderError", "SceneError", "ShaderError", "UsageError",
            "__version__"]

@@ -7,6 +7,7 @@ from pathlib import Path
 from .errors import UsageError
 
 _HASHES = re.compile(r"#+")
+MAX_FRAMES = 1_000_000  # one spec, so a typo like 1:1e9 is an error rather than an endless list
 _PRINTF = re.compile(r"%0?(\d*)d")
 
 
@@ -24,6 +25,9 @@ def parse_frames(spec: str) -> list[float]:
                 if step <= 0 or hi < lo:
                     raise ValueError
                 n = int(round((hi - lo) / step)) + 1
+                if n + len(frames) > MAX_FRAMES:
+                    raise UsageError(f"frame spec {spec!r} names more than {MAX_FRAMES} frames",
+                                     hint="render long ranges in several runs")
                 frames.extend(lo + i * step for i in range(n) if lo + i * step <= hi + 1e-9)
             elif part:
                 frames.append(float(part))

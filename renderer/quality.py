@@ -30,7 +30,7 @@ class QualitySetting:
     label: str
     shadow_resolution: int = 1024
     shadow_filter: str = "pcf"
-    kernel: int = 2
+    kernel: int = 1
     supersample: int = 1
     sh_order: int | None = None
     sh_per_vertex: bool | None = None
@@ -60,6 +60,7 @@ def default_sweep(scene: Scene) -> list[QualitySetting]:
     """Shadow-map size, filter, supersampling, and (with SH domes) SH order and per-vertex/pixel."""
     sweep = [QualitySetting(f"pcf {size}", shadow_resolution=size) for size in (256, 512, 1024, 2048)]
     sweep += [QualitySetting("hard 1024", shadow_filter="hard"),
+              QualitySetting("pcf2 1024", kernel=2),
               QualitySetting("pcf4 1024", kernel=4),
               QualitySetting("pcss 1024", shadow_filter="pcss"),
               QualitySetting("pcf 1024 ss2", supersample=2),

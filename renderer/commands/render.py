@@ -18,8 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", help="output pattern, default out/<scene>.####.exr")
     parser.add_argument("--frames", help="frames to render, default the scene's whole range")
     parser.add_argument("--camera", help="camera prim path, default the first camera")
-    parser.add_argument("--width", type=int, default=1280, help="image width in pixels (default 1280)")
-    parser.add_argument("--height", type=int, default=720, help="image height in pixels (default 720)")
+    parser.add_argument("--width", type=int, help="image width in pixels (default: the JSON file's, else 1280)")
+    parser.add_argument("--height", type=int, help="image height in pixels (default: the JSON file's, else 720)")
     parser.add_argument("--float", dest="float32", action="store_true", help="32-bit float EXRs (default half)")
     parser.add_argument("--specular", choices=["blinn-phong", "phong"], help="override the scene's specular model")
     parser.add_argument("--aov", action="append", default=[], choices=["shadow"],
@@ -40,17 +40,27 @@ def run(args: argparse.Namespace) -> int:
     from ..render import RenderSettings, render_sequence
 
     logging.basicConfig(level=logging.WARNING, format="luces: %(message)s")
-    scene = renderer.load(args.scene, camera=args.camera)
+    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera)
+    from_file = from_file or {}  # a JSON scene's or job's render settings; the command line wins
     for warning in scene.warnings:
         console.print(f"[yellow]warning:[/] {warning}", highlight=False, soft_wrap=True)
-    frames = parse_frames(args.frames) if args.frames else \
-        [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
-    output = args.output or f"out/{Path(args.scene).stem}.####.exr"
-    settings = RenderSettings(width=args.width, height=args.height, camera=args.camera,
-                              half=not args.float32, specular_model=args.specular,
-                              shadow_resolution=args.shadow_resolution, shadow_filter=args.shadow_filter,
+    if args.frames:
+        frames = parse_frames(args.frames)
+    elif from_file.get("frames"):
+        frames = [float(f) for f in from_file["frames"]]
+    else:
+        frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
+    output = args.output or from_file.get("output") or f"out/{Path(args.scene).stem}.####.exr"
+    width, height = from_file.get("resolution") or (1280, 720)
+    aovs = tuple(args.aov) or tuple(sorted({"shadow" for a in from_file.get("aovs", []) if a.startswith("shadow")}))
+    settings = RenderSettings(width=args.width or int(width), height=args.height or int(height),
+                              camera=args.camera or from_file.get("camera"),
+                              half=not args.float32 and from_file.get("format", "half") == "half",
+                              specular_model=args.specular,
+                              shadow_resolution=args.shadow_resolution or from_file.get("shadow_resolution"),
+                              shadow_filter=args.shadow_filter,
                               shadow_budget_mib=args.shadow_budget, shadow_reuse=not args.no_shadow_reuse,
-                              aovs=tuple(args.aov),
+                              aovs=aovs,
                               supersample=args.supersample or int(scene.render_defaults.get("supersample", 1)))
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
                              on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)

@@ -99,6 +99,16 @@ def load_json(path: str | Path) -> tuple[Scene, dict[str, Any]]:
     return scene, settings
 
 
+def is_job(path: str | Path) -> bool:
+    """Whether a .json file is a render job (a top-level "scene" naming the scene file) rather than
+    a scene; unreadable files count as scenes, whose loader reports the problem."""
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and isinstance(doc.get("scene"), str)
+
+
 def load_job(path: str | Path) -> tuple[Scene, dict[str, Any]]:
     """(Scene, render settings) of a render job: its scene with the job's changes applied."""
     path = Path(path)

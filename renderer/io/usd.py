@@ -436,8 +436,9 @@ class _Loader:
         f = float
         s.enable = self.attr_track(shadow.GetShadowEnableAttr(), True, bool)
         s.color = self.attr_track(shadow.GetShadowColorAttr(), (0.0, 0.0, 0.0), lambda v: tuple(map(float, v)))
-        s.distance = self.attr_track(shadow.GetShadowDistanceAttr(), -1.0, f)
-        s.falloff = self.attr_track(shadow.GetShadowFalloffAttr(), -1.0, f)
+        metres = lambda v: float(v) * self.mpu if float(v) > 0 else float(v)  # noqa: E731 (-1: no limit)
+        s.distance = self.attr_track(shadow.GetShadowDistanceAttr(), -1.0, metres)
+        s.falloff = self.attr_track(shadow.GetShadowFalloffAttr(), -1.0, metres)
         s.falloff_gamma = self.attr_track(shadow.GetShadowFalloffGammaAttr(), 1.0, f)
         for name in ("resolution", "bias", "normal_offset", "filter", "kernel"):
             attr = prim.GetAttribute(f"luces:shadow:{_camel(name)}")

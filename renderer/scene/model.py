@@ -92,7 +92,7 @@ class ShadowSettings:
     bias: float = 1.0
     normal_offset: float = 1.0
     filter: str = "pcf"
-    kernel: int = 2
+    kernel: int = 1
 
 
 @dataclass
