@@ -72,7 +72,7 @@ def test_zero_length_and_flipped_normals(gl_ctx, tmp_path, record_property):
     assert flipped.sum() > 200 and np.all(image[flipped][:, :3] == 0.0) and np.all(ref.beauty[flipped][:, :3] == 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="shaders/surface.frag main(): normalize(v_normal) of the zero interpolated "
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="shaders/surface.frag main(): normalize(v_normal) of the zero interpolated "
                    "normal on the centre line of a quad with +Y/-Y vertex normals is undefined in GLSL; llvmpipe "
                    "shades that whole pixel column (x = 0, 17 px at 65x65) 0 where the reference falls back to the "
                    "geometric normal and gets 0.29-0.32 (a NaN on other GPUs)")
@@ -109,7 +109,7 @@ def test_non_uniform_mirrored_and_inverted_scales_shade_as_the_reference(gl_ctx,
     assert error < 2e-3 and all(m < MISMATCH_LIMIT for m in mismatches.values()), mismatches
 
 
-@pytest.mark.xfail(strict=True, reason="renderer/render.py Renderer.draw_casters: instances whose transform has "
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="renderer/render.py Renderer.draw_casters: instances whose transform has "
                    "determinant 0 are skipped by draw_main and by the reference (renderer/reference/raycast.py) but "
                    "drawn into the shadow maps: the sphere scaled (0.4, 0, 0.4) casts a 0.4 m disc shadow from both "
                    "lights (96x96: lamp AOV mismatch 1.9 %, sun 1.4 %, limit 0.5 %)")
@@ -129,7 +129,7 @@ def test_camera_inside_a_single_sided_box_sees_out(gl_ctx, tmp_path, record_prop
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
 
 
-@pytest.mark.xfail(strict=True, reason="shadow maps leak light into a closed double-sided box: with the camera "
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="shadow maps leak light into a closed double-sided box: with the camera "
                    "inside, 1.3 % of the pixels (64x64; the inside edges where floor meets walls) are fully lit "
                    "(0.2757 = 0.5/pi * 2 cos 30 deg) where the image must be exactly 0")
 def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, record_property):

@@ -33,7 +33,7 @@ def test_grazing_light_lights_the_ground_by_the_closed_form(gl_ctx, tmp_path, re
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
 
 
-@pytest.mark.xfail(strict=True, reason="PCF self-shadowing at 89.9 degrees: on the 0.5 m cube's top face, 3 of "
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="PCF self-shadowing at 89.9 degrees: on the 0.5 m cube's top face, 3 of "
                    "its 30 pixels (64x64), away from every edge, get shadow visibility 0.77-0.78 and 23 % too little "
                    "light (6.4e-4 instead of 8.33e-4); the reference has them fully lit")
 def test_grazing_light_leaves_no_acne_on_lit_surfaces(gl_ctx, tmp_path, record_property):
@@ -123,7 +123,7 @@ HALF_MAX, HALF_MIN_NORMAL, HALF_ULP = 65504.0, 2.0 ** -14, 2.0 ** -11
 
 
 @pytest.mark.parametrize("intensity", [pytest.param(i, marks=pytest.mark.xfail(
-    strict=True, reason="half EXRs (the default) overflow: at intensity 1e8, 8412 of the 64x64x3 RGB values "
+    strict=True, raises=AssertionError, reason="half EXRs (the default) overflow: at intensity 1e8, 8412 of the 64x64x3 RGB values "
     "(peak 2.5e6) exceed 65504 and are stored as +inf")) if i > 1e6 else i for i in INTENSITIES], ids=tag)
 def test_half_exr_holds_the_rendered_values(gl_ctx, tmp_path, record_property, intensity):
     """The default (half) EXR holds every rendered value as half can: finite, within half's

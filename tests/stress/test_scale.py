@@ -53,7 +53,7 @@ def _clip_params() -> list:
     params = []
     for near, far in CLIP_RANGES:
         name = f"clip_{tag(near)}_{tag(far)}"
-        marks = [pytest.mark.xfail(strict=True, reason=(
+        marks = [pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
             "depth fighting: with the 24-bit depth buffer and a standard (not reversed) projection, near 1e-4 m "
             "resolves only z^2 / (near 2^24) = 17 mm at the plate's 5.3 m, more than its 2 mm gap: 168 of the "
             "plate's 368 interior pixels (46 %, 128x128) show the ground"))] if near < 1e-3 else []
