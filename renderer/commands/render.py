@@ -53,15 +53,18 @@ def run(args: argparse.Namespace) -> int:
     output = args.output or from_file.get("output") or f"out/{Path(args.scene).stem}.####.exr"
     width, height = from_file.get("resolution") or (1280, 720)
     aovs = tuple(args.aov) or tuple(sorted({"shadow" for a in from_file.get("aovs", []) if a.startswith("shadow")}))
-    settings = RenderSettings(width=args.width or int(width), height=args.height or int(height),
+    def given(value, fallback):
+        return fallback if value is None else value
+
+    settings = RenderSettings(width=given(args.width, int(width)), height=given(args.height, int(height)),
                               camera=args.camera or from_file.get("camera"),
                               half=not args.float32 and from_file.get("format", "half") == "half",
                               specular_model=args.specular,
-                              shadow_resolution=args.shadow_resolution or from_file.get("shadow_resolution"),
+                              shadow_resolution=given(args.shadow_resolution, from_file.get("shadow_resolution")),
                               shadow_filter=args.shadow_filter,
                               shadow_budget_mib=args.shadow_budget, shadow_reuse=not args.no_shadow_reuse,
                               aovs=aovs,
-                              supersample=args.supersample or int(scene.render_defaults.get("supersample", 1)))
+                              supersample=given(args.supersample, int(scene.render_defaults.get("supersample", 1))))
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
                              on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
                                                    for w in plan.warnings])
