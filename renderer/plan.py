@@ -270,7 +270,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
     geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)
     pixels = settings.width * settings.height
-    targets = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0))
+    if {"Z", "N"} & set(settings.aovs):
+        defines["GEOMETRY_AOV_LOCATION"] = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0))
+    targets = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0)) + int("GEOMETRY_AOV_LOCATION" in defines)
     memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
               "framebuffer": pixels * (16 * targets + 4), "light_block": light_block.block_size(),
               "sh_block": 16 * (int(defines["SH_ORDER"]) + 1) ** 2 if domes else 0}

@@ -171,8 +171,10 @@ class Renderer:
         limit = self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
             raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
-        aov_targets = int(self.plan.defines.get("SHADOW_AOV_TARGETS", 0))
-        self.color_targets = [self.ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(1 + aov_targets)]
+        self.shadow_targets = int(self.plan.defines.get("SHADOW_AOV_TARGETS", 0))
+        self.geometry_target = "GEOMETRY_AOV_LOCATION" in self.plan.defines
+        count = 1 + self.shadow_targets + int(self.geometry_target)
+        self.color_targets = [self.ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(count)]
         self.fbo = self.ctx.framebuffer(color_attachments=self.color_targets,
                                         depth_attachment=self.ctx.depth_renderbuffer((w, h)))
 
@@ -299,6 +301,9 @@ class Renderer:
         prog["u_view_projection"].write(self.view_projection.T.astype(np.float32).tobytes())
         self._eye = np.asarray(cam.transform, dtype=np.float64)[:3, 3]
         prog["u_eye"].value = tuple(self._eye)
+        if self.geometry_target:
+            forward = -np.asarray(cam.transform, dtype=np.float64)[:3, 2]
+            prog["u_view_forward"].value = tuple(forward / np.linalg.norm(forward))
         prog["u_ambient"].value = tuple(ambient)
         return state
 
@@ -358,17 +363,28 @@ class Renderer:
         w, h = self.settings.width * k, self.settings.height * k
         layers = [np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=i), dtype=np.float32)
                   .reshape(h, w, 4) for i in range(len(self.color_targets))]
-        if len(layers) > 1:
-            layers = [layers[0], np.concatenate(layers[1:], axis=2)[:, :, :len(self.plan.shadowed)]]
-        pixels = np.concatenate(layers, axis=2)[::-1] if len(layers) > 1 else layers[0][::-1]
+        parts = [layers[0]]
+        if self.shadow_targets:
+            parts.append(np.concatenate(layers[1:1 + self.shadow_targets], axis=2)[:, :, :len(self.plan.shadowed)])
+        if self.geometry_target:
+            geometry = layers[-1]
+            if "N" in self.settings.aovs:
+                parts.append(geometry[:, :, :3])
+            if "Z" in self.settings.aovs:
+                parts.append(geometry[:, :, 3:4])
+        pixels = (np.concatenate(parts, axis=2) if len(parts) > 1 else parts[0])[::-1]
         if k > 1:  # box filter of the k x k samples of each pixel
             pixels = pixels.reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
         return np.ascontiguousarray(pixels)
 
     def channel_names(self) -> list[str]:
         names = ["R", "G", "B", "A"]
-        if len(self.color_targets) > 1:
+        if self.shadow_targets:
             names += [f"shadow.{s.path.strip('/').replace('/', '_')}" for s in self.plan.shadowed]
+        if self.geometry_target and "N" in self.settings.aovs:
+            names += ["N.X", "N.Y", "N.Z"]
+        if self.geometry_target and "Z" in self.settings.aovs:
+            names += ["Z"]
         return names
 
     def metadata(self, t: float, extra: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -34,6 +34,11 @@ layout(location = 0) out vec4 out_color;
 #ifdef SHADOW_AOV_TARGETS
 layout(location = 1) out vec4 out_shadow[SHADOW_AOV_TARGETS];  // 4 lights' visibility per target
 #endif
+#ifdef GEOMETRY_AOV_LOCATION
+// Geometry AOVs: world-space shading normal (N.X N.Y N.Z) and camera depth along the view axis (Z).
+layout(location = GEOMETRY_AOV_LOCATION) out vec4 out_geometry;
+uniform vec3 u_view_forward;
+#endif
 
 void main() {
     vec3 n = normalize(v_normal);
@@ -78,6 +83,9 @@ void main() {
         color += (diffuse + specular) * irradiance;
     }
     out_color = vec4(color, 1.0);
+#ifdef GEOMETRY_AOV_LOCATION
+    out_geometry = vec4(n, dot(v_position - u_eye, u_view_forward));
+#endif
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < SHADOW_AOV_TARGETS; ++i)
         out_shadow[i] = vec4(aov[4 * i], aov[4 * i + 1], aov[4 * i + 2], aov[4 * i + 3]);

@@ -22,8 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=int, help="image height in pixels (default: the JSON file's, else 720)")
     parser.add_argument("--float", dest="float32", action="store_true", help="32-bit float EXRs (default half)")
     parser.add_argument("--specular", choices=["blinn-phong", "phong"], help="override the scene's specular model")
-    parser.add_argument("--aov", action="append", default=[], choices=["shadow"],
-                        help="extra EXR channels: 'shadow' adds shadow.<light> visibility per shadowed light")
+    parser.add_argument("--aov", action="append", default=[], choices=["shadow", "Z", "N"],
+                        help="extra EXR channels: 'shadow' (shadow.<light> visibility per shadowed light), "
+                             "'Z' (camera depth, m), 'N' (world normal N.X N.Y N.Z); repeat for several")
     parser.add_argument("--shadow-resolution", type=int, help="shadow-map size for every light (default: per light, 1024)")
     parser.add_argument("--shadow-filter", choices=["hard", "pcf", "pcss"], help="shadow filter for every light")
     parser.add_argument("--shadow-budget", type=int, default=256, metavar="MIB",
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
     output = args.output or from_file.get("output") or f"out/{Path(args.scene).stem}.####.exr"
     width, height = from_file.get("resolution") or (1280, 720)
-    aovs = tuple(args.aov) or tuple(sorted({"shadow" for a in from_file.get("aovs", []) if a.startswith("shadow")}))
+    aovs = tuple(args.aov) or tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])}))
     def given(value, fallback):
         return fallback if value is None else value
 
