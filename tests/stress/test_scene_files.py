@@ -1,0 +1,22 @@
+"""The committed stress scenes are exactly what scenes/stress/make_stress.py writes, small, and each
+states its expectation (the layer doc the stress table quotes)."""
+from __future__ import annotations
+
+from helpers import SCENES, expectation
+from make_stress import CASES, write_all
+
+MAX_BYTES = 50 * 1024
+
+
+def test_committed_scenes_are_the_generators_output(tmp_path):
+    written = write_all(tmp_path)
+    assert sorted(p.name for p in SCENES.glob("*.usda")) == sorted(p.name for p in written)
+    for path in written:
+        committed = SCENES / path.name
+        assert committed.read_text() == path.read_text(), f"{committed.name} is stale: run scenes/stress/make_stress.py"
+        assert committed.stat().st_size < MAX_BYTES
+
+
+def test_every_case_states_its_expectation():
+    for name, case in CASES.items():
+        assert expectation(name) == case.doc and len(case.doc) > 40
