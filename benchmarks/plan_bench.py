@@ -99,13 +99,16 @@ def section(cases: list[Case], gl: str, command: str, count: int) -> str:
                      f"{med['shadows']:.0f} | {med['main']:.0f} | {med['readback']:.1f} | {c.shadow_passes} | "
                      f"{c.shadow_reuses} | {case.setup_s:.1f} |")
     on, off, many = cases
-    speed = statistics.median(off.totals_ms()) / statistics.median(on.totals_ms())
-    shadow_ratio = statistics.median(off.steps["shadows"]) / statistics.median(on.steps["shadows"])
+    # paired per frame (the same frame of both runs, rendered back to back), then the median
+    shadow_ratio = statistics.median(b / a for a, b in zip(on.steps["shadows"], off.steps["shadows"]))
+    speed = sum(off.totals_ms()) / sum(on.totals_ms())
     report = plan_report(many.renderer.plan, many.renderer.scene)
     lines += ["", f"Reuse draws the demo's two static spot maps once instead of on every frame: "
               f"{on.renderer.counters.shadow_passes} instead of {off.renderer.counters.shadow_passes} tiles, "
-              f"shadow step {shadow_ratio:.2f}x faster, whole frame {speed:.2f}x (the sun and the orbiting "
-              "lamp's six cube faces still change every frame). In the many-lights scene the plan keeps "
+              f"the shadow step is {shadow_ratio:.2f}x faster (median of per-frame ratios) and the sequence "
+              f"{speed:.2f}x faster in frames/s; the sun and the orbiting lamp's six cube faces still change every "
+              "frame, and at this size the main pass (the same work in both runs: their difference is the "
+              "machine's noise) dominates. In the many-lights scene the plan keeps "
               f"{len(many.renderer.plan.shadowed)} of {len(report['lights'])} lights in the shadow passes "
               f"({sum(1 for x in report['left_out'] if 'shadow:enable is false' in x)} have shadow:enable "
               "false, so they add no shadow tile: the shadow step draws "

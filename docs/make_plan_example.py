@@ -1,4 +1,5 @@
-"""Writes the example of docs/plan.md: `luces inspect` of the demo, run for real (run: python docs/make_plan_example.py).
+"""Writes the example of docs/plan.md: `luces inspect` of the demo, run for real
+(run: python docs/make_plan_example.py).
 
 The readable form of frames 1..4 and the JSON of frames 1..2 go between <!-- example:begin -->
 and <!-- example:end -->; the rest of docs/plan.md is left as it is.

@@ -36,7 +36,8 @@ def _hue(i: int, n: int) -> Gf.Vec3f:
     return Gf.Vec3f(*(0.25 + 0.75 * c for c in rgb))
 
 
-def _sphere_light(stage: Usd.Stage, path: str, intensity: float, colour: Gf.Vec3f, shadowed: bool) -> UsdLux.SphereLight:
+def _sphere_light(stage: Usd.Stage, path: str, intensity: float, colour: Gf.Vec3f,
+                  shadowed: bool) -> UsdLux.SphereLight:
     light = UsdLux.SphereLight.Define(stage, path)
     light.CreateIntensityAttr(intensity)
     light.CreateNormalizeAttr(True)

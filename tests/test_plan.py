@@ -319,7 +319,8 @@ def planned(plan: Plan, t: float) -> dict[str, int]:
 def render_frames(path: Path, ctx, frames, **settings) -> tuple[Renderer, dict[float, np.ndarray]]:
     """Render ``frames`` in order (W x H): (the renderer, {t: pixels}), checking every frame's
     counters against the plan as it goes."""
-    r = Renderer(load_usd(path), RenderSettings(width=W, height=H, **settings), ctx=ctx, frames=[float(f) for f in frames])
+    r = Renderer(load_usd(path), RenderSettings(width=W, height=H, **settings), ctx=ctx,
+                 frames=[float(f) for f in frames])
     images = {}
     for t in frames:
         images[float(t)] = r.frame(float(t))
@@ -459,8 +460,8 @@ def test_a_transform_authored_past_the_end_is_held_at_its_last_sample_like_usd()
 def test_usd_text_sorts_out_of_order_samples_and_keeps_the_last_duplicate(tmp_path):
     """USD's text reader orders timeSamples and lets a repeated time's last value win: Luces sees
     strictly increasing times, and plans with those values."""
-    path = stage(tmp_path, "def SphereLight \"A\"\n{\n    float inputs:intensity.timeSamples = {5: 10, 1: 2, 3: 4}\n}\n",
-                 "def SphereLight \"B\"\n{\n    float inputs:intensity.timeSamples = {1: 2, 3: 0, 3: 9}\n}\n")
+    path = stage(tmp_path, prim("SphereLight", "/A", "float inputs:intensity.timeSamples = {5: 10, 1: 2, 3: 4}"),
+                 prim("SphereLight", "/B", "float inputs:intensity.timeSamples = {1: 2, 3: 0, 3: 9}"))
     plan, scene = plan_of(path, FRAMES)
     a, b = scene.lights
     assert a.intensity.times.tolist() == [1.0, 3.0, 5.0] and a.intensity.values.tolist() == [2.0, 4.0, 10.0]
