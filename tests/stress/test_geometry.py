@@ -130,7 +130,7 @@ def test_camera_inside_a_single_sided_box_sees_out(gl_ctx, tmp_path, record_prop
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="shadow maps leak light into a closed double-sided box: with the camera "
-                   "inside, 1.3 % of the pixels (64x64; the inside edges where floor meets walls) are fully lit "
+                   "inside, 49 of the 4096 pixels (1.2 %, 64x64; the inside edges where floor meets walls) are fully lit "
                    "(0.2757 = 0.5/pi * 2 cos 30 deg) where the image must be exactly 0")
 def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, record_property):
     """Closed double-sided box under the sun: the inside is exactly 0 (the reference's too)."""

@@ -33,9 +33,6 @@ def test_grazing_light_lights_the_ground_by_the_closed_form(gl_ctx, tmp_path, re
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="PCF self-shadowing at 89.9 degrees: on the 0.5 m cube's top face, 3 of "
-                   "its 30 pixels (64x64), away from every edge, get shadow visibility 0.77-0.78 and 23 % too little "
-                   "light (6.4e-4 instead of 8.33e-4); the reference has them fully lit")
 def test_grazing_light_leaves_no_acne_on_lit_surfaces(gl_ctx, tmp_path, record_property):
     """Every interior pixel (away from silhouettes and shadow edges) within 1 % of the reference."""
     run = run_case("grazing_light", gl_ctx, tmp_path, record_property)
@@ -133,11 +130,13 @@ def test_half_exr_holds_the_rendered_values(gl_ctx, tmp_path, record_property, i
     stored, _ = read_exr(tmp_path / "f.0001.exr")
     _, frames = render_frames(scene, gl_ctx, [1.0])
     exact = frames[1.0][..., :4]
+    rgb = stored[..., :3]
     normal = np.abs(exact) >= HALF_MIN_NORMAL
     with np.errstate(invalid="ignore"):
         rel = np.where(normal, np.abs(stored - exact) / np.where(normal, np.abs(exact), 1.0), 0.0)
     flushed = int(np.count_nonzero((stored == 0.0) & (exact != 0.0)))
-    record(record_property, exr_inf=int(np.count_nonzero(np.isinf(stored))), exr_max=float(np.nanmax(stored)),
+    record(record_property, case=scene.source.rsplit("/", 1)[-1].removesuffix(".usda"),
+           exr_inf=int(np.count_nonzero(np.isinf(rgb))), exr_max=float(np.nanmax(rgb)),
            flushed_to_zero=flushed, nonzero=int(np.count_nonzero(exact)))
     assert nonfinite(stored) == 0, f"{nonfinite(stored)} inf/NaN values (float peak {exact.max():.4g} > {HALF_MAX})"
     assert np.all(rel <= HALF_ULP) and np.all(np.abs(stored - exact)[~normal] <= 2.0 ** -25)

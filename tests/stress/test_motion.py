@@ -49,7 +49,7 @@ def test_a_stiff_curve_leaves_no_stale_shadow(gl_ctx, tmp_path, record_property)
     sub_mismatch = max(visibility_mismatch(aov(sub_r, sub[t], "/World/Lamp"),
                                            reference(run.scene, t, 64, 64).visibility["/World/Lamp"]).fraction
                        for t in SUBFRAMES)
-    differ = _reuse_changes_nothing(run.scene, gl_ctx, frames_of(run.scene) + SUBFRAMES)
+    differ = _reuse_changes_nothing(run.scene, gl_ctx, sorted(set(frames_of(run.scene) + SUBFRAMES)))
     record(record_property, worst_mismatch=_worst_mismatch(run), subframe_mismatch=sub_mismatch, reuse_differs=differ)
     assert _worst_mismatch(run) < MISMATCH_LIMIT and sub_mismatch < MISMATCH_LIMIT
     assert rendered == [1.0, 6.0] and differ == 0
@@ -79,10 +79,6 @@ def test_a_stiff_curve_does_not_overshoot(record_property):
     assert np.array_equal(at_frames, usd_frames)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="renderer/io/usd.py _Loader.world_track samples animated transforms at "
-                   "integer frames only and interpolates between them: at t = 5.0005 the cube is at x = -0.999 "
-                   "(USD: 0.0), at t = 5.5 at x = 0.0 (USD: 1.0); sub-frame renders (motion blur, --frames with "
-                   "fractional steps) put it up to 1 m off")
 def test_a_stiff_curve_between_frames_follows_usd(record_property):
     """Between frames, the Scene's transform is USD's interpolation of the authored samples (1e-9 m)."""
     ours, usd = _box_x(SUBFRAMES)
@@ -92,7 +88,8 @@ def test_a_stiff_curve_between_frames_follows_usd(record_property):
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="renderer/render.py Renderer.draw_shadows follows the plan's reuse "
                    "decisions (plan.py _Planner.frame_work), made for the planned frame order: rendering frame 6 and "
-                   "then 5 of light_jump reuses frame 6's map for frame 5 (shadow_passes 0), so frame 5's shadow "
+                   "then 5 of light_jump (or listing a frame twice) reuses frame 6's map for frame 5 (shadow_passes 0), "
+                   "so frame 5's shadow "
                    "AOV differs from the in-order render in 92 pixels (64x64; against the reference 33 of 2405 "
                    "compared pixels wrong, 1.4 %)")
 def test_frames_rendered_out_of_order_get_their_own_shadows(gl_ctx, record_property):

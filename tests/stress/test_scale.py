@@ -39,14 +39,16 @@ def test_a_scaled_scene_renders_the_same_image(gl_ctx, tmp_path, record_property
 
 
 @pytest.mark.parametrize("scale", SCALES, ids=tag)
-def test_metres_per_unit_and_scaled_coordinates_agree(gl_ctx, scale):
+def test_metres_per_unit_and_scaled_coordinates_agree(gl_ctx, record_property, scale):
     """Writing the scale with metersPerUnit or into the coordinates gives the same Scene up to
     float rounding, hence the same image within float32 rounding."""
     _, by_coords = render_frames(load_case(f"scale_{tag(scale)}_coords"), gl_ctx, [1.0])
     _, by_units = render_frames(load_case(f"scale_{tag(scale)}_mpu"), gl_ctx, [1.0])
     a, b = by_coords[1.0], by_units[1.0]
-    assert np.max(np.abs(a[..., :3] - b[..., :3])) <= 1e-5 * np.max(a[..., :3])
-    assert np.count_nonzero(a[..., 4:] != b[..., 4:]) <= 0.001 * a[..., 4:].size
+    difference = float(np.max(np.abs(a[..., :3] - b[..., :3]))) / float(np.max(a[..., :3]))
+    aov_differs = int(np.count_nonzero(a[..., 4:] != b[..., 4:]))
+    record(record_property, case=f"scale_{tag(scale)}_coords, _mpu", difference=difference, aov_values_differing=aov_differs)
+    assert difference <= 1e-5 and aov_differs <= 0.001 * a[..., 4:].size
 
 
 def _clip_params() -> list:

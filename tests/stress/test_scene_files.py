@@ -8,8 +8,11 @@ from make_stress import CASES, write_all
 MAX_BYTES = 50 * 1024
 
 
-def test_committed_scenes_are_the_generators_output(tmp_path):
+def test_committed_scenes_are_the_generators_output(tmp_path, record_property):
+    """Every committed .usda is byte for byte what the generator writes, and under 50 KB."""
     written = write_all(tmp_path)
+    record_property("case", "all")
+    record_property("largest_kib", max(p.stat().st_size for p in written) / 1024)
     assert sorted(p.name for p in SCENES.glob("*.usda")) == sorted(p.name for p in written)
     for path in written:
         committed = SCENES / path.name
@@ -18,5 +21,6 @@ def test_committed_scenes_are_the_generators_output(tmp_path):
 
 
 def test_every_case_states_its_expectation():
+    """Each scene's layer doc is its generator's stated expectation."""
     for name, case in CASES.items():
         assert expectation(name) == case.doc and len(case.doc) > 40

@@ -1,0 +1,142 @@
+"""Runs the stress suite and writes its table (case, expectation, outcome, numbers) into
+docs/ACCURACY.md and docs/stress.md, between <!-- stress:begin --> and <!-- stress:end -->.
+
+    python tests/stress/report.py            # the default subset (as in the README test command)
+    python tests/stress/report.py --heavy    # everything, the 1000-frame sequence included
+
+The suite runs in this process through pytest with a small plugin that keeps, per test, its
+outcome, its docstring (the expectation it asserts) and the numbers it recorded with pytest's
+``record_property`` (tests/stress/helpers.py ``record``). Outside the markers neither file is
+touched, and each is re-read just before it is written, since other scripts write other sections.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+BEGIN, END = "<!-- stress:begin -->", "<!-- stress:end -->"
+TARGETS = (ROOT / "docs" / "ACCURACY.md", ROOT / "docs" / "stress.md")
+SHARED_NUMBERS = ("nonfinite", "exr_nonfinite", "exr_frames_differing")  # the common checks, shown once
+
+
+@dataclass
+class Row:
+    test: str  # file::name[param] within tests/stress
+    doc: str = ""
+    outcome: str = "not run"
+    reason: str = ""
+    numbers: dict[str, Any] = field(default_factory=dict)
+
+
+class Collector:
+    """pytest plugin: one Row per test, in collection order."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, Row] = {}
+
+    def pytest_collection_modifyitems(self, items) -> None:
+        for item in items:
+            doc = " ".join((item.function.__doc__ or "").split())
+            self.rows[item.nodeid] = Row(item.nodeid.split("tests/stress/", 1)[-1], doc)
+
+    def pytest_runtest_logreport(self, report) -> None:
+        row = self.rows.get(report.nodeid)
+        if row is None or (report.when != "call" and report.passed):
+            return
+        row.numbers.update(dict(report.user_properties))
+        if hasattr(report, "wasxfail"):
+            row.outcome = "known failure" if report.skipped else "fixed (xpass)"
+            row.reason = report.wasxfail
+        elif report.failed:
+            row.outcome = "FAILED" if report.when == "call" else f"ERROR in {report.when}"
+            row.reason = str(report.longrepr).strip().splitlines()[-1][:300]
+        elif report.when == "call":
+            row.outcome = "pass"
+
+
+def _number(value: Any) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def table(rows: list[Row], command: str, seconds: float, gl: str) -> str:
+    counts: dict[str, int] = {}
+    for row in rows:
+        counts[row.outcome] = counts.get(row.outcome, 0) + 1
+    summary = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
+    lines = [BEGIN, "## Stress cases", "",
+             f"Made by `{command}` on {datetime.date.today().isoformat()}, {platform.machine()}, GL: `{gl}`; "
+             f"{len(rows)} tests in {seconds:.0f} s: {summary}. The cases are the scene files of `scenes/stress/` "
+             "(each states its expectation in its layer `doc`; `scenes/stress/make_stress.py` writes them); "
+             "`docs/stress.md` says what every case checks and how. Every rendering case also asserts finite "
+             "output in all channels (float frames and EXRs read back), no pixel above the closed-form energy bound "
+             "`radiance_bound`, and byte-identical EXRs from two renders (fresh and shared GL context; OIIO's "
+             "DateTime stamp blanked, see `test_exr_bytes_do_not_depend_on_the_clock`); their counts (`nonfinite`, "
+             "`exr_nonfinite`, `exr_frames_differing`) are left out of the numbers where they are 0. *known failure* = `xfail(strict=True)`: the test fails for the stated reason, "
+             "a bug or limit reported to the lead, and turns into an error once fixed.", "",
+             "| case | test | expectation | outcome | numbers |", "|---|---|---|---|---|"]
+    for row in rows:
+        case = str(row.numbers.get("case", ""))
+        numbers = ", ".join(f"{k} {_number(v)}" for k, v in row.numbers.items()
+                            if k != "case" and not (k in SHARED_NUMBERS and v == 0))
+        outcome = f"**{row.outcome}**: {row.reason}" if row.reason else row.outcome
+        lines.append(f"| {_cell(case)} | `{_cell(row.test.split('::', 1)[-1])}` | {_cell(row.doc)} | "
+                     f"{_cell(outcome)} | {_cell(numbers)} |")
+    return "\n".join(lines + ["", END])
+
+
+def write_between(path: Path, text: str) -> None:
+    """Replace the text between our markers (or append it), re-reading the file just before."""
+    current = path.read_text() if path.exists() else "# Accuracy\n"
+    if BEGIN in current and END in current:
+        head, rest = current.split(BEGIN, 1)
+        updated = head + text + rest.split(END, 1)[1]
+    else:
+        updated = current.rstrip("\n") + "\n\n" + text + "\n"
+    path.write_text(updated)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--heavy", action="store_true", help="include the heavy cases (1000-frame sequence)")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(ROOT))
+    from renderer.gl.context import create_context, renderer_string
+
+    ctx = create_context()
+    gl = renderer_string(ctx)
+    ctx.release()
+    collector = Collector()
+    marker = "heavy or not heavy" if args.heavy else "not heavy"
+    start = time.perf_counter()
+    code = pytest.main([str(HERE), "-q", "-p", "no:cacheprovider", "-m", marker, "--rootdir", str(ROOT)],
+                       plugins=[collector])
+    seconds = time.perf_counter() - start
+    rows = [r for r in collector.rows.values() if r.outcome != "not run"]
+    command = "python tests/stress/report.py" + (" --heavy" if args.heavy else "")
+    text = table(rows, command, seconds, gl)
+    for path in TARGETS:
+        write_between(path, text)
+        print(f"wrote the stress table ({len(rows)} tests) into {path.relative_to(ROOT)}")
+    return int(code)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
