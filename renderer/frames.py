@@ -63,3 +63,12 @@ def pattern_regex(pattern: str) -> re.Pattern[str]:
     if m is None:
         raise UsageError(f"pattern {pattern!r} has no frame number", hint="use #### or %04d")
     return re.compile(re.escape(name[:m.start()]) + r"(-?\d+(?:\.\d+)?)" + re.escape(name[m.end():]) + "$")
+
+
+def outside_range_warning(frames: list[float], start: float, end: float) -> str | None:
+    """A one-line note when frames lie outside the scene's time codes (values are held there)."""
+    outside = [f for f in frames if f < start or f > end]
+    if not outside:
+        return None
+    return (f"{len(outside)} of the frames ({frame_label(min(outside))}..{frame_label(max(outside))}) lie outside "
+            f"the scene's time codes {frame_label(start)}..{frame_label(end)}: animated values are held there")

@@ -21,7 +21,8 @@ from .scene.camera import projection_matrix, view_matrix
 from .environment import needs_sh
 from .errors import SceneError
 from .scene.radiometry import emission
-from .shadow_frusta import ShadowView, cube_views, distant_view, spot_view, uses_cube, world_box
+from .shadow_frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
+                            world_box)
 
 DISTANT_KIND = "distant"
 
@@ -83,22 +84,6 @@ class Plan:
 
 def _mesh_bounds(scene: Scene) -> list[tuple[np.ndarray, np.ndarray]]:
     return [m.bounds for m in scene.meshes]
-
-
-def _outside(corners_clip: np.ndarray) -> bool:
-    """True when a box (corners in clip space) lies wholly outside one frustum plane."""
-    w = corners_clip[:, 3:4]
-    for axis in range(3):
-        if np.all(corners_clip[:, axis:axis + 1] > w) or np.all(corners_clip[:, axis:axis + 1] < -w):
-            return True
-    return False
-
-
-def _intersects(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarray) -> bool:
-    from .shadow_frusta import box_corners
-
-    corners = np.hstack([box_corners(*box), np.ones((8, 1))]) @ view_projection.T
-    return not _outside(corners)
 
 
 class _Planner:
@@ -179,7 +164,7 @@ class _Planner:
             cam = evaluate(self.camera, state.time)
             aspect = self.settings.width / self.settings.height
             cam_vp = projection_matrix(cam, aspect) @ view_matrix(cam)
-            seen = [b for b in boxes if b is not None and _intersects(b, cam_vp)]
+            seen = [b for b in boxes if b is not None and box_in_frustum(b, cam_vp)]
             if not seen:
                 seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
             lo = np.min([b[0] for b in seen], axis=0)
@@ -191,7 +176,7 @@ class _Planner:
         else:
             all_boxes = [b for b in boxes if b is not None]
             views = [spot_view(light, all_boxes, shadowed.resolution)]
-        seen_casters = [i for i in casters if any(_intersects(boxes[i], v.view_projection) for v in views)]
+        seen_casters = [i for i in casters if any(box_in_frustum(boxes[i], v.view_projection) for v in views)]
         return views, seen_casters
 
     def frame_work(self, shadowed: list[ShadowedLight]) -> list[FrameWork]:

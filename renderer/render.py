@@ -89,6 +89,8 @@ class Counters:
     shadow_passes: int = 0  # tiles drawn
     shadow_reuses: int = 0  # lights whose maps were reused on a frame
     bytes_uploaded: int = 0
+    sh_projections: int = 0  # environment maps reduced to SH for this scene (renderer/environment.py)
+    sh_cache_hits: int = 0  # ... of which came from the disk cache
 
 
 @dataclass
@@ -151,6 +153,9 @@ class Renderer:
             self.transfer_ubo = self.ctx.buffer(reserve=16 * 9)
             self.program["SHRadianceBlock"].binding = 3
         self.counters.programs_compiled = self.registry.compiles
+        stats = scene.environment_stats
+        if stats is not None:
+            self.counters.sh_projections, self.counters.sh_cache_hits = stats.projections, stats.cache_hits
         self.meshes = [self._upload(mesh) for mesh in scene.meshes]
         self.transfer_vaos: dict[int, tuple[moderngl.VertexArray, moderngl.Buffer]] = {}
         if self.transfers is not None:
@@ -255,7 +260,8 @@ class Renderer:
         self.draw_main(state)
         pixels = self.read_back()
         after = asdict(self.counters)
-        self.frame_counters = {k: after[k] - before[k] for k in after if k != "programs_compiled"}
+        per_scene = ("programs_compiled", "sh_projections", "sh_cache_hits")
+        self.frame_counters = {k: after[k] - before[k] for k in after if k not in per_scene}
         return pixels
 
     def prepare(self, t: float) -> Any:
@@ -401,7 +407,9 @@ class Renderer:
             "luces:version": __version__,
             "luces:glRenderer": self.gl_renderer,
             "luces:counters": json.dumps({"frame": getattr(self, "frame_counters", {}),
-                                          "programs_compiled": self.registry.compiles}, sort_keys=True),
+                                          "programs_compiled": self.registry.compiles,
+                                          "sh_projections": self.counters.sh_projections,
+                                          "sh_cache_hits": self.counters.sh_cache_hits}, sort_keys=True),
             **(extra or {}),
         }
 

@@ -115,14 +115,23 @@ def distant_view(light: Evaluated, receivers: tuple[np.ndarray, np.ndarray],
     return ShadowView(view, proj, near, far, True, texel, extent)
 
 
+def box_in_frustum(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarray) -> bool:
+    """False only when the box lies wholly outside one plane of the frustum (conservative)."""
+    clip = np.hstack([box_corners(*box), np.ones((8, 1))]) @ view_projection.T
+    w = clip[:, 3]
+    return not any(np.all(clip[:, a] > w) or np.all(clip[:, a] < -w) for a in range(3))
+
+
 def spot_view(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
-    """Perspective frustum covering the light's cone."""
+    """Perspective frustum covering the light's cone, its depth range fitted to what lies inside."""
     m = np.asarray(light.transform, dtype=np.float64)
     eye, axis = m[:3, 3], -m[:3, 2]
     half = math.radians(min(max(float(light.cone_angle), 0.5), 85.0))
     tan_half = math.tan(half) * (1.0 + 2.0 * CUBE_MARGIN_TEXELS / resolution)
-    near, far = _near_far(eye, boxes)
     view = _look(eye, axis)
+    near, far = _near_far(eye, boxes)
+    inside = [b for b in boxes if box_in_frustum(b, _perspective(tan_half, near, far) @ view)]
+    near, far = _near_far(eye, inside)
     return ShadowView(view, _perspective(tan_half, near, far), near, far, False,
                       2.0 * tan_half / resolution, 2.0 * tan_half)
 

@@ -252,9 +252,9 @@ def test_inspect_json_is_stable_and_is_the_plan():
 
 
 def test_inspect_prints_the_plan_for_people(capsys):
-    """The readable form goes to the console (stderr, like progress); only --json writes stdout."""
+    """The readable form is the command's output, on stdout (so `luces inspect s > plan.txt` works)."""
     assert main(["inspect", str(COURTYARD), "--frames", "1:3"]) == 0
-    out = capsys.readouterr().err
+    out = capsys.readouterr().out
     assert "frames 1..3 (3)" in out
     assert "1: 4 lights on; shadow maps drawn 4, reused 0" in out
     assert "3: 4 lights on; shadow maps drawn 2, reused 2" in out
@@ -289,10 +289,6 @@ def test_a_caster_moving_inside_a_spots_frustum_forces_its_rerender_on_exactly_t
     assert passes(plan, scene, "shadow_renders") == [["/Spot"], [], [], ["/Spot"], ["/Spot"], [], []]
 
 
-@pytest.mark.xfail(strict=True, reason="renderer/shadow_frusta.py _near_far fits a spot's (and a cube's) near/far "
-                   "planes to the union of ALL instance boxes, so a caster moving outside the frustum but beyond "
-                   "the other boxes changes far, hence the plan's reuse key (the view_projection), and the spot "
-                   "is re-rendered on frames 6 and 7 although nothing inside its frustum changed")
 def test_a_caster_moving_outside_a_spots_frustum_and_the_scene_bounds_does_not_rerender_it(tmp_path):
     plan, scene = plan_of(moving_caster_stage(tmp_path, b_end=(9.0, 0.0, 9.0)), range(1, 8))
     assert passes(plan, scene, "shadow_renders") == [["/Spot"], [], [], ["/Spot"], ["/Spot"], [], []]
@@ -439,11 +435,6 @@ def test_frames_outside_the_samples_are_held(tmp_path, gl_ctx):
     assert images[47.0].tobytes() != images[48.0].tobytes()
 
 
-@pytest.mark.xfail(strict=True, reason="renderer/io/usd.py world_track samples moving transforms only at the "
-                   "stage's whole frames start..end, so a transform authored past endTimeCode is held at its "
-                   "endTimeCode value instead of USD's (last authored sample), while attr_track holds plain "
-                   "attributes at their last authored sample: the demo's orbit (rotateY 1: 0, 49: 360) puts the "
-                   "lamp at 352.5 degrees on frame 100 where USD says 360")
 def test_a_transform_authored_past_the_end_is_held_at_its_last_sample_like_usd():
     from pxr import Usd, UsdGeom
 
@@ -528,10 +519,6 @@ def clip_stage(folder: Path) -> Path:
                        start=1.0, end=4.0)
 
 
-@pytest.mark.xfail(strict=True, reason="renderer/io/usd.py attr_track converts each sample (float(Gf.Vec3f)) before "
-                   "comparing shapes, so an attribute whose value clips change its type raises a bare ValueError "
-                   "('could not convert string to float: Gf.Vec3f(1.0, 2.0, 3.0)') and the CLI prints a traceback "
-                   "instead of 'changes type between time samples'")
 def test_an_attribute_whose_clips_change_its_type_is_a_scene_error(tmp_path):
     path = clip_stage(tmp_path)
     with pytest.raises(SceneError, match="attribute inputs:intensity changes type between time samples"):

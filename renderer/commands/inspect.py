@@ -7,8 +7,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..frames import frame_label, parse_frames
-from ..progress import console
+from rich.console import Console
+
+from ..frames import frame_label, outside_range_warning, parse_frames
+
+console = Console()  # the plan is the command's output: stdout, so `luces inspect s > plan.txt` works
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     settings.validate()
     plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(args.camera))
     report = plan_report(plan, scene)
-    report["warnings"] = list(scene.warnings) + report["warnings"]
+    note = outside_range_warning(frames, scene.start, scene.end)
+    report["warnings"] = list(scene.warnings) + report["warnings"] + ([note] if note else [])
     if args.json:
         print(json.dumps(report, indent=2, sort_keys=True))
         return 0

@@ -9,7 +9,7 @@ import logging
 import statistics
 from pathlib import Path
 
-from ..frames import parse_frames
+from ..frames import outside_range_warning, parse_frames
 from ..progress import console
 
 
@@ -51,6 +51,9 @@ def run(args: argparse.Namespace) -> int:
         frames = [float(f) for f in from_file["frames"]]
     else:
         frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
+    note = outside_range_warning(frames, scene.start, scene.end)
+    if note:
+        console.print(f"[yellow]warning:[/] {note}", highlight=False, soft_wrap=True)
     output = args.output or from_file.get("output") or f"out/{Path(args.scene).stem}.####.exr"
     width, height = from_file.get("resolution") or (1280, 720)
     aovs = tuple(args.aov) or tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])}))
@@ -76,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
                   f"{len(result.files) / result.wall_seconds:.2f} frames/s, into {folder}/  "
                   f"[dim]({result.gl_renderer})[/]", highlight=False, soft_wrap=True)
     console.print(f"[dim]programs compiled {c.programs_compiled}, shadow tiles drawn {c.shadow_passes}, "
-                  f"shadow maps reused {c.shadow_reuses}, bytes uploaded {c.bytes_uploaded}[/]",
+                  f"shadow maps reused {c.shadow_reuses}, bytes uploaded {c.bytes_uploaded}, "
+                  f"SH projections {c.sh_projections} ({c.sh_cache_hits} from cache)[/]",
                   highlight=False, soft_wrap=True)
     return 0

@@ -145,9 +145,11 @@ class _Loader:
         name = attr.GetName() if attr else ""
         times = attr.GetTimeSamples() if attr and attr.HasAuthoredValue() else []
         if len(times) > 1:
-            values = [np.asarray(convert(attr.Get(t)), dtype=None) for t in times]
-            shapes_ = {np.shape(v) for v in values}
-            if len(shapes_) > 1:
+            try:
+                values = [np.asarray(convert(attr.Get(t)), dtype=None) for t in times]
+            except (TypeError, ValueError):  # e.g. a float that value clips turn into a color3f
+                values = None
+            if values is None or len({np.shape(v) for v in values}) > 1:
                 raise SceneError(f"attribute {name} changes type between time samples", file=self.file,
                                  where=where, hint="author every sample with the same type")
             arr = self._finite(np.asarray(values), where, name)
@@ -173,13 +175,26 @@ class _Loader:
                 moving = True
                 break
             p = p.GetParent()
-        times = self.frames if moving and len(self.frames) > 1 else [Usd.TimeCode.Default()]
+        times: Any = [Usd.TimeCode.Default()]
+        if moving:
+            # every frame of the range, plus samples authored outside it (held beyond, as USD does)
+            authored: set[float] = set()
+            p = prim
+            while p and not p.IsPseudoRoot():
+                xf = UsdGeom.Xformable(p)
+                if xf:
+                    authored.update(xf.GetTimeSamples())
+                p = p.GetParent()
+            times = sorted(set(self.frames.tolist()) | authored)
+            if len(times) < 2:
+                moving = False
+                times = [Usd.TimeCode.Default()]
         mats = []
         for t in times:
             self.xform_cache.SetTime(t if moving else Usd.TimeCode.EarliestTime())
             mats.append(self.to_world @ _matrix(self.xform_cache.GetLocalToWorldTransform(prim)) @ local_units)
         mats = self._finite(np.asarray(mats), str(prim.GetPath()), "xformOp (transform)")
-        return Track.sampled(times, mats) if moving and len(times) > 1 else Track.constant(mats[0])
+        return Track.sampled(times, mats) if moving else Track.constant(mats[0])
 
     def visibility_track(self, prim: Usd.Prim) -> Track:
         imageable = UsdGeom.Imageable(prim)
