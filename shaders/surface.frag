@@ -41,7 +41,11 @@ uniform vec3 u_view_forward;
 #endif
 
 void main() {
-    vec3 n = normalize(v_normal);
+    // Interpolated normals can cancel (vertex normals +Y and -Y): fall back to the facet's own.
+    float normal_length = length(v_normal);
+    vec3 facet = normalize(cross(dFdx(v_position), dFdy(v_position)));
+    if (dot(facet, u_eye - v_position) < 0.0) facet = -facet;
+    vec3 n = normal_length > 1e-4 ? v_normal / normal_length : facet;  // unit normals, float32 interpolation
     vec3 to_eye = normalize(u_eye - v_position);
     bool back_side = u_double_sided && dot(n, to_eye) < 0.0;
     if (back_side) n = -n;
