@@ -4,6 +4,11 @@ docs/ACCURACY.md and docs/stress.md, between <!-- stress:begin --> and <!-- stre
     python tests/stress/report.py            # the default subset (as in the README test command)
     python tests/stress/report.py --heavy    # everything, the 1000-frame sequence included
 
+It also draws the cases whose failures are visible (PICTURES) into docs/images/stress/<case>.png:
+the render and the exact reference side by side (one exposure, the reference's peak), and each
+shadowed light's AOV next to the reference's visibility (grey: not reached), so the state before
+and after a fix can be compared.
+
 The suite runs in this process through pytest with a small plugin that keeps, per test, its
 outcome, its docstring (the expectation it asserts) and the numbers it recorded with pytest's
 ``record_property`` (tests/stress/helpers.py ``record``). Outside the markers neither file is
@@ -26,6 +31,8 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 BEGIN, END = "<!-- stress:begin -->", "<!-- stress:end -->"
 TARGETS = (ROOT / "docs" / "ACCURACY.md", ROOT / "docs" / "stress.md")
+IMAGES = ROOT / "docs" / "images" / "stress"
+PICTURES = {"transforms": 96, "camera_inside_room": 64, "clip_1e-4_1e5": 128, "normals_zero_flipped": 65}  # size
 SHARED_NUMBERS = ("nonfinite", "exr_nonfinite", "exr_frames_differing")  # the common checks, shown once
 
 
@@ -76,7 +83,43 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def table(rows: list[Row], command: str, seconds: float, gl: str) -> str:
+def draw(case: str, size: int, ctx) -> Path:
+    """docs/images/stress/<case>.png: render | reference | per light: AOV | reference visibility."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    sys.path.insert(0, str(HERE))
+    from helpers import aov, load_case, render_frames
+    from renderer.reference import render as reference
+    from renderer.tonemap import srgb_encode
+
+    scene = load_case(case)
+    t = float(scene.start)
+    r, frames = render_frames(scene, ctx, [t], size)
+    ref = reference(scene, t, size, size)
+    peak = max(float(np.max(ref.beauty[..., :3])), 1e-30)
+    panels = [("render", srgb_encode(frames[t][..., :3] / peak)), ("reference", srgb_encode(ref.beauty[..., :3] / peak))]
+    for s in r.plan.shadowed:
+        name = s.path.rsplit("/", 1)[-1]
+        panels += [(f"{name} shadow AOV", aov(r, frames[t], s.path)),
+                   (f"{name} reference", np.nan_to_num(ref.visibility[s.path], nan=0.5))]
+    fig, axes = plt.subplots(1, len(panels), figsize=(2.4 * len(panels), 2.7))
+    for axis, (title, image) in zip(axes, panels):
+        axis.imshow(np.clip(image, 0.0, 1.0), cmap="gray", vmin=0.0, vmax=1.0, interpolation="nearest")
+        axis.set_title(title, fontsize=8)
+        axis.axis("off")
+    fig.suptitle(f"{case} ({size}x{size})", fontsize=9)
+    fig.tight_layout()
+    IMAGES.mkdir(parents=True, exist_ok=True)
+    path = IMAGES / f"{case}.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def table(rows: list[Row], command: str, seconds: float, gl: str, pictures: list[Path]) -> str:
     counts: dict[str, int] = {}
     for row in rows:
         counts[row.outcome] = counts.get(row.outcome, 0) + 1
@@ -99,6 +142,10 @@ def table(rows: list[Row], command: str, seconds: float, gl: str) -> str:
         outcome = f"**{row.outcome}**: {row.reason}" if row.reason else row.outcome
         lines.append(f"| {_cell(case)} | `{_cell(row.test.split('::', 1)[-1])}` | {_cell(row.doc)} | "
                      f"{_cell(outcome)} | {_cell(numbers)} |")
+    if pictures:
+        lines += ["", "Cases whose failures can be seen (render and reference at one exposure, the reference's peak; "
+                  "shadow AOVs next to the reference's visibility, grey where the light does not reach):", ""]
+        lines += [f"![{p.stem}](images/stress/{p.name})" for p in pictures]
     return "\n".join(lines + ["", END])
 
 
@@ -120,9 +167,6 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))
     from renderer.gl.context import create_context, renderer_string
 
-    ctx = create_context()
-    gl = renderer_string(ctx)
-    ctx.release()
     collector = Collector()
     marker = "heavy or not heavy" if args.heavy else "not heavy"
     start = time.perf_counter()
@@ -131,7 +175,13 @@ def main(argv: list[str] | None = None) -> int:
     seconds = time.perf_counter() - start
     rows = [r for r in collector.rows.values() if r.outcome != "not run"]
     command = "python tests/stress/report.py" + (" --heavy" if args.heavy else "")
-    text = table(rows, command, seconds, gl)
+    ctx = create_context()
+    try:
+        gl = renderer_string(ctx)
+        pictures = [draw(case, size, ctx) for case, size in PICTURES.items()]
+    finally:
+        ctx.release()
+    text = table(rows, command, seconds, gl, pictures)
     for path in TARGETS:
         write_between(path, text)
         print(f"wrote the stress table ({len(rows)} tests) into {path.relative_to(ROOT)}")

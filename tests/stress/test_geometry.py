@@ -72,10 +72,6 @@ def test_zero_length_and_flipped_normals(gl_ctx, tmp_path, record_property):
     assert flipped.sum() > 200 and np.all(image[flipped][:, :3] == 0.0) and np.all(ref.beauty[flipped][:, :3] == 0.0)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="shaders/surface.frag main(): normalize(v_normal) of the zero interpolated "
-                   "normal on the centre line of a quad with +Y/-Y vertex normals is undefined in GLSL; llvmpipe "
-                   "shades that whole pixel column (x = 0, 17 px at 65x65) 0 where the reference falls back to the "
-                   "geometric normal and gets 0.29-0.32 (a NaN on other GPUs)")
 def test_normals_that_cancel_fall_back_to_the_geometric_normal(gl_ctx, tmp_path, record_property):
     """The quad whose vertex normals are +Y on one side and -Y on the other: the reference within
     1e-5 of the peak at every pixel, its zero-normal centre line included."""
