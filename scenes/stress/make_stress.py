@@ -295,7 +295,8 @@ def _clip_scene(near: float, far: float) -> Callable[[Author], None]:
 
 
 for _near, _far in CLIP_RANGES:
-    _register(f"clip_{tag(_near)}_{tag(_far)}", f"Camera clipping range {_near:g}..{_far:g} m (far/near {_far / _near:.0e}) "
+    _register(f"clip_{tag(_near)}_{tag(_far)}",
+              f"Camera clipping range {_near:g}..{_far:g} m (far/near {_far / _near:.0e}) "
               f"5 m from a red plate {PLATE_GAP * 1e3:g} mm above the grey ground: every pixel shows the surface "
               "the exact reference's ray hits (no depth fighting), shadows as the reference.",
               _clip_scene(_near, _far))
@@ -328,7 +329,8 @@ def _specular_scene(material: Callable[[Author], UsdShade.Material]) -> Callable
 
 for _n in EXPONENTS:
     _r = roughness_for_exponent(_n)
-    _register(f"specular_n{tag(_n) if _n else 0}", f"Blinn-Phong exponent n = {_n:g} (roughness {_r:.6f}; k_d 0.2, k_s 0.5) with the "
+    _register(f"specular_n{tag(_n) if _n else 0}",
+              f"Blinn-Phong exponent n = {_n:g} (roughness {_r:.6f}; k_d 0.2, k_s 0.5) with the "
               "highlight at the image centre: the exact reference per pixel, L <= J/d^2 (k_d/pi + k_s).",
               _specular_scene(lambda a, r=_r: a.material((0.2, 0.2, 0.2), (0.5, 0.5, 0.5), r)))
 _register("roughness_0", "Metallic workflow, metallic 1, roughness 0 (alpha clamped to 1e-3, n = 1999998; k_d 0, "

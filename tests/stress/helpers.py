@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 import moderngl
 import numpy as np
+import pytest
 from pxr import Sdf
 
 import renderer
@@ -37,6 +38,12 @@ from benchmarks.shadow_quality import edge_band, relative_rmse, visibility_misma
 SIZE = 64
 MISMATCH_LIMIT = 0.005  # shadow AOV vs reference: at most 0.5 % of compared pixels (tests/test_shadows.py's)
 Record = Callable[[str, Any], None]  # pytest's record_property
+
+
+def known_failure(reason: str) -> pytest.MarkDecorator:
+    """A test that shows a bug or limit of the renderer: it must fail, by an assert, for ``reason``
+    (strict, so a fix turns it into an error until the mark comes off)."""
+    return pytest.mark.xfail(strict=True, raises=AssertionError, reason=reason)
 
 
 def scene_file(name: str) -> Path:
@@ -234,8 +241,9 @@ def run_case(name: str, ctx: moderngl.Context, folder: Path, record_property: Re
     - determinism: the EXRs of two renders are byte-identical.
 
     Also measures, without asserting (the case's test does, with its own tolerance), against the
-    exact reference: the beauty's relative RMSE (absolute against an all-black reference), its largest interior error (:func:`interior_error`)
-    and each shadowed light's AOV mismatch (worst frame).
+    exact reference: the beauty's relative RMSE (absolute against an all-black reference), its
+    largest interior error (:func:`interior_error`) and each shadowed light's AOV mismatch (worst
+    frame).
     """
     scene = load_case(name)
     frames = frames or frames_of(scene)

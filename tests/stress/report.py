@@ -100,7 +100,8 @@ def draw(case: str, size: int, ctx) -> Path:
     r, frames = render_frames(scene, ctx, [t], size)
     ref = reference(scene, t, size, size)
     peak = max(float(np.max(ref.beauty[..., :3])), 1e-30)
-    panels = [("render", srgb_encode(frames[t][..., :3] / peak)), ("reference", srgb_encode(ref.beauty[..., :3] / peak))]
+    panels = [("render", srgb_encode(frames[t][..., :3] / peak)),
+              ("reference", srgb_encode(ref.beauty[..., :3] / peak))]
     for s in r.plan.shadowed:
         name = s.path.rsplit("/", 1)[-1]
         panels += [(f"{name} shadow AOV", aov(r, frames[t], s.path)),
@@ -132,7 +133,8 @@ def table(rows: list[Row], command: str, seconds: float, gl: str, pictures: list
              "output in all channels (float frames and EXRs read back), no pixel above the closed-form energy bound "
              "`radiance_bound`, and byte-identical EXRs from two renders (fresh and shared GL context; OIIO's "
              "DateTime stamp blanked, see `test_exr_bytes_do_not_depend_on_the_clock`); their counts (`nonfinite`, "
-             "`exr_nonfinite`, `exr_frames_differing`) are left out of the numbers where they are 0. *known failure* = `xfail(strict=True)`: the test fails for the stated reason, "
+             "`exr_nonfinite`, `exr_frames_differing`) are left out of the numbers where they are 0. *known failure* = "
+             "`xfail(strict=True)`: the test fails for the stated reason, "
              "a bug or limit reported to the lead, and turns into an error once fixed.", "",
              "| case | test | expectation | outcome | numbers |", "|---|---|---|---|---|"]
     for row in rows:

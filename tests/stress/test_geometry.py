@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from helpers import MISMATCH_LIMIT, hit_mask, instance_index, interior, record, run_case, scene_file
+from helpers import MISMATCH_LIMIT, hit_mask, instance_index, interior, known_failure, record, run_case, scene_file
 from renderer.cli import main
 from renderer.errors import SceneError
 from renderer.io.usd import load_usd
@@ -105,10 +105,11 @@ def test_non_uniform_mirrored_and_inverted_scales_shade_as_the_reference(gl_ctx,
     assert error < 2e-3 and all(m < MISMATCH_LIMIT for m in mismatches.values()), mismatches
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="renderer/render.py Renderer.draw_casters: instances whose transform has "
-                   "determinant 0 are skipped by draw_main and by the reference (renderer/reference/raycast.py) but "
-                   "drawn into the shadow maps: the sphere scaled (0.4, 0, 0.4) casts a 0.4 m disc shadow from both "
-                   "lights (96x96: lamp AOV mismatch 1.9 %, sun 1.4 %, limit 0.5 %)")
+@known_failure(
+    "renderer/render.py Renderer.draw_casters: instances whose transform has determinant 0 are skipped by "
+    "draw_main and by the reference (renderer/reference/raycast.py) but drawn into the shadow maps: the sphere "
+    "scaled (0.4, 0, 0.4) casts a 0.4 m disc shadow from both lights (96x96: lamp AOV mismatch 1.9 %, sun 1.4 %, "
+    "limit 0.5 %)")
 def test_zero_scale_instances_cast_no_shadow(gl_ctx, tmp_path, record_property):
     """The whole image's shadow AOVs as the reference, the ground under the zero-scale sphere included."""
     run = run_case("transforms", gl_ctx, tmp_path, record_property, size=96)
@@ -125,9 +126,10 @@ def test_camera_inside_a_single_sided_box_sees_out(gl_ctx, tmp_path, record_prop
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="shadow maps leak light into a closed double-sided box: with the camera "
-                   "inside, 49 of the 4096 pixels (1.2 %, 64x64; the inside edges where floor meets walls) are fully lit "
-                   "(0.2757 = 0.5/pi * 2 cos 30 deg) where the image must be exactly 0")
+@known_failure(
+    "shadow maps leak light into a closed double-sided box: with the camera inside, 49 of the 4096 pixels (1.2 %,"
+    " 64x64; the inside edges where floor meets walls) are fully lit (0.2757 = 0.5/pi * 2 cos 30 deg) where the "
+    "image must be exactly 0")
 def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, record_property):
     """Closed double-sided box under the sun: the inside is exactly 0 (the reference's too)."""
     run = run_case("camera_inside_room", gl_ctx, tmp_path, record_property)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import renderer
-from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, nonfinite, record,
-                     render_frames, run_case)
+from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, known_failure, load_case, nonfinite,
+                     record, render_frames, run_case)
 from renderer.io.exr import read_exr
 from make_stress import GRAZING_ZENITH, INTENSITIES, tag
 
@@ -119,8 +119,8 @@ def test_intensity_scales_the_image_linearly(gl_ctx, tmp_path, record_property, 
 HALF_MAX, HALF_MIN_NORMAL, HALF_ULP = 65504.0, 2.0 ** -14, 2.0 ** -11
 
 
-@pytest.mark.parametrize("intensity", [pytest.param(i, marks=pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="half EXRs (the default) overflow: at intensity 1e8, 8409 of the 64x64x3 RGB values "
+@pytest.mark.parametrize("intensity", [pytest.param(i, marks=known_failure(
+    "half EXRs (the default) overflow: at intensity 1e8, 8409 of the 64x64x3 RGB values "
     "(peak 2.5e6) exceed 65504 and are stored as +inf")) if i > 1e6 else i for i in INTENSITIES], ids=tag)
 def test_half_exr_holds_the_rendered_values(gl_ctx, tmp_path, record_property, intensity):
     """The default (half) EXR holds every rendered value as half can: finite, within half's

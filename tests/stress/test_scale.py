@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, record, render_frames,
-                     run_case, visibility_mismatch)
+from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, known_failure, load_case, record,
+                     render_frames, run_case, visibility_mismatch)
 from make_stress import CLIP_RANGES, PLATE_GAP, SCALES, tag
 
 SCALE_CASES = [f"scale_{tag(s)}_{how}" for s in SCALES for how in ("coords", "mpu")]
@@ -47,7 +47,8 @@ def test_metres_per_unit_and_scaled_coordinates_agree(gl_ctx, record_property, s
     a, b = by_coords[1.0], by_units[1.0]
     difference = float(np.max(np.abs(a[..., :3] - b[..., :3]))) / float(np.max(a[..., :3]))
     aov_differs = int(np.count_nonzero(a[..., 4:] != b[..., 4:]))
-    record(record_property, case=f"scale_{tag(scale)}_coords, _mpu", difference=difference, aov_values_differing=aov_differs)
+    record(record_property, case=f"scale_{tag(scale)}_coords, _mpu", difference=difference,
+           aov_values_differing=aov_differs)
     assert difference <= 1e-5 and aov_differs <= 0.001 * a[..., 4:].size
 
 
@@ -55,10 +56,10 @@ def _clip_params() -> list:
     params = []
     for near, far in CLIP_RANGES:
         name = f"clip_{tag(near)}_{tag(far)}"
-        marks = [pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+        marks = [known_failure(
             "depth fighting: with the 24-bit depth buffer and a standard (not reversed) projection, near 1e-4 m "
             "resolves only z^2 / (near 2^24) = 17 mm at the plate's 5.3 m, more than its 2 mm gap: 168 of the "
-            "plate's 368 interior pixels (46 %, 128x128) show the ground"))] if near < 1e-3 else []
+            "plate's 368 interior pixels (46 %, 128x128) show the ground")] if near < 1e-3 else []
         params.append(pytest.param(name, near, marks=marks, id=name))
     return params
 
