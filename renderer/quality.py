@@ -65,7 +65,8 @@ def default_sweep(scene: Scene) -> list[QualitySetting]:
               QualitySetting("pcss 1024", shadow_filter="pcss"),
               QualitySetting("pcf 1024 ss2", supersample=2),
               QualitySetting("pcf 2048 ss2", shadow_resolution=2048, supersample=2),
-              QualitySetting("pcf 1024 ss4", supersample=4)]
+              QualitySetting("pcf 1024 ss4", supersample=4),
+              QualitySetting("pcf 2048 ss4", shadow_resolution=2048, supersample=4)]
     textured = [light for light in scene.lights if light.kind == DOME and light.dome is not None
                 and light.dome.texture is not None]
     if textured:

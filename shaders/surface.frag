@@ -74,7 +74,7 @@ void main() {
         if (lights[i].cone.w >= 0.0) {
             // Only where the light arrives: outside cones and on back faces the lookup is skipped.
             bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
-            float visibility = lit ? shadow_visibility(i, v_position, n) : 0.0;
+            float visibility = lit ? shadow_visibility(i, v_position, n, n_dot_l) : 0.0;
 #ifdef SHADOW_AOV_TARGETS
             if (lights[i].shadow_info.y >= 0.0) aov[int(lights[i].shadow_info.y)] = visibility;
 #endif

@@ -122,8 +122,8 @@ float pcss(int t, vec2 uv, float depth, vec2 slope) {
     return sum / 16.0;
 }
 
-// Fraction of light number `light` reaching point p with geometric normal n (1 lit, 0 shadowed).
-float shadow_visibility(int light, vec3 p, vec3 n) {
+// Fraction of light number `light` reaching point p with normal n (1 lit, 0 shadowed).
+float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     vec3 light_position = lights[light].position_kind.xyz;
     vec4 shadow_info = lights[light].shadow_info;
     int index = int(lights[light].cone.w);
@@ -131,10 +131,13 @@ float shadow_visibility(int light, vec3 p, vec3 n) {
     int t = index;
     vec4 proj = tiles[t].projection;
     vec4 filter_params = tiles[t].filter_params;
-    // Normal offset: move the lookup along the normal by a few texels' world size at p.
+    // Normal offset: move the lookup along the normal by a few texels' world size at p, scaled by
+    // sin(angle to the light): where the light is head-on there is no acne to avoid, and a full
+    // offset would lift lookups into the casters resting on the surface (contact shadows creep).
     float texel = proj.w;
     if (proj.z < 0.5) texel *= length(p - light_position);
-    vec3 q = p + n * (filter_params.w * texel);
+    float sin_l = sqrt(max(1.0 - n_dot_l * n_dot_l, 0.0));
+    vec3 q = p + n * (filter_params.w * texel * sin_l);
     vec4 clip = tiles[t].view_projection * vec4(q, 1.0);
     vec3 ndc = clip.xyz / clip.w;
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here

@@ -1,0 +1,65 @@
+"""Regenerates docs/ACCURACY.md: every error-against-run-time study and the stress table, in one run.
+
+Run: python benchmarks/accuracy_report.py [--only quality,shadows,sh,stress]
+
+Each part is its own script and owns one marked section of the file (<!-- name:begin --> ...
+<!-- name:end -->); this driver runs them in order and then puts the sections in a fixed order
+under one introduction. Takes 15-25 minutes on a 2-core llvmpipe machine.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "ACCURACY.md"
+PARTS = {  # section name -> the command that writes it
+    "quality": [sys.executable, "benchmarks/quality_sweeps.py"],
+    "shadows": [sys.executable, "benchmarks/shadow_quality.py"],
+    "sh": [sys.executable, "benchmarks/sh_accuracy.py"],
+    "stress": [sys.executable, "tests/stress/report.py", "--heavy"],
+}
+INTRO = """# Accuracy
+
+Error against run time, and numerical stability on stiff and extreme scenes. Everything below is
+measured against the exact CPU reference (`renderer/reference/`: Embree ray casting, the same shading
+model, exact visibility, brute-force dome irradiance) by the scripts named in each section, all run by
+`python benchmarks/accuracy_report.py` (last run {date}). Timings are llvmpipe on a shared 2-core
+machine: medians, and comparisons are within one run.
+
+- [Error against run time (`luces quality` sweeps)](#error-against-run-time-luces-quality-sweeps): the demo and the
+  reference scenes over shadow-map size, filter and supersampling, with the Pareto front and the
+  `--budget 0.01` check.
+- [Shadow maps](#shadow-maps): mismatch against exact visibility over size and filter.
+- [Spherical-harmonics environment lighting](#spherical-harmonics-environment-lighting): SH order, per
+  vertex vs per pixel, sun extraction, projection cost.
+- [Stress cases](#stress-cases): the stress suite, case by case.
+"""
+
+
+def sections(text: str) -> dict[str, str]:
+    return {m.group(1): m.group(0) for m in re.finditer(r"<!-- (\\w+):begin -->.*?<!-- \\1:end -->", text, flags=re.S)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--only", help="comma-separated parts to re-run (default: all)")
+    args = parser.parse_args()
+    chosen = args.only.split(",") if args.only else list(PARTS)
+    for name in chosen:
+        t0 = time.perf_counter()
+        print(f"== {name}: {' '.join(PARTS[name][1:])}", flush=True)
+        subprocess.run(PARTS[name], cwd=ROOT, check=True)
+        print(f"== {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+    found = sections(DOC.read_text() if DOC.exists() else "")
+    body = [found[name] for name in PARTS if name in found]
+    DOC.write_text(INTRO.format(date=datetime.date.today().isoformat()) + "\n" + "\n\n".join(body) + "\n")
+
+
+if __name__ == "__main__":
+    main()
