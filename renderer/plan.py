@@ -7,6 +7,7 @@ its counters are checked against it in tests.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -66,6 +67,7 @@ class FrameWork:
     shadow_renders: list[int]  # Scene.lights indices whose maps are drawn this frame
     shadow_reuses: list[int]  # ... whose maps from an earlier frame are still right
     views: dict[int, list[ShadowView]] = field(default_factory=dict)
+    keys: dict[int, str] = field(default_factory=dict)  # what each map depends on (views, casters)
 
 
 @dataclass
@@ -158,7 +160,8 @@ class _Planner:
                   boxes: list) -> tuple[list[ShadowView], list[int]]:
         """The light's shadow views this frame and the casters they can see."""
         casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow_link, inst.path)]
+                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow_link, inst.path)
+                   and np.linalg.det(np.asarray(state.instances[i].transform)[:3, :3]) != 0.0]
         caster_boxes = [boxes[i] for i in casters]
         if light.kind == DISTANT_KIND:
             cam = evaluate(self.camera, state.time)
@@ -194,8 +197,13 @@ class _Planner:
                     continue
                 views, casters = self.views_for(light, s, state, boxes)
                 work.views[s.index] = views
-                key = (tuple(v.view_projection.tobytes() for v in views),
-                       tuple((i, np.asarray(state.instances[i].transform).tobytes()) for i in casters))
+                digest = hashlib.sha1()
+                for v in views:
+                    digest.update(v.view_projection.tobytes())
+                for i in casters:
+                    digest.update(str(i).encode() + np.asarray(state.instances[i].transform).tobytes())
+                key = digest.hexdigest()
+                work.keys[s.index] = key
                 if self.settings.shadow_reuse and last.get(s.index) == key:
                     work.shadow_reuses.append(s.index)
                 else:

@@ -127,6 +127,7 @@ class Renderer:
         frames = list(frames) if frames is not None else [float(scene.start)]
         self.plan: Plan = make_plan(scene, frames, self.settings.plan_settings(), self.camera)
         self._work = {w.time: w for w in self.plan.frames}
+        self._owns_ctx = ctx is None
         self.ctx = ctx or create_context()
         self.gl_renderer = renderer_string(self.ctx)
         self.counters = Counters()
@@ -135,6 +136,7 @@ class Renderer:
         self.light_ubo = self.ctx.buffer(reserve=light_block.block_size())
         self.program["LightBlock"].binding = 0
         self.atlas: ShadowAtlas | None = None
+        self._atlas_keys: dict[int, str] = {}  # light index -> plan key of the map now in the atlas
         if self.plan.shadowed:
             self.depth_program = self.registry.program("depth")
             sizes = [s.resolution for s in self.plan.shadowed for _ in range(s.tiles)]
@@ -228,14 +230,19 @@ class Renderer:
             soft = emission(light).shadow_radius
             if light.kind == "distant":
                 soft = float(np.tan(soft))
+            # The map in the atlas is reused only when it was drawn for the same light views and
+            # casters (the plan's key), whatever order frames are rendered in.
+            fresh = not self.settings.shadow_reuse or self._atlas_keys.get(shadowed.index) != work.keys[shadowed.index]
             for face, view in enumerate(views):
                 index = shadowed.first_tile + face
                 self.atlas.set_tile(index, view, filt, soft)
-                if shadowed.index in work.shadow_renders:
+                if fresh:
                     self.atlas.render_tile(index, view, lambda vp: self.draw_casters(vp, state, light),
                                            float(settings.bias))
                     self.counters.shadow_passes += 1
-            if shadowed.index in work.shadow_reuses:
+            if fresh:
+                self._atlas_keys[shadowed.index] = work.keys[shadowed.index]
+            else:
                 self.counters.shadow_reuses += 1
             slots[shadowed.index] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube,
                                                            shadowed.aov_channel)
@@ -247,7 +254,11 @@ class Renderer:
         for inst, data in zip(state.instances, self.scene.instances):
             if not inst.visible or not data.cast_shadows or not in_shadow_link(light.shadow_link, data.path):
                 continue
-            self.depth_program["u_model"].write(np.asarray(inst.transform).T.astype(np.float32).tobytes())
+            model = np.asarray(inst.transform, dtype=np.float64)
+            det = float(np.linalg.det(model[:3, :3]))
+            if det == 0.0 or not np.isfinite(det):
+                continue  # zero scale: nothing there to cast, as in the main pass
+            self.depth_program["u_model"].write(model.T.astype(np.float32).tobytes())
             self.meshes[data.mesh].depth_vao.render(moderngl.TRIANGLES)
 
     def frame(self, t: float) -> np.ndarray:
@@ -434,6 +445,17 @@ class Renderer:
             self.transfer_ubo.release()
         if self.atlas is not None:
             self.atlas.release()
+        if self._owns_ctx:
+            self.ctx.release()  # a context made here is this renderer's to free (about 70 MiB on llvmpipe)
+
+
+HALF_MAX = 65504.0
+
+
+def _overflows_half(pixels: np.ndarray) -> bool:
+    """Whether a frame holds finite values that half floats would turn into inf."""
+    finite = pixels[np.isfinite(pixels)]
+    return bool(finite.size and np.abs(finite).max() > HALF_MAX)
 
 
 def _pad(coeffs: np.ndarray, count: int) -> np.ndarray:
@@ -460,6 +482,7 @@ class RenderResult:
     gl_renderer: str = ""
     wall_seconds: float = 0.0  # whole call, setup included
     setup_seconds: float = 0.0  # loading GL, compiling, uploading geometry: before the first frame
+    float_frames: list[float] = field(default_factory=list)  # written as float: values beyond half's range
 
 
 def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
@@ -485,7 +508,10 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
                 pixels = renderer.frame(t)
                 result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
                 if writer is not None:
-                    writer.submit(paths[i], pixels, renderer.channel_names(), renderer.metadata(t), settings.half)
+                    half = settings.half and not _overflows_half(pixels)
+                    if settings.half and not half:
+                        result.float_frames.append(t)
+                    writer.submit(paths[i], pixels, renderer.channel_names(), renderer.metadata(t), half)
                     result.files.append(paths[i])
                 else:
                     result.frames[t] = pixels

@@ -72,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
                              on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
                                                    for w in plan.warnings])
+    if result.float_frames:
+        console.print(f"[yellow]warning:[/] {len(result.float_frames)} frames hold values above half float's "
+                      f"65504 and were written as 32-bit float instead (first: frame {result.float_frames[0]:g}); "
+                      "use --float to write every frame as float", highlight=False, soft_wrap=True)
     mean_ms = statistics.fmean(result.ms_per_frame) if result.ms_per_frame else 0.0
     folder = Path(output).parent
     c = result.counters

@@ -38,6 +38,7 @@ def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dic
     alpha = channels.index("A") if "A" in channels else -1
     spec.alpha_channel = alpha
     spec.attribute("compression", "zip")
+    spec.attribute("DateTime", "")  # no wall-clock stamp: the same frame gives the same bytes
     for key, value in metadata.items():
         if isinstance(value, np.ndarray) and value.shape == (4, 4):
             spec.attribute(key, oiio.TypeDesc("matrix"), tuple(float(x) for x in value.T.reshape(-1)))

@@ -20,7 +20,7 @@ import numpy as np
 from referencing import Registry, Resource
 
 from ..errors import SceneError, UsageError
-from ..frames import expand_pattern, parse_frames
+from ..frames import MAX_FRAMES, expand_pattern, parse_frames
 from ..resources import schemas_dir
 from .. import sh
 from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
@@ -235,6 +235,12 @@ class _Builder:
     def frames(self) -> np.ndarray:
         """Where animated transforms are sampled: every whole frame of the range, as the USD
         loader samples moving xforms (so both paths interpolate the same matrices)."""
+        if not abs(self.end - self.start) <= MAX_FRAMES:
+            if not getattr(self, "_range_reported", False):
+                self._range_reported = True
+                self.problem("/end", f"the frame range {self.start:g}..{self.end:g} spans more than {MAX_FRAMES} "
+                             "frames", hint="give start and end of the shot")
+            return np.array([self.start])
         return np.arange(math.floor(self.start), math.ceil(self.end) + 1, dtype=np.float64)
 
     def transform(self, ptr: str, spec: dict | None, rigid: bool) -> Track:
@@ -428,6 +434,11 @@ class _Builder:
         if "file" in obj:
             return self.file_mesh(ptr, obj)
         points = np.asarray(obj["points"], dtype=np.float64)
+        too_big = next((j for j, tri in enumerate(obj["triangles"]) if max(tri) >= len(points)), None)
+        if too_big is not None and max(obj["triangles"][too_big]) > np.iinfo(np.int64).max:
+            self.problem(f"{ptr}/triangles/{too_big}", f"vertex index {max(obj['triangles'][too_big])} is out of "
+                         f"range: the mesh has {len(points)} points", hint=f"indices count from 0 to {len(points) - 1}")
+            return shapes.cube(name=name)
         triangles = np.asarray(obj["triangles"], dtype=np.int64)
         bad = np.nonzero(triangles.max(axis=1) >= len(points))[0]
         if len(bad):

@@ -14,6 +14,7 @@ import numpy as np
 from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
+from ..frames import MAX_FRAMES
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, ShadowSettings, Track)
 from ..scene import shapes
@@ -76,6 +77,9 @@ class _Loader:
             self.to_world = rot @ self.to_world
         self.start = stage.GetStartTimeCode() if stage.HasAuthoredTimeCodeRange() else 1.0
         self.end = stage.GetEndTimeCode() if stage.HasAuthoredTimeCodeRange() else self.start
+        if not abs(self.end - self.start) <= MAX_FRAMES:
+            raise SceneError(f"the time code range {self.start:g}..{self.end:g} spans more than {MAX_FRAMES} frames",
+                             file=self.file, hint="set startTimeCode and endTimeCode to the shot's range")
         self.frames = np.arange(math.floor(self.start), math.ceil(self.end) + 1, dtype=np.float64)
         self.interpolation = HELD if stage.GetInterpolationType() == Usd.InterpolationTypeHeld else LINEAR
         self.xform_cache = UsdGeom.XformCache()

@@ -105,11 +105,6 @@ def test_non_uniform_mirrored_and_inverted_scales_shade_as_the_reference(gl_ctx,
     assert error < 2e-3 and all(m < MISMATCH_LIMIT for m in mismatches.values()), mismatches
 
 
-@known_failure(
-    "renderer/render.py Renderer.draw_casters: instances whose transform has determinant 0 are skipped by "
-    "draw_main and by the reference (renderer/reference/raycast.py) but drawn into the shadow maps: the sphere "
-    "scaled (0.4, 0, 0.4) casts a 0.4 m disc shadow from both lights (96x96: lamp AOV mismatch 1.9 %, sun 1.4 %, "
-    "limit 0.5 %)")
 def test_zero_scale_instances_cast_no_shadow(gl_ctx, tmp_path, record_property):
     """The whole image's shadow AOVs as the reference, the ground under the zero-scale sphere included."""
     run = run_case("transforms", gl_ctx, tmp_path, record_property, size=96)

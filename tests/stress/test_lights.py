@@ -119,15 +119,16 @@ def test_intensity_scales_the_image_linearly(gl_ctx, tmp_path, record_property, 
 HALF_MAX, HALF_MIN_NORMAL, HALF_ULP = 65504.0, 2.0 ** -14, 2.0 ** -11
 
 
-@pytest.mark.parametrize("intensity", [pytest.param(i, marks=known_failure(
-    "half EXRs (the default) overflow: at intensity 1e8, 8409 of the 64x64x3 RGB values "
-    "(peak 2.5e6) exceed 65504 and are stored as +inf")) if i > 1e6 else i for i in INTENSITIES], ids=tag)
+@pytest.mark.parametrize("intensity", INTENSITIES, ids=tag)
 def test_half_exr_holds_the_rendered_values(gl_ctx, tmp_path, record_property, intensity):
     """The default (half) EXR holds every rendered value as half can: finite, within half's
-    rounding (2^-11 relative from 2^-14 up, 2^-25 absolute below, where values go subnormal or 0)."""
+    rounding (2^-11 relative from 2^-14 up, 2^-25 absolute below, where values go subnormal or 0).
+    A frame with values beyond half's 65504 is written as 32-bit float instead (stated as a
+    warning by ``luces render``), so it stays finite and exact."""
     scene = load_case(f"intensity_{tag(intensity)}")
     renderer.render(scene, [1.0], str(tmp_path / "f.####.exr"), width=64, height=64)
-    stored, _ = read_exr(tmp_path / "f.0001.exr")
+    stored, spec = read_exr(tmp_path / "f.0001.exr")
+    assert (spec.format == "float") == bool(np.abs(stored).max() > HALF_MAX)
     _, frames = render_frames(scene, gl_ctx, [1.0])
     exact = frames[1.0][..., :4]
     rgb = stored[..., :3]

@@ -86,11 +86,6 @@ def test_a_stiff_curve_between_frames_follows_usd(record_property):
     assert np.max(np.abs(ours - usd)) < 1e-9, dict(zip(SUBFRAMES, zip(ours.tolist(), usd.tolist())))
 
 
-@known_failure(
-    "renderer/render.py Renderer.draw_shadows follows the plan's reuse decisions (plan.py _Planner.frame_work), "
-    "made for the planned frame order: rendering frame 6 and then 5 of light_jump (or listing a frame twice) "
-    "reuses frame 6's map for frame 5 (shadow_passes 0), so frame 5's shadow AOV differs from the in-order render"
-    " in 92 pixels (64x64; against the reference 33 of 2405 compared pixels wrong, 1.4 %)")
 def test_frames_rendered_out_of_order_get_their_own_shadows(gl_ctx, record_property):
     """A Renderer planned over frames 1-10 renders frame 6, then 5: frame 5 as when rendered in order."""
     scene = load_case("light_jump")

@@ -104,10 +104,6 @@ def test_1000_frames_stay_flat(gl_ctx, tmp_path, record_property):
 CALLS = 6
 
 
-@known_failure(
-    "renderer/render.py: renderer.render and render_sequence without ctx= make a GL context (Renderer.__init__: "
-    "create_context()) that Renderer.release never releases: each call keeps 70 MiB of EGL/llvmpipe memory (6 "
-    "calls of one 32x32 frame: RSS +353 MiB; the same calls on a context released after each: 0.6 MiB a call)")
 def test_repeated_render_calls_do_not_leak(tmp_path, record_property):
     """renderer.render called again and again (each with its own context, as a script would) keeps
     the RSS within 1 MiB per call after the first call."""
@@ -121,10 +117,6 @@ def test_repeated_render_calls_do_not_leak(tmp_path, record_property):
     assert per_call < 1.0, f"RSS grows {per_call:.1f} MiB per renderer.render call"
 
 
-@known_failure(
-    "renderer/io/exr.py write_exr leaves OpenImageIO's automatic 'DateTime' header attribute (the wall-clock "
-    "time, to the second) in every EXR, so the same frame written twice a second apart differs there (in 1 byte "
-    "when only the seconds change)")
 def test_exr_bytes_do_not_depend_on_the_clock(gl_ctx, tmp_path, record_property):
     """The same frame written twice, the second time a clock second later: identical files."""
     scene = load_case("sequence_orbit")
