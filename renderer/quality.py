@@ -17,6 +17,7 @@ import moderngl
 import numpy as np
 
 from .errors import UsageError
+from .gl.context import create_context
 from .render import Renderer, RenderSettings
 from .scene import DOME, Scene
 
@@ -143,11 +144,11 @@ def run_sweep(scene: Scene, frames: list[float], width: int, height: int, camera
     """Every setting of ``sweep`` rendered on ``frames`` and measured against the reference."""
     sweep = sweep or default_sweep(scene)
     refs = reference_frames(scene, frames, width, height, camera, reference_samples)  # exact: independent of the settings
+    ctx = ctx or create_context()  # one context for the sweep (a Renderer releases only contexts it made)
     results = []
     for setting in sweep:
         sc = _scene_for(scene, setting)
         r = Renderer(sc, setting.render_settings(width, height, camera), ctx, frames)
-        ctx = r.ctx
         names = [s.path for s in r.plan.shadowed]
         times, errors, flips, mismatch = [], [], [], {n: [] for n in names}
         for t in frames:
