@@ -49,8 +49,9 @@ def sections(text: str) -> dict[str, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--only", help="comma-separated parts to re-run (default: all)")
+    parser.add_argument("--assemble", action="store_true", help="re-run nothing: only put the sections in order")
     args = parser.parse_args()
-    chosen = args.only.split(",") if args.only else list(PARTS)
+    chosen = [] if args.assemble else (args.only.split(",") if args.only else list(PARTS))
     for name in chosen:
         t0 = time.perf_counter()
         print(f"== {name}: {' '.join(PARTS[name][1:])}", flush=True)

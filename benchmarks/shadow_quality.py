@@ -21,7 +21,6 @@ import os
 import platform
 import statistics
 import sys
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -109,15 +108,9 @@ class Row:
 
 
 def _median_ms(fn, ctx, runs: int) -> float:
-    fn()
-    ctx.finish()
-    samples = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        ctx.finish()
-        samples.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(samples)
+    from render_bench import median_ms  # benchmarks/ is on sys.path when this script runs
+
+    return median_ms(fn, ctx, runs, warmup=1)
 
 
 def measure(name: str, ctx, ref, width: int, height: int, label: str, filt: str, kernel: int, size: int,
