@@ -35,11 +35,13 @@ class QualitySetting:
     supersample: int = 1
     sh_order: int | None = None
     sh_per_vertex: bool | None = None
+    shadow_budget_mib: int = 256
 
     def render_settings(self, width: int, height: int, camera: str | None) -> RenderSettings:
         return RenderSettings(width=width, height=height, camera=camera, shadow_resolution=self.shadow_resolution,
                               shadow_filter=self.shadow_filter, supersample=self.supersample,
-                              sh_per_vertex=self.sh_per_vertex, aovs=("shadow",))
+                              sh_per_vertex=self.sh_per_vertex, shadow_budget_mib=self.shadow_budget_mib,
+                              aovs=("shadow",))
 
 
 @dataclass
@@ -67,7 +69,8 @@ def default_sweep(scene: Scene) -> list[QualitySetting]:
               QualitySetting("pcf 1024 ss2", supersample=2),
               QualitySetting("pcf 2048 ss2", shadow_resolution=2048, supersample=2),
               QualitySetting("pcf 1024 ss4", supersample=4),
-              QualitySetting("pcf 2048 ss4", shadow_resolution=2048, supersample=4)]
+              QualitySetting("pcf 2048 ss4", shadow_resolution=2048, supersample=4),
+              QualitySetting("pcf 4096 ss4", shadow_resolution=4096, supersample=4, shadow_budget_mib=1024)]
     textured = [light for light in scene.lights if light.kind == DOME and light.dome is not None
                 and light.dome.texture is not None]
     if textured:

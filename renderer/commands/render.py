@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "'Z' (camera depth, m), 'N' (world normal N.X N.Y N.Z); repeat for several")
     parser.add_argument("--shadow-resolution", type=int, help="shadow-map size for every light (default: per light, 1024)")
     parser.add_argument("--shadow-filter", choices=["hard", "pcf", "pcss"], help="shadow filter for every light")
-    parser.add_argument("--shadow-budget", type=int, default=256, metavar="MIB",
+    parser.add_argument("--shadow-budget", type=int, metavar="MIB",
                         help="GPU memory for shadow maps; larger maps are halved to fit (default 256)")
     parser.add_argument("--no-shadow-reuse", action="store_true",
                         help="re-render every shadow map on every frame (for checking the plan)")
@@ -66,7 +66,9 @@ def run(args: argparse.Namespace) -> int:
                               specular_model=args.specular,
                               shadow_resolution=given(args.shadow_resolution, from_file.get("shadow_resolution")),
                               shadow_filter=args.shadow_filter,
-                              shadow_budget_mib=args.shadow_budget, shadow_reuse=not args.no_shadow_reuse,
+                              shadow_budget_mib=given(args.shadow_budget,
+                                                      int(scene.render_defaults.get("shadow_budget_mib", 256))),
+                              shadow_reuse=not args.no_shadow_reuse,
                               aovs=aovs,
                               supersample=given(args.supersample, int(scene.render_defaults.get("supersample", 1))))
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,

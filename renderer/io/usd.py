@@ -124,8 +124,9 @@ class _Loader:
             raise SceneError(f"luces:specularModel is {model!r}", file=self.file, where="customLayerData",
                              hint="use 'blinn-phong' or 'phong'")
         scene.specular_model = model
-        if "luces:supersample" in data:
-            scene.render_defaults["supersample"] = int(data["luces:supersample"])
+        for key, name in (("luces:supersample", "supersample"), ("luces:shadowBudget", "shadow_budget_mib")):
+            if key in data:
+                scene.render_defaults[name] = int(data[key])
         if "luces:ambient" in data:
             scene.ambient = Track.constant(self._finite(np.array(data["luces:ambient"], dtype=np.float64),
                                                         "customLayerData", "luces:ambient"))

@@ -11,11 +11,11 @@ _STAGE_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "t
 
 
 def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], supersample: int,
-                   source: str | None = None) -> str:
+                   shadow_budget_mib: int = 256, source: str | None = None) -> str:
     """usda text that sublayers ``scene_file`` and sets ``luces:shadow:*`` (``shadow``: name ->
     value, e.g. {"resolution": 1024, "filter": "pcf", "kernel": 2}) on every shadow-casting light,
     with ``luces:supersample`` in its layer data. Render it directly or use it as the strongest
-    sublayer of a shot. Stage metadata (units, up axis, time range) is copied from ``source``
+    sublayer of a shot. ``luces:shadowBudget`` (MiB) goes to the layer data too. Stage metadata (units, up axis, time range) is copied from ``source``
     (default ``scene.source``), since a stage takes it from its root layer only."""
     layer = Sdf.Layer.CreateAnonymous(".usda")
     original = Sdf.Layer.FindOrOpen(source or scene.source)
@@ -24,7 +24,7 @@ def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], sup
             if original.pseudoRoot.HasInfo(key):
                 layer.pseudoRoot.SetInfo(key, original.pseudoRoot.GetInfo(key))
     layer.subLayerPaths.append(scene_file)
-    layer.customLayerData = {"luces:supersample": int(supersample)}
+    layer.customLayerData = {"luces:supersample": int(supersample), "luces:shadowBudget": int(shadow_budget_mib)}
     types = {int: Sdf.ValueTypeNames.Int, float: Sdf.ValueTypeNames.Float, str: Sdf.ValueTypeNames.String}
     for light in scene.lights:
         if light.kind == DOME or light.extracted_from is not None or not light.path.startswith("/"):
