@@ -39,15 +39,21 @@ def _aim(xformable: UsdGeom.Xformable, eye, target) -> None:
     xformable.AddTransformOp().Set(_gf(look_at(eye, target)))
 
 
-def build(path: Path) -> None:
+def new_stage(path: Path, frames: tuple[int, int] = FRAMES) -> Usd.Stage:
+    """A Y-up, metre stage at 24 fps over ``frames`` with /World as its default prim."""
     stage = Usd.Stage.CreateNew(str(path))
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetStartTimeCode(FRAMES[0])
-    stage.SetEndTimeCode(FRAMES[1])
+    stage.SetStartTimeCode(frames[0])
+    stage.SetEndTimeCode(frames[1])
     stage.SetTimeCodesPerSecond(24)
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
+    return stage
+
+
+def build(path: Path) -> None:
+    stage = new_stage(path)
 
     # One sphere mesh, referenced by the 25 balls.
     proto = stage.CreateClassPrim("/Prototypes")

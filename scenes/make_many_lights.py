@@ -18,6 +18,8 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from renderer.scene.camera import look_at  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from make_courtyard import new_stage  # noqa: E402  (the demo's stage conventions)
 
 FRAMES = (1, 48)
 STATIC_LIGHTS = 28
@@ -48,14 +50,7 @@ def _sphere_light(stage: Usd.Stage, path: str, intensity: float, colour: Gf.Vec3
 
 
 def build(path: Path) -> None:
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetStartTimeCode(FRAMES[0])
-    stage.SetEndTimeCode(FRAMES[1])
-    stage.SetTimeCodesPerSecond(24)
-    world = UsdGeom.Xform.Define(stage, "/World")
-    stage.SetDefaultPrim(world.GetPrim())
+    stage = new_stage(path, FRAMES)
 
     look = UsdShade.Material.Define(stage, "/World/Looks/Grey")
     shader = UsdShade.Shader.Define(stage, "/World/Looks/Grey/Surface")
