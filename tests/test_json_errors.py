@@ -248,3 +248,12 @@ def test_start_after_the_default_end(tmp_path: Path) -> None:
     (p,) = problems(write(tmp_path, text))
     assert (p.where, p.reason, p.hint) == ("start", "end 1 is before start 10", "end defaults to 1")
     assert (p.line, p.column) == where(text, "10")
+
+
+def test_a_vertex_index_past_int64_is_a_located_problem(tmp_path: Path) -> None:
+    """Found by the property test: the first bad triangle fits an int64, a later one does not."""
+    doc = {**BASE, "meshes": [{"name": "tri", "points": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+                               "triangles": [[0, 1, 7], [0, 1, 2 ** 96]]}],
+           "instances": [{"name": "a", "mesh": "tri"}]}
+    found = {p.where: p for p in problems(write(tmp_path, json.dumps(doc, indent=2)))}
+    assert found["meshes/0/triangles/0"].reason == "vertex index 7 is out of range: the mesh has 3 points"

@@ -434,17 +434,13 @@ class _Builder:
         if "file" in obj:
             return self.file_mesh(ptr, obj)
         points = np.asarray(obj["points"], dtype=np.float64)
+        # Checked on the Python ints: an index past the points may not even fit in an int64.
         too_big = next((j for j, tri in enumerate(obj["triangles"]) if max(tri) >= len(points)), None)
-        if too_big is not None and max(obj["triangles"][too_big]) > np.iinfo(np.int64).max:
+        if too_big is not None:
             self.problem(f"{ptr}/triangles/{too_big}", f"vertex index {max(obj['triangles'][too_big])} is out of "
                          f"range: the mesh has {len(points)} points", hint=f"indices count from 0 to {len(points) - 1}")
             return shapes.cube(name=name)
         triangles = np.asarray(obj["triangles"], dtype=np.int64)
-        bad = np.nonzero(triangles.max(axis=1) >= len(points))[0]
-        if len(bad):
-            self.problem(f"{ptr}/triangles/{bad[0]}", f"vertex index {int(triangles[bad[0]].max())} is out of range: "
-                         f"the mesh has {len(points)} points", hint=f"indices count from 0 to {len(points) - 1}")
-            return shapes.cube(name=name)
         normals = None
         if "normals" in obj:
             normals = np.asarray(obj["normals"], dtype=np.float64)
