@@ -43,7 +43,7 @@ machine: medians, and comparisons are within one run.
 
 
 def sections(text: str) -> dict[str, str]:
-    return {m.group(1): m.group(0) for m in re.finditer(r"<!-- (\\w+):begin -->.*?<!-- \\1:end -->", text, flags=re.S)}
+    return {m.group(1): m.group(0) for m in re.finditer(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", text, flags=re.S)}
 
 
 def main() -> None:

@@ -61,7 +61,7 @@ def budget_section() -> list[str]:
                                "--height", "360", "--budget", "0.01", "--plot", str(Path(tmp) / "q.png"),
                                "--write", str(layer)], capture_output=True, text=True, cwd=ROOT)
         seconds = time.perf_counter() - t0
-        chosen = re.search(r"cheapest within 0.01: (.*)", done.stdout + done.stderr)
+        chosen = re.search(r"cheapest within 0.01: (.*?); written to", done.stdout + done.stderr)
         if done.returncode != 0 or not layer.exists():
             return [f"`luces quality` --budget 0.01 at 640x360: no setting met the budget "
                     f"(exit {done.returncode}, {seconds:.0f} s).", ""]

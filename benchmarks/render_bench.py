@@ -36,16 +36,19 @@ from renderer.scene import Track  # noqa: E402
 SCENE = ROOT / "scenes" / "courtyard.usda"
 
 
-def median_ms(fn: Callable[[], None], ctx: moderngl.Context, runs: int, warmup: int = 2) -> float:
+def median_ms(fn: Callable[[], None], ctx: moderngl.Context, runs: int, warmup: int = 2,
+              clock: Callable[[], float] = time.perf_counter) -> float:
+    """Median ms of ``fn``; ``clock=time.process_time`` gives CPU time of all the process's threads
+    (llvmpipe's rasterizer threads and OpenImageIO's encoder threads included)."""
     for _ in range(warmup):
         fn()
         ctx.finish()
     samples = []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
         ctx.finish()
-        samples.append((time.perf_counter() - t0) * 1e3)
+        samples.append((clock() - t0) * 1e3)
     return statistics.median(samples)
 
 
@@ -111,8 +114,12 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     pixels = r.read_back()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "frame.exr"
-        write = median_ms(lambda: write_exr(out, pixels, ["R", "G", "B", "A"], r.metadata(1.0)), ctx, runs)
+        def write_frame() -> None:
+            write_exr(out, pixels, ["R", "G", "B", "A"], r.metadata(1.0))
+        write = median_ms(write_frame, ctx, runs)
+        write_cpu = median_ms(write_frame, ctx, runs, clock=time.process_time)
     whole = median_ms(lambda: r.frame(1.0), ctx, runs)
+    whole_cpu = median_ms(lambda: r.frame(1.0), ctx, runs, clock=time.process_time)
     r.release()
     lines += ["## Main pass, shadows off (demo courtyard, 4 lights)", "",
               "| what | ms (median) |", "|---|---|",
@@ -130,13 +137,18 @@ def bench(width: int, height: int, runs: int) -> list[str]:
                                  show_progress=False, ctx=ctx)
     per_frame = (result.wall_seconds - result.setup_seconds) * 1e3 / len(frames)
     slower = max(whole, write)
+    cores = os.cpu_count() or 1
+    cpu_bound = max(slower, (whole_cpu + write_cpu) / cores)  # no schedule on these cores beats this
     lines += ["## Whole `render_sequence` to EXR (shadows off)", "",
               "| what | value |", "|---|---|",
               f"| frames | {len(frames)} |",
               f"| setup before the first frame (context, compile, upload) ms | {result.setup_seconds * 1e3:.0f} |",
               f"| wall ms per frame after setup | {per_frame:.1f} |",
               f"| frames/s | {1e3 / per_frame:.2f} |",
-              f"| ratio wall / max(render, write) (target <= 1.1) | {per_frame / slower:.2f} |", ""]
+              f"| ratio wall / max(render, write) (target <= 1.1) | {per_frame / slower:.2f} |",
+              f"| CPU ms per frame: render (all rasterizer threads) / EXR write | {whole_cpu:.0f} / {write_cpu:.0f} |",
+              f"| lower bound on {cores} cores: max(render, write, CPU sum / cores) ms | {cpu_bound:.1f} |",
+              f"| ratio wall / that bound | {per_frame / cpu_bound:.2f} |", ""]
 
     # --- shadows -----------------------------------------------------------------------------------
     lines += ["## Shadow passes (one light's depth pass into the atlas)", "",

@@ -1,7 +1,7 @@
 """Shadow-map error against run time: writes the '## Shadow maps' section of docs/ACCURACY.md and
 docs/images/shadow_quality.png (run: python benchmarks/shadow_quality.py).
 
-Sweeps shadow-map size (256 ... 4096) and filter (hard, PCF 2x2 taps, PCF 4x4 taps, PCSS) on the
+Sweeps shadow-map size (256 ... 4096) and filter (hard, PCF of 1, 2 and 4 hardware taps per axis, PCSS) on the
 four reference scenes at 320x180 and measures, against the exact reference (Embree):
 - mismatch %: pixels whose per-light visibility is on the other side of 0.5, outside a band
   around the reference's true shadow edges (its edge mask dilated by one pixel) and where the
@@ -32,8 +32,8 @@ sys.path.insert(0, str(ROOT))
 BEGIN, END = "<!-- shadows:begin -->", "<!-- shadows:end -->"
 SCENES = ("courtyard.usda", "shadow_box.usda", "pillar_ring.usda", "spot_table.usda")
 SIZES = (256, 512, 1024, 2048, 4096)
-FILTERS = (("hard", "hard", 2), ("pcf", "pcf", 2), ("pcf-wide", "pcf", 4), ("pcss", "pcss", 2))
-DEFAULT = ("pcf", 1024)  # the defaults of ShadowSettings: filter pcf, kernel 2, resolution 1024
+FILTERS = (("hard", "hard", 1), ("pcf", "pcf", 1), ("pcf2", "pcf", 2), ("pcf-wide", "pcf", 4), ("pcss", "pcss", 1))
+DEFAULT = ("pcf", 1024)  # the defaults of ShadowSettings: filter pcf, kernel 1, resolution 1024
 
 
 def _shift(mask: np.ndarray, dy: int, dx: int) -> np.ndarray:
@@ -99,7 +99,7 @@ def relative_rmse(beauty: np.ndarray, reference: np.ndarray) -> float:
 @dataclass(frozen=True)
 class Row:
     scene: str
-    filter: str  # label: hard, pcf, pcf-wide, pcss
+    filter: str  # label: hard, pcf, pcf2, pcf-wide, pcss
     size: int
     mismatch: Mismatch
     rmse: float
@@ -215,9 +215,10 @@ def section(rows: list[Row], table: dict, command: str, machine: dict, width: in
              "- **ms/pass**: one atlas tile's depth pass (all the light's tiles drawn, divided by their "
              "number); **ms/frame**: shadow passes + main pass + readback with every map redrawn (shadow "
              "reuse off), medians, fenced with `ctx.finish()`.",
-             "- filters: `hard` one texel; `pcf` 2x2 hardware-compared bilinear taps (3x3 texels, the "
-             "default); `pcf-wide` `luces:shadow:kernel = 4` (5x5 texels); `pcss` blocker search and "
-             "Poisson taps sized by the light.", "",
+             "- filters: `hard` one texel; `pcf` one hardware-compared bilinear tap (2x2 texels, the "
+             "default); `pcf2` `luces:shadow:kernel = 2` (3x3 texels); `pcf-wide` "
+             "`luces:shadow:kernel = 4` (5x5 texels); `pcss` blocker search and Poisson taps sized by the "
+             "light.", "",
              "![error against time](images/shadow_quality.png)", "",
              "### Over the four scenes", "",
              "| filter | size | mismatch % (pooled) | beauty RMSE % (mean) | ms/pass (mean) | ms/frame (mean) |",
