@@ -30,7 +30,7 @@ from . import sh
 from .environment import needs_sh, prepare_environment, shader_coefficients, world_radiance_sh
 from .plan import FrameWork, Plan, PlanSettings, make_plan
 from .scene import DOME, Scene, evaluate, in_shadow_link
-from .scene.camera import projection_matrix, view_matrix
+from .scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from .scene.radiometry import emission
 from .sh_transfer import compute_transfer
 
@@ -313,7 +313,9 @@ class Renderer:
 
         cam = evaluate(self.camera, t)
         w, h = self.settings.width, self.settings.height
-        self.view_projection = projection_matrix(cam, w / h) @ view_matrix(cam)
+        view = view_matrix(cam)
+        near, far = fitted_clipping_range(cam, w / h, self._camera_boxes(state, view))
+        self.view_projection = projection_matrix(cam, w / h, near, far) @ view
         prog = self.program
         prog["u_view_projection"].write(self.view_projection.T.astype(np.float32).tobytes())
         self._eye = np.asarray(cam.transform, dtype=np.float64)[:3, 3]
@@ -360,6 +362,16 @@ class Renderer:
         self.ctx.front_face = "ccw"
         self.counters.main_passes += 1
         self.counters.frames += 1
+
+    def _camera_boxes(self, state: Any, view: np.ndarray) -> list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]:
+        """Bounds and object-to-camera matrices of the instances the main pass draws."""
+        boxes = []
+        for inst, data in zip(state.instances, self.scene.instances):
+            model = np.asarray(inst.transform, dtype=np.float64)
+            det = float(np.linalg.det(model[:3, :3]))
+            if inst.visible and det != 0.0 and np.isfinite(det):  # as draw_main skips
+                boxes.append((self.scene.meshes[data.mesh].bounds, view @ model))
+        return boxes
 
     def _front_to_back(self, state: Any) -> list[int]:
         """Visible instances nearest first (by their bounds' centre), so early depth testing skips

@@ -139,7 +139,9 @@ def test_shadow_enable_time_samples_switch_the_shadow_at_the_right_frames(tmp_pa
         assert m.fraction < MISMATCH_LIMIT and (m.shadowed > 80 if on else m.shadowed == 0), (t, m)
         if not on:
             assert np.all(vis[~np.isnan(ref)] == 1.0)
-    assert renderer.counters.shadow_passes == 2 and renderer.counters.shadow_reuses == 1  # drawn 1, 5; reused 2
+    # drawn on 1; reused on 2 and on 5: nothing moved, so frame 5's content key is frame 1's and its
+    # tile was left alone while the shadow was off (frame 5's visibility is checked above)
+    assert renderer.counters.shadow_passes == 1 and renderer.counters.shadow_reuses == 2
 
 
 # -- bias: acne, peter-panning, seams --------------------------------------------------------

@@ -31,10 +31,13 @@ def view_matrix(camera: Evaluated) -> np.ndarray:
     return np.linalg.inv(np.asarray(camera.transform, dtype=np.float64))
 
 
-def projection_matrix(camera: Evaluated, aspect: float) -> np.ndarray:
-    """OpenGL perspective projection (camera space to clip space, NDC z in [-1, 1])."""
+def projection_matrix(camera: Evaluated, aspect: float, near: float | None = None,
+                      far: float | None = None) -> np.ndarray:
+    """OpenGL perspective projection (camera space to clip space, NDC z in [-1, 1]); ``near`` and
+    ``far`` replace the camera's clipping range (see ``fitted_clipping_range``)."""
     f = 1.0 / math.tan(vertical_fov(camera, aspect) / 2.0)
-    n, fa = float(camera.near), float(camera.far)
+    n = float(camera.near) if near is None else near
+    fa = float(camera.far) if far is None else far
     return np.array([[f / aspect, 0, 0, 0],
                      [0, f, 0, 0],
                      [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],
@@ -54,3 +57,56 @@ def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, back, eye
     return m
+
+
+# The six faces of box_corners' boxes (corner index 4x + 2y + z), each as a cycle of corners.
+_BOX_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
+_CLIP_MARGIN = 0.01  # the fitted range is widened by 1 %: vertices are transformed in float32
+
+
+def _clip_polygon(polygon: list[np.ndarray], plane: np.ndarray) -> list[np.ndarray]:
+    """Sutherland-Hodgman: the part of a convex polygon where plane . (p, 1) >= 0."""
+    out = []
+    for a, b in zip(polygon, polygon[1:] + polygon[:1]):
+        da, db = float(plane[:3] @ a + plane[3]), float(plane[:3] @ b + plane[3])
+        if da >= 0.0:
+            out.append(a)
+        if (da >= 0.0) != (db >= 0.0):
+            out.append(a + (b - a) * (da / (da - db)))
+    return out
+
+
+def _visible_depths(side_planes: list[np.ndarray], corners: np.ndarray, eye_inside: bool) -> list[float]:
+    """View depths at the vertices of (box with view-space ``corners``) within the side planes:
+    the extremes of depth over that convex piece lie among them."""
+    depths = [0.0] if eye_inside else []
+    for face in _BOX_FACES:
+        polygon = [corners[i] for i in face]
+        for plane in side_planes:
+            polygon = _clip_polygon(polygon, plane)
+            if not polygon:
+                break
+        depths += [-float(v[2]) for v in polygon]
+    return depths
+
+
+def fitted_clipping_range(camera: Evaluated, aspect: float,
+                          boxes: list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]) -> tuple[float, float]:
+    """The camera's clipping range narrowed to the depths where the boxes (object bounds and their
+    object-to-camera matrices) can be seen, so that a tiny authored near plane does not spend the
+    depth buffer's precision on empty space: nothing is clipped that the camera's range keeps."""
+    near, far = float(camera.near), float(camera.far)
+    p = projection_matrix(camera, aspect)
+    side_planes = [p[3] + p[0], p[3] - p[0], p[3] + p[1], p[3] - p[1]]
+    depths: list[float] = []
+    for (lo, hi), to_camera in boxes:
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        view = corners @ to_camera[:3, :3].T + to_camera[:3, 3]
+        eye = np.linalg.solve(to_camera[:3, :3], -to_camera[:3, 3])  # the camera in object space
+        inside = bool(np.all(eye >= lo) and np.all(eye <= hi))
+        depths += _visible_depths(side_planes, view, inside)
+    if not depths:
+        return near, far
+    fitted_near = max(near, min(depths) * (1.0 - _CLIP_MARGIN))
+    fitted_far = min(far, max(depths) * (1.0 + _CLIP_MARGIN))
+    return (fitted_near, fitted_far) if fitted_far > fitted_near else (near, far)

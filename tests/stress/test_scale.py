@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, known_failure, load_case, record,
+from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, record,
                      render_frames, run_case, visibility_mismatch)
 from make_stress import CLIP_RANGES, PLATE_GAP, SCALES, tag
 
@@ -53,22 +53,17 @@ def test_metres_per_unit_and_scaled_coordinates_agree(gl_ctx, record_property, s
 
 
 def _clip_params() -> list:
-    params = []
-    for near, far in CLIP_RANGES:
-        name = f"clip_{tag(near)}_{tag(far)}"
-        marks = [known_failure(
-            "depth fighting: with the 24-bit depth buffer and a standard (not reversed) projection, near 1e-4 m "
-            "resolves only z^2 / (near 2^24) = 17 mm at the plate's 5.3 m, more than its 2 mm gap: 168 of the "
-            "plate's 368 interior pixels (46 %, 128x128) show the ground")] if near < 1e-3 else []
-        params.append(pytest.param(name, near, marks=marks, id=name))
-    return params
+    return [pytest.param(f"clip_{tag(near)}_{tag(far)}", near, id=f"clip_{tag(near)}_{tag(far)}")
+            for near, far in CLIP_RANGES]
 
 
 @pytest.mark.parametrize("name, near", _clip_params())
 def test_clipping_range_keeps_visibility_and_shadows(gl_ctx, tmp_path, record_property, name, near):
     """Every interior pixel of the red plate 2 mm above the ground shows the plate (within 5 % of
     the reference); the sun's shadow AOV as the reference (shadow maps do not use the camera's
-    clipping range)."""
+    clipping range). With the authored near plane, 24-bit depth would resolve only
+    z^2 / (near 2^24) = 17 mm at the plate for near 1e-4 m; the rasterizer narrows the range to the
+    visible bounds (scene/camera.py fitted_clipping_range), which is what lets it pass."""
     size = 128  # depth fighting comes in stripes narrower than 64x64's pixels
     run = run_case(name, gl_ctx, tmp_path, record_property, size=size)
     image, ref = run.frames[1.0], run.refs[1.0]
@@ -80,7 +75,8 @@ def test_clipping_range_keeps_visibility_and_shadows(gl_ctx, tmp_path, record_pr
     depth[ref.hits.pixels] = ref.hits.depth
     z = float(np.nanmax(depth.reshape(size, size)[plate]))
     resolution = z * z / (near * 2 ** DEPTH_BITS)
-    record(record_property, plate_pixels=int(plate.sum()), wrong_surface=wrong, depth_step_at_plate_m=resolution,
+    record(record_property, plate_pixels=int(plate.sum()), wrong_surface=wrong,
+           depth_step_at_plate_with_authored_near_m=resolution,
            plate_gap_m=PLATE_GAP)
     assert plate.sum() > 300
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
