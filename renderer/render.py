@@ -466,6 +466,8 @@ HALF_MAX = 65504.0
 
 def _overflows_half(pixels: np.ndarray) -> bool:
     """Whether a frame holds finite values that half floats would turn into inf."""
+    if pixels.max(initial=0.0) <= HALF_MAX and pixels.min(initial=0.0) >= -HALF_MAX:
+        return False  # the usual frame, in two reductions; NaN or inf fail both tests and go on
     finite = pixels[np.isfinite(pixels)]
     return bool(finite.size and np.abs(finite).max() > HALF_MAX)
 

@@ -97,14 +97,20 @@ def fitted_clipping_range(camera: Evaluated, aspect: float,
     depth buffer's precision on empty space: nothing is clipped that the camera's range keeps."""
     near, far = float(camera.near), float(camera.far)
     p = projection_matrix(camera, aspect)
-    side_planes = [p[3] + p[0], p[3] - p[0], p[3] + p[1], p[3] - p[1]]
+    side_planes = np.array([p[3] + p[0], p[3] - p[0], p[3] + p[1], p[3] - p[1]])
     depths: list[float] = []
     for (lo, hi), to_camera in boxes:
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         view = corners @ to_camera[:3, :3].T + to_camera[:3, 3]
+        sides = view @ side_planes[:, :3].T + side_planes[:, 3]  # (corner, plane): >= 0 inside
+        if np.any(np.all(sides < 0.0, axis=0)):
+            continue  # wholly outside one side plane (a box around the camera never is)
+        if np.all(sides >= 0.0):
+            depths += [float(-view[:, 2].min()), float(-view[:, 2].max())]  # wholly inside: its corners
+            continue
         eye = np.linalg.solve(to_camera[:3, :3], -to_camera[:3, 3])  # the camera in object space
         inside = bool(np.all(eye >= lo) and np.all(eye <= hi))
-        depths += _visible_depths(side_planes, view, inside)
+        depths += _visible_depths(list(side_planes), view, inside)
     if not depths:
         return near, far
     fitted_near = max(near, min(depths) * (1.0 - _CLIP_MARGIN))
