@@ -124,7 +124,9 @@ def test_camera_inside_a_single_sided_box_sees_out(gl_ctx, tmp_path, record_prop
 @known_failure(
     "shadow maps leak light into a closed double-sided box: with the camera inside, 49 of the 4096 pixels (1.2 %,"
     " 64x64; the inside edges where floor meets walls) are fully lit (0.2757 = 0.5/pi * 2 cos 30 deg) where the "
-    "image must be exactly 0")
+    "image must be exactly 0. The floor meets the sun-side walls on the box's silhouette as the light sees it, and "
+    "a lookup within a texel of it reads the ground outside: the strip is one shadow texel wide (hard filter: 122, "
+    "31, 8 lit pixels at 256, 1024, 4096 texels; normal offset and slope bias do not change it)")
 def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, record_property):
     """Closed double-sided box under the sun: the inside is exactly 0 (the reference's too)."""
     run = run_case("camera_inside_room", gl_ctx, tmp_path, record_property)
