@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.doc_sections import sections  # noqa: E402
+
 DOC = ROOT / "docs" / "ACCURACY.md"
 PARTS = {  # section name -> the command that writes it
     "quality": [sys.executable, "benchmarks/quality_sweeps.py"],
@@ -40,10 +43,6 @@ machine: medians, and comparisons are within one run.
   vertex vs per pixel, sun extraction, projection cost.
 - [Stress cases](#stress-cases): the stress suite, case by case.
 """
-
-
-def sections(text: str) -> dict[str, str]:
-    return {m.group(1): m.group(0) for m in re.finditer(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", text, flags=re.S)}
 
 
 def main() -> None:

@@ -25,11 +25,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
+from benchmarks.doc_sections import write_section  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.plan import plan_report  # noqa: E402
 from renderer.render import Renderer, RenderSettings  # noqa: E402
 
-BEGIN, END = "<!-- plan:begin -->", "<!-- plan:end -->"
 DOCS = ROOT / "docs" / "BENCHMARKS.md"
 
 
@@ -82,7 +82,7 @@ def run(width: int, height: int, count: int) -> tuple[list[Case], str]:
 
 
 def section(cases: list[Case], gl: str, command: str, count: int) -> str:
-    lines = [BEGIN, "## The render plan: reuse and left-out work", "",
+    lines = ["## The render plan: reuse and left-out work", "",
              f"Made by `{command}` on {datetime.date.today().isoformat()}; machine: {platform.machine()}, "
              f"{os.cpu_count()} cores, Python {platform.python_version()}, {platform.platform()}; "
              f"GL renderer: `{gl}`.", "",
@@ -113,20 +113,8 @@ def section(cases: list[Case], gl: str, command: str, count: int) -> str:
               f"({sum(1 for x in report['left_out'] if 'shadow:enable is false' in x)} have shadow:enable "
               "false, so they add no shadow tile: the shadow step draws "
               f"{many.renderer.counters.shadow_passes // len(many.steps['main'])} tiles a frame); all four move, so "
-              "nothing is reused there.", "", END]
+              "nothing is reused there.", ""]
     return "\n".join(lines)
-
-
-def write_section(text: str, path: Path = DOCS) -> None:
-    """Replace what lies between our markers (or append them), re-reading the file just before so
-    that sections other scripts wrote meanwhile stay untouched."""
-    current = path.read_text() if path.exists() else ""
-    if BEGIN in current and END in current:
-        head, rest = current.split(BEGIN, 1)
-        updated = head + text + rest.split(END, 1)[1]
-    else:
-        updated = (current.rstrip("\n") + "\n\n" if current.strip() else "") + text + "\n"
-    path.write_text(updated)
 
 
 def main() -> None:
@@ -139,7 +127,7 @@ def main() -> None:
     cases, gl = run(args.width, args.height, args.frames)
     command = f"python benchmarks/plan_bench.py --width {args.width} --height {args.height} --frames {args.frames}"
     text = section(cases, gl, command, args.frames)
-    write_section(text, args.output)
+    write_section(Path(args.output), "plan", text)
     print(text)
 
 

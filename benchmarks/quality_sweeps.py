@@ -20,13 +20,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
+from benchmarks.doc_sections import write_section  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.exr import read_exr  # noqa: E402
 from renderer.quality import plot, reference_frames, relative_rmse, run_sweep  # noqa: E402
 
 SCENES = {"courtyard.usda": [1.0, 24.0, 48.0], "shadow_box.usda": [1.0], "pillar_ring.usda": [1.0],
           "spot_table.usda": [1.0]}
-BEGIN, END = "<!-- quality:begin -->", "<!-- quality:end -->"
 
 
 def sweep_section(width: int, height: int) -> list[str]:
@@ -83,16 +83,6 @@ def budget_section() -> list[str]:
             f"{float(np.mean(errors)):.4f} — {'meets' if max(errors) <= 0.01 else 'does NOT meet'} 0.01.", ""]
 
 
-def write_section(text: str, path: Path) -> None:
-    doc = path.read_text() if path.exists() else "# Accuracy\n"
-    block = f"{BEGIN}\n{text}\n{END}"
-    if BEGIN in doc:
-        doc = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, doc, flags=re.S)
-    else:
-        doc = doc.rstrip("\n") + "\n\n" + block + "\n"
-    path.write_text(doc)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--width", type=int, default=320)
@@ -104,7 +94,7 @@ def main() -> None:
     lines += sweep_section(args.width, args.height)
     if not args.skip_budget:
         lines += ["### The demo's --budget 0.01 recommendation", ""] + budget_section()
-    write_section("\n".join(lines), ROOT / "docs" / "ACCURACY.md")
+    write_section(ROOT / "docs" / "ACCURACY.md", "quality", "\n".join(lines), new_file="# Accuracy\n")
     print("\n".join(lines))
 
 

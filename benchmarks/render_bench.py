@@ -11,7 +11,6 @@ import argparse
 import datetime
 import os
 import platform
-import re
 import statistics
 import sys
 import tempfile
@@ -27,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
+from benchmarks.doc_sections import sections  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.gl.registry import ShaderRegistry  # noqa: E402
 from renderer.io.exr import write_exr  # noqa: E402
@@ -202,16 +202,6 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     return [f"GL renderer: `{renderer_string(ctx)}`", ""] + lines
 
 
-def _marked_sections(path: Path) -> str:
-    """Sections other benchmarks own (between <!-- name:begin --> and <!-- name:end -->), kept as they are."""
-    if not path.exists():
-        return ""
-    text = path.read_text()
-    blocks = re.findall(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", text, flags=re.S)
-    spans = [m.group(0) for m in re.finditer(r"<!-- (\w+):begin -->.*?<!-- \1:end -->", text, flags=re.S)]
-    return "".join(f"\n{span}\n" for span in spans) if blocks else ""
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--width", type=int, default=1280)
@@ -220,7 +210,8 @@ def main() -> None:
     parser.add_argument("--output", default=str(ROOT / "docs" / "BENCHMARKS.md"))
     args = parser.parse_args()
     body = bench(args.width, args.height, args.runs)
-    kept = _marked_sections(Path(args.output))
+    out = Path(args.output)
+    kept = "".join(f"\n{block}\n" for block in sections(out.read_text() if out.exists() else "").values())
     header = ["# Benchmarks", "",
               f"Made by `python benchmarks/render_bench.py --width {args.width} --height {args.height} "
               f"--runs {args.runs}` on {datetime.date.today().isoformat()}.", "",
@@ -228,7 +219,7 @@ def main() -> None:
               f"{platform.platform()}.", "",
               "Timings are medians; every ratio compares numbers taken in the same run on the same GL context. "
               "The machines are shared, so absolute numbers move by tens of percent between runs.", ""]
-    Path(args.output).write_text("\n".join(header + body) + "\n" + kept)
+    out.write_text("\n".join(header + body) + "\n" + kept)
     print("\n".join(body))
 
 

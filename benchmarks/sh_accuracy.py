@@ -44,6 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
+from benchmarks.doc_sections import write_section  # noqa: E402
 from renderer import envmap, sh  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.render import Renderer, RenderSettings  # noqa: E402
@@ -51,7 +52,6 @@ from renderer.scene import DISTANT  # noqa: E402
 from renderer.scene.camera import look_at  # noqa: E402
 from renderer.scene.radiometry import emitted_radiance  # noqa: E402
 
-BEGIN, END = "<!-- sh:begin -->", "<!-- sh:end -->"
 ACCURACY = ROOT / "docs" / "ACCURACY.md"
 PLOT = ROOT / "docs" / "images" / "sh_accuracy.png"
 ENV = ROOT / "scenes" / "env"
@@ -356,7 +356,7 @@ def projection_costs(folder: Path) -> list[tuple[int, int, float, float, float]]
 # -- report ---------------------------------------------------------------------------------------
 
 def section(rows: list[Row], baselines: dict[str, float], costs, gl: str, command: str) -> str:
-    lines = [BEGIN, "## Spherical-harmonics environment lighting", "",
+    lines = ["## Spherical-harmonics environment lighting", "",
              f"Made by `{command}` on {datetime.date.today().isoformat()}, {platform.processor() or platform.machine()}, "
              f"{os.cpu_count()} logical CPUs (shared), GL: `{gl}`. "
              "What is measured is in the script's docstring: rendered diffuse (irradiance = pi x radiance, "
@@ -383,21 +383,8 @@ def section(rows: list[Row], baselines: dict[str, float], costs, gl: str, comman
     lines += [f"| {w} x {h} | {a:.2f} ms | {b:.2f} ms | {c:.2f} ms |" for w, h, a, b, c in costs]
     lines += ["", "The projection is paid once per texture and order: `renderer.load` caches it on disk by content "
               "hash (`$LUCES_CACHE_DIR/sh`), so a re-render reads a 9 x 3 `.npy` instead.", "",
-              "![SH error against order and run time](images/sh_accuracy.png)", "", END]
+              "![SH error against order and run time](images/sh_accuracy.png)", ""]
     return "\n".join(lines)
-
-
-def write_section(text: str) -> None:
-    """Replace the text between our markers (or append it), re-reading the file just before, so
-    that other sections written meanwhile are kept untouched."""
-    ACCURACY.parent.mkdir(parents=True, exist_ok=True)
-    current = ACCURACY.read_text() if ACCURACY.exists() else "# Accuracy\n"
-    if BEGIN in current and END in current:
-        head, rest = current.split(BEGIN, 1)
-        updated = head + text + rest.split(END, 1)[1]
-    else:
-        updated = current.rstrip("\n") + "\n\n" + text + "\n"
-    ACCURACY.write_text(updated)
 
 
 def plot(rows: list[Row], costs) -> None:
@@ -446,7 +433,8 @@ def main(argv: list[str] | None = None) -> int:
         costs = projection_costs(Path(tmp))
     if not args.no_write:
         command = "python benchmarks/sh_accuracy.py" + (f" --runs {args.runs}" if args.runs != 21 else "")
-        write_section(section(rows, baselines, costs, renderer_string(ctx), command))
+        write_section(ACCURACY, "sh", section(rows, baselines, costs, renderer_string(ctx), command),
+                      new_file="# Accuracy\n")
         print("wrote", ACCURACY)
         plot(rows, costs)
     return 0

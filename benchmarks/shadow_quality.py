@@ -29,7 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-BEGIN, END = "<!-- shadows:begin -->", "<!-- shadows:end -->"
+from benchmarks.doc_sections import write_section  # noqa: E402
+
 SCENES = ("courtyard.usda", "shadow_box.usda", "pillar_ring.usda", "spot_table.usda")
 SIZES = (256, 512, 1024, 2048, 4096)
 FILTERS = (("hard", "hard", 1), ("pcf", "pcf", 1), ("pcf2", "pcf", 2), ("pcf-wide", "pcf", 4), ("pcss", "pcss", 1))
@@ -258,18 +259,6 @@ def knee_statement(table: dict) -> str:
             "changed during the sweep), so where the knee lies in time is uncertain by that much."))
 
 
-def write_section(path: Path, text: str) -> None:
-    """Replace what lies between the shadow markers of ``path`` (created, or appended to, if needed)."""
-    block = f"{BEGIN}\n{text}\n{END}"
-    old = path.read_text() if path.exists() else "# Accuracy\n\nError against run time, measured against the " \
-        "exact reference. Each section is written by the script it names.\n"
-    if BEGIN in old and END in old:
-        new = old[:old.index(BEGIN)] + block + old[old.index(END) + len(END):]
-    else:
-        new = old.rstrip("\n") + "\n\n" + block + "\n"
-    path.write_text(new)
-
-
 def sweep(width: int, height: int, runs: int) -> tuple[list[Row], dict]:
     import renderer
     from renderer.gl.context import create_context
@@ -316,7 +305,8 @@ def main() -> None:
                                                    "rows": [asdict(r) for r in rows]}, indent=1))
     table = summary(rows)
     plot(table, Path(args.plot))
-    write_section(Path(args.output), section(rows, table, command, machine, args.width, args.height))
+    write_section(Path(args.output), "shadows", section(rows, table, command, machine, args.width, args.height),
+                  new_file="# Accuracy\n")
     print(knee_statement(table))
 
 

@@ -12,34 +12,31 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.doc_sections import write_section  # noqa: E402
+
 PLAN_MD = ROOT / "docs" / "plan.md"
-BEGIN, END = "<!-- example:begin -->", "<!-- example:end -->"
 SCENE = "scenes/courtyard.usda"
 
 
 def inspect(*args: str) -> str:
-    """What `luces inspect` prints (the readable form goes to the console, stderr; --json to stdout)."""
+    """What `luces inspect` prints on stdout (the readable form, or the JSON with --json)."""
     run = subprocess.run([sys.executable, "-m", "renderer.cli", "inspect", SCENE, *args], cwd=ROOT,
                          capture_output=True, text=True, check=True, env={**os.environ, "COLUMNS": "200"})
-    return (run.stdout if "--json" in args else run.stderr).rstrip("\n")
+    return run.stdout.rstrip("\n")
 
 
 def example() -> str:
     return "\n".join([
-        BEGIN,
         f"`luces inspect {SCENE} --frames 1:4`:", "",
         "```text", inspect("--frames", "1:4"), "```", "",
         f"`luces inspect {SCENE} --frames 1:2 --json`:", "",
-        "```json", inspect("--frames", "1:2", "--json"), "```",
-        END])
+        "```json", inspect("--frames", "1:2", "--json"), "```"])
 
 
 def main() -> None:
-    text = PLAN_MD.read_text()
-    if BEGIN not in text or END not in text:
-        raise SystemExit(f"{PLAN_MD}: markers {BEGIN} ... {END} missing")
-    head, rest = text.split(BEGIN, 1)
-    PLAN_MD.write_text(head + example() + rest.split(END, 1)[1])
+    write_section(PLAN_MD, "example", example(), must_exist=True)
 
 
 if __name__ == "__main__":

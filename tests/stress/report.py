@@ -29,7 +29,6 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-BEGIN, END = "<!-- stress:begin -->", "<!-- stress:end -->"
 TARGETS = (ROOT / "docs" / "ACCURACY.md", ROOT / "docs" / "stress.md")
 IMAGES = ROOT / "docs" / "images" / "stress"
 PICTURES = {"transforms": 96, "camera_inside_room": 64, "clip_1e-4_1e5": 128, "normals_zero_flipped": 65}  # size
@@ -125,7 +124,7 @@ def table(rows: list[Row], command: str, seconds: float, gl: str, pictures: list
     for row in rows:
         counts[row.outcome] = counts.get(row.outcome, 0) + 1
     summary = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
-    lines = [BEGIN, "## Stress cases", "",
+    lines = ["## Stress cases", "",
              f"Made by `{command}` on {datetime.date.today().isoformat()}, {platform.machine()}, GL: `{gl}`; "
              f"{len(rows)} tests in {seconds:.0f} s: {summary}. The cases are the scene files of `scenes/stress/` "
              "(each states its expectation in its layer `doc`; `scenes/stress/make_stress.py` writes them); "
@@ -148,18 +147,7 @@ def table(rows: list[Row], command: str, seconds: float, gl: str, pictures: list
         lines += ["", "Cases whose failures can be seen (render and reference at one exposure, the reference's peak; "
                   "shadow AOVs next to the reference's visibility, grey where the light does not reach):", ""]
         lines += [f"![{p.stem}](images/stress/{p.name})" for p in pictures]
-    return "\n".join(lines + ["", END])
-
-
-def write_between(path: Path, text: str) -> None:
-    """Replace the text between our markers (or append it), re-reading the file just before."""
-    current = path.read_text() if path.exists() else "# Accuracy\n"
-    if BEGIN in current and END in current:
-        head, rest = current.split(BEGIN, 1)
-        updated = head + text + rest.split(END, 1)[1]
-    else:
-        updated = current.rstrip("\n") + "\n\n" + text + "\n"
-    path.write_text(updated)
+    return "\n".join(lines + [""])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -167,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--heavy", action="store_true", help="include the heavy cases (1000-frame sequence)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
+    from benchmarks.doc_sections import write_section
     from renderer.gl.context import create_context, renderer_string
 
     collector = Collector()
@@ -185,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         ctx.release()
     text = table(rows, command, seconds, gl, pictures)
     for path in TARGETS:
-        write_between(path, text)
+        write_section(path, "stress", text, new_file="# Accuracy\n")
         print(f"wrote the stress table ({len(rows)} tests) into {path.relative_to(ROOT)}")
     return int(code)
 
