@@ -40,6 +40,37 @@ layout(location = GEOMETRY_AOV_LOCATION) out vec4 out_geometry;
 uniform vec3 u_view_forward;
 #endif
 
+#ifdef SHADOW_AOV_TARGETS
+float shadow_aov[4 * SHADOW_AOV_TARGETS];  // each shadowed light's visibility, by AOV channel
+#endif
+
+// Diffuse and specular of lights first .. end-1. `shadowed` is a constant at each call: the lights
+// without a shadow map get a loop without the shadow lookup (a CPU rasterizer would run it anyway).
+vec3 direct_lighting(int first, int end, bool shadowed, vec3 n, vec3 to_eye) {
+    vec3 sum = vec3(0.0);
+    for (int i = first; i < end; ++i) {
+        vec3 to_light;
+        vec3 irradiance = incident(i, v_position, to_light);
+        float n_dot_l = dot(n, to_light);
+#ifdef SHADOWS
+        if (shadowed) {
+            // Only where the light arrives: outside cones and on back faces the lookup is skipped.
+            bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
+            float visibility = lit ? shadow_visibility(i, v_position, n, n_dot_l) : 0.0;
+#ifdef SHADOW_AOV_TARGETS
+            if (lights[i].shadow_info.y >= 0.0) shadow_aov[int(lights[i].shadow_info.y)] = visibility;
+#endif
+            irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), visibility);
+        }
+#endif
+        if (n_dot_l <= 0.0) continue;
+        vec3 diffuse = lights[i].color_diffuse.a * u_kd * (n_dot_l / PI);
+        vec3 specular = lights[i].cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
+        sum += (diffuse + specular) * irradiance;
+    }
+    return sum;
+}
+
 void main() {
     // Interpolated normals can cancel (vertex normals +Y and -Y): fall back to the facet's own.
     float normal_length = length(v_normal);
@@ -63,35 +94,18 @@ void main() {
     color += u_kd * (sh_e / PI);
 #endif
 #ifdef SHADOW_AOV_TARGETS
-    float aov[4 * SHADOW_AOV_TARGETS];
-    for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) aov[i] = 1.0;
+    for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) shadow_aov[i] = 1.0;
 #endif
-    for (int i = 0; i < light_count.x; ++i) {
-        vec3 to_light;
-        vec3 irradiance = incident(i, v_position, to_light);
-        float n_dot_l = dot(n, to_light);
+    color += direct_lighting(0, light_count.y, false, n, to_eye);
 #ifdef SHADOWS
-        if (lights[i].cone.w >= 0.0) {
-            // Only where the light arrives: outside cones and on back faces the lookup is skipped.
-            bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
-            float visibility = lit ? shadow_visibility(i, v_position, n, n_dot_l) : 0.0;
-#ifdef SHADOW_AOV_TARGETS
-            if (lights[i].shadow_info.y >= 0.0) aov[int(lights[i].shadow_info.y)] = visibility;
+    color += direct_lighting(light_count.y, light_count.x, true, n, to_eye);
 #endif
-            irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), visibility);
-        }
-#endif
-        if (n_dot_l <= 0.0) continue;
-        vec3 diffuse = lights[i].color_diffuse.a * u_kd * (n_dot_l / PI);
-        vec3 specular = lights[i].cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
-        color += (diffuse + specular) * irradiance;
-    }
     out_color = vec4(color, 1.0);
 #ifdef GEOMETRY_AOV_LOCATION
     out_geometry = vec4(n, dot(v_position - u_eye, u_view_forward));
 #endif
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < SHADOW_AOV_TARGETS; ++i)
-        out_shadow[i] = vec4(aov[4 * i], aov[4 * i + 1], aov[4 * i + 2], aov[4 * i + 3]);
+        out_shadow[i] = vec4(shadow_aov[4 * i], shadow_aov[4 * i + 1], shadow_aov[4 * i + 2], shadow_aov[4 * i + 3]);
 #endif
 }

@@ -1,4 +1,9 @@
-"""Packs evaluated lights into the std140 ``LightBlock`` of shaders/include/lights.glsl."""
+"""Packs evaluated lights into the std140 ``LightBlock`` of shaders/include/lights.glsl.
+
+Lights without a shadow map come first and the header says where the shadowed ones begin: a CPU
+rasterizer runs both sides of a branch, so the main pass shades the two groups in two loops and
+an unshadowed light does not pay for shadow lookups.
+"""
 from __future__ import annotations
 
 import math
@@ -60,11 +65,13 @@ def light_record(light: Evaluated, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray
 
 def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], max_lights: int = MAX_LIGHTS) -> bytes:
     """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block."""
-    records = [light_record(light, slot) for light, slot in lights if light.kind != DOME]
-    if len(records) > max_lights:
-        raise ValueError(f"{len(records)} lights exceed the light block's {max_lights}")
-    header = np.array([len(records), 0, 0, 0], dtype=np.int32).tobytes()
+    pairs = [(light, slot) for light, slot in lights if light.kind != DOME]
+    if len(pairs) > max_lights:
+        raise ValueError(f"{len(pairs)} lights exceed the light block's {max_lights}")
+    pairs.sort(key=lambda pair: pair[1].first_tile >= 0)  # stable: unshadowed, then shadowed
+    unshadowed = sum(1 for _, slot in pairs if slot.first_tile < 0)
+    header = np.array([len(pairs), unshadowed, 0, 0], dtype=np.int32).tobytes()
     body = np.zeros((max_lights, FLOATS_PER_LIGHT), dtype=np.float32)
-    if records:
-        body[:len(records)] = np.asarray(records, dtype=np.float32)
+    if pairs:
+        body[:len(pairs)] = np.asarray([light_record(light, slot) for light, slot in pairs], dtype=np.float32)
     return header + body.tobytes()
