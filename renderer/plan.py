@@ -231,7 +231,12 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     planner = _Planner(scene, frames, settings, camera)
     shadowed = planner.shadowed_lights()
     side = planner.fit_budget(shadowed)
-    defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS}
+    defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS, "SHADOWED_SLOTS": len(shadowed)}
+    # The first few lights of each group get indices the compiler knows (see shaders/surface.frag).
+    # Lights scripts add later are shaded by the loop after them: no recompile.
+    direct = sum(1 for light in scene.lights if light.kind != DOME)
+    defines["UNROLLED_SHADOWED"] = min(len(shadowed), light_block.UNROLLED_LIGHTS)
+    defines["UNROLLED_LIGHTS"] = min(max(direct - len(shadowed), 0), light_block.UNROLLED_LIGHTS)
     if (settings.specular_model or scene.specular_model) == PHONG:
         defines["SPECULAR_PHONG"] = ""
     defines.update(light_features(scene))

@@ -304,7 +304,7 @@ class Renderer:
             block[:, :3] = radiance_sh[:9]
             self.transfer_ubo.write(block.tobytes())
             self.transfer_ubo.bind_to_uniform_block(3)
-        block = light_block.pack(lights)
+        block = light_block.pack(lights, shadowed_slots=int(self.plan.defines["SHADOWED_SLOTS"]))
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(0)

@@ -44,31 +44,41 @@ uniform vec3 u_view_forward;
 float shadow_aov[4 * SHADOW_AOV_TARGETS];  // each shadowed light's visibility, by AOV channel
 #endif
 
-// Diffuse and specular of lights first .. end-1. `shadowed` is a constant at each call: the lights
-// without a shadow map get a loop without the shadow lookup (a CPU rasterizer would run it anyway).
-vec3 direct_lighting(int first, int end, bool shadowed, vec3 n, vec3 to_eye) {
-    vec3 sum = vec3(0.0);
-    for (int i = first; i < end; ++i) {
-        vec3 to_light;
-        vec3 irradiance = incident(i, v_position, to_light);
-        float n_dot_l = dot(n, to_light);
+// Adds light i's irradiance to the diffuse sum (weighted by N.L) and to the specular sum (by the
+// lobe); the material's colours multiply the sums once, after every light.
+void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, inout vec3 diffuse, inout vec3 specular) {
+    vec3 to_light;
+    vec3 irradiance = incident(i, v_position, to_light);
+    float n_dot_l = dot(n, to_light);
 #ifdef SHADOWS
-        if (shadowed) {
-            // Only where the light arrives: outside cones and on back faces the lookup is skipped.
-            bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
-            float visibility = lit ? shadow_visibility(i, v_position, n, n_dot_l) : 0.0;
+    if (shadowed) {
+        // Only where the light arrives: outside cones and on back faces the lookup is skipped.
+        bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
+        float visibility = lit ? shadow_visibility(i, v_position, n, n_dot_l) : 0.0;
 #ifdef SHADOW_AOV_TARGETS
-            if (lights[i].shadow_info.y >= 0.0) shadow_aov[int(lights[i].shadow_info.y)] = visibility;
+        if (lights[i].shadow_info.y >= 0.0) shadow_aov[int(lights[i].shadow_info.y)] = visibility;
 #endif
-            irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), visibility);
-        }
-#endif
-        if (n_dot_l <= 0.0) continue;
-        vec3 diffuse = lights[i].color_diffuse.a * u_kd * (n_dot_l / PI);
-        vec3 specular = lights[i].cone.z * u_ks * specular_lobe(n, to_light, to_eye, u_exponent);
-        sum += (diffuse + specular) * irradiance;
+        irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), visibility);
     }
-    return sum;
+#endif
+    // No early exit for back-facing lights: a CPU rasterizer would run the rest anyway.
+    float facing = n_dot_l > 0.0 ? 1.0 : 0.0;
+    diffuse += irradiance * (lights[i].color_diffuse.a * max(n_dot_l, 0.0));
+    specular += irradiance * (facing * lights[i].cone.z * specular_lobe(n, to_light, to_eye, u_exponent));
+}
+
+// Lights first .. end-1. `first` and `unrolled` are constants at each call, so the first lights get
+// indices the compiler knows, which a CPU rasterizer reads once per draw instead of gathering them
+// per pixel. The last planned light, and any a script adds (no recompile), go to a do-while loop:
+// a CPU rasterizer runs a loop body once more than a for loop's trip count, a do-while's exactly.
+void add_lights(int first, int unrolled, int end, bool shadowed, vec3 n, vec3 to_eye,
+                inout vec3 diffuse, inout vec3 specular) {
+    for (int k = 0; k < unrolled - 1; ++k)
+        if (first + k < end) add_light(first + k, shadowed, n, to_eye, diffuse, specular);
+    int i = first + max(unrolled - 1, 0);
+    do {
+        if (i < end) add_light(i, shadowed, n, to_eye, diffuse, specular);
+    } while (++i < end);
 }
 
 void main() {
@@ -96,10 +106,12 @@ void main() {
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) shadow_aov[i] = 1.0;
 #endif
-    color += direct_lighting(0, light_count.y, false, n, to_eye);
+    vec3 diffuse = vec3(0.0), specular = vec3(0.0);
 #ifdef SHADOWS
-    color += direct_lighting(light_count.y, light_count.x, true, n, to_eye);
+    add_lights(0, UNROLLED_SHADOWED, SHADOWED_SLOTS, true, n, to_eye, diffuse, specular);
 #endif
+    add_lights(SHADOWED_SLOTS, UNROLLED_LIGHTS, light_count.x, false, n, to_eye, diffuse, specular);
+    color += u_kd * (diffuse / PI) + u_ks * specular;
     out_color = vec4(color, 1.0);
 #ifdef GEOMETRY_AOV_LOCATION
     out_geometry = vec4(n, dot(v_position - u_eye, u_view_forward));

@@ -40,7 +40,7 @@ SKY = ROOT / "scenes" / "env" / "sky.exr"
 SPOTS = ["/World/Lights/SpotLeft", "/World/Lights/SpotRight"]
 SUN, LAMP = "/World/Lights/Sun", "/World/Lights/Orbit/Lamp"
 W, H = 64, 36  # every GL render here is this small (the demo sequence: 32x18)
-ALWAYS = {"MAX_LIGHTS"}
+ALWAYS = {"MAX_LIGHTS", "SHADOWED_SLOTS", "UNROLLED_SHADOWED", "UNROLLED_LIGHTS"}  # the light block layout
 SHADOW_BITS = {"SHADOWS", "MAX_SHADOW_TILES", "MAX_SOFT_TEXELS", "SHADOW_FILTER_PCF"}
 SH_BITS = {"SH_LIGHTING", "SH_ORDER"}
 
@@ -134,6 +134,9 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
     plan, scene = plan_of(stage(tmp_path, *lights), **settings)
     assert set(plan.defines) == expected
     assert plan.defines["MAX_LIGHTS"] == 128
+    direct = sum(1 for light in scene.lights if light.kind != "dome")
+    assert plan.defines["SHADOWED_SLOTS"] == plan.defines["UNROLLED_SHADOWED"] == len(plan.shadowed)
+    assert plan.defines["UNROLLED_LIGHTS"] == direct - len(plan.shadowed)
     shadowed = "SHADOWS" in expected
     assert bool(plan.shadowed) == shadowed
     assert ("shadow code, shadow atlas and depth passes: no light casts shadows" in plan.left_out) == (not shadowed)

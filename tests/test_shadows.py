@@ -142,6 +142,12 @@ def test_shadow_enable_time_samples_switch_the_shadow_at_the_right_frames(tmp_pa
     # drawn on 1; reused on 2 and on 5: nothing moved, so frame 5's content key is frame 1's and its
     # tile was left alone while the shadow was off (frame 5's visibility is checked above)
     assert renderer.counters.shadow_passes == 1 and renderer.counters.shadow_reuses == 2
+    # While off, the light's shadowed slot holds an inert record and the light is shaded with the
+    # unshadowed ones: the frame is the render of the same stage with shadows off.
+    (tmp_path / "off").mkdir()
+    unshadowed = load_usd(box_stage(tmp_path / "off", attr("bool", "inputs:shadow:enable", False)))
+    plain = Renderer(unshadowed, RenderSettings(width=96, height=96), ctx=gl_ctx, frames=[3.0]).frame(3.0)
+    np.testing.assert_allclose(frames[3.0][..., :4], plain, rtol=1e-5, atol=1e-7)
 
 
 # -- bias: acne, peter-panning, seams --------------------------------------------------------

@@ -1,8 +1,10 @@
 """Packs evaluated lights into the std140 ``LightBlock`` of shaders/include/lights.glsl.
 
-Lights without a shadow map come first and the header says where the shadowed ones begin: a CPU
-rasterizer runs both sides of a branch, so the main pass shades the two groups in two loops and
-an unshadowed light does not pay for shadow lookups.
+Lights with a shadow map come first, in a fixed number of slots (the plan's shadowed lights, an
+inert record where one is off this frame), then the lights without one. So the main pass knows at
+compile time where each group starts: it shades the two groups in two loops, an unshadowed light
+pays for no shadow lookup (a CPU rasterizer runs both sides of a branch), and the first lights of
+each group get constant indices, which a CPU rasterizer reads once per draw instead of per pixel.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated
 from ..scene.radiometry import emission
 
 MAX_LIGHTS = 128
+UNROLLED_LIGHTS = 4  # at most this many lights of each group get compile-time indices
 FLOATS_PER_LIGHT = 24  # six vec4
 _KIND_CODE = {DISTANT: 0, SPHERE: 1, RECT: 2, DISK: 2}
 HEADER_BYTES = 16
@@ -63,15 +66,29 @@ def light_record(light: Evaluated, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray
     return record
 
 
-def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], max_lights: int = MAX_LIGHTS) -> bytes:
-    """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block."""
+def inert_record() -> np.ndarray:
+    """A shadowed slot with no light this frame: no emission, a valid tile index, no AOV channel."""
+    record = np.zeros(FLOATS_PER_LIGHT, dtype=np.float64)
+    record[21] = -1.0
+    return record
+
+
+def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], shadowed_slots: int = 0,
+         max_lights: int = MAX_LIGHTS) -> bytes:
+    """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block.
+
+    The header is (end of the lights in use, ``shadowed_slots``, 0, 0)."""
     pairs = [(light, slot) for light, slot in lights if light.kind != DOME]
-    if len(pairs) > max_lights:
-        raise ValueError(f"{len(pairs)} lights exceed the light block's {max_lights}")
-    pairs.sort(key=lambda pair: pair[1].first_tile >= 0)  # stable: unshadowed, then shadowed
-    unshadowed = sum(1 for _, slot in pairs if slot.first_tile < 0)
-    header = np.array([len(pairs), unshadowed, 0, 0], dtype=np.int32).tobytes()
+    shadowed = [light_record(light, slot) for light, slot in pairs if slot.first_tile >= 0]
+    unshadowed = [light_record(light, slot) for light, slot in pairs if slot.first_tile < 0]
+    if len(shadowed) > shadowed_slots:
+        raise ValueError(f"{len(shadowed)} shadowed lights exceed the block's {shadowed_slots} shadowed slots")
+    end = shadowed_slots + len(unshadowed)
+    if end > max_lights:
+        raise ValueError(f"{end} lights exceed the light block's {max_lights}")
+    records = shadowed + [inert_record()] * (shadowed_slots - len(shadowed)) + unshadowed
+    header = np.array([end, shadowed_slots, 0, 0], dtype=np.int32).tobytes()
     body = np.zeros((max_lights, FLOATS_PER_LIGHT), dtype=np.float32)
-    if pairs:
-        body[:len(pairs)] = np.asarray([light_record(light, slot) for light, slot in pairs], dtype=np.float32)
+    if records:
+        body[:end] = np.asarray(records, dtype=np.float32)
     return header + body.tobytes()

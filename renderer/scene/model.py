@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -36,8 +37,9 @@ class Mesh:
     normals: np.ndarray  # (N, 3) float64, unit length
     triangles: np.ndarray  # (M, 3) int32
 
-    @property
+    @cached_property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object-space box; cached, as every frame's draw order and clipping range read it."""
         return self.points.min(axis=0), self.points.max(axis=0)
 
 

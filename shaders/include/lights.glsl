@@ -1,5 +1,5 @@
 // The light block: one std140 struct per light, packed by renderer/gl/light_block.py
-// (lights without a shadow map first).
+// (SHADOWED_SLOTS lights with a shadow map first, then the lights without one).
 // Kinds: 0 distant, 1 sphere (point), 2 rect/disk (one-sided cosine emitter at the centre).
 const int KIND_DISTANT = 0;
 const int KIND_SPHERE = 1;
@@ -15,7 +15,7 @@ struct Light {
 };
 
 layout(std140) uniform LightBlock {
-    ivec4 light_count;     // x number of lights in use, y how many come first without a shadow map
+    ivec4 light_count;     // x end of the lights in use, y SHADOWED_SLOTS
     Light lights[MAX_LIGHTS];
 };
 
