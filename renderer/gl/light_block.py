@@ -22,6 +22,7 @@ UNROLLED_LIGHTS = 4  # at most this many lights of each group get compile-time i
 FLOATS_PER_LIGHT = 24  # six vec4
 _KIND_CODE = {DISTANT: 0, SPHERE: 1, RECT: 2, DISK: 2}
 HEADER_BYTES = 16
+HARD_CONE_SCALE = 1e30
 
 
 def block_size(max_lights: int = MAX_LIGHTS) -> int:
@@ -49,17 +50,20 @@ def light_record(light: Evaluated, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray
         axis = -axis  # distant lights store the direction towards the light
     emitted = emission(light).rgb
     cone = float(light.cone_angle)
+    # The cone's smoothstep as clamp((cos - cos_outer) * scale): no division per pixel. No cone:
+    # every cosine is inside; a hard edge: a scale so steep that it is a step at float precision.
     if cone < 90.0 and light.kind != DISTANT:
         outer = math.radians(max(cone, 0.0))
         cos_outer = math.cos(outer)
         cos_inner = math.cos(outer * (1.0 - min(max(float(light.cone_softness), 0.0), 1.0)))
+        cone_scale = 1.0 / (cos_inner - cos_outer) if cos_inner - cos_outer > 1e-12 else HARD_CONE_SCALE
     else:
-        cos_outer, cos_inner = -2.0, -2.0
+        cos_outer, cone_scale = -2.0, 1.0
     record = np.empty(FLOATS_PER_LIGHT, dtype=np.float64)
     record[0:4] = (*m[:3, 3], _KIND_CODE[light.kind])
     record[4:8] = (*axis, cos_outer)
     record[8:12] = (*emitted, float(light.diffuse))
-    record[12:16] = (cos_inner, max(float(light.focus), 0.0), float(light.specular), shadow.first_tile)
+    record[12:16] = (cone_scale, max(float(light.focus), 0.0), float(light.specular), shadow.first_tile)
     record[16:20] = (*np.asarray(light.shadow.color, dtype=np.float64), float(light.shadow.falloff_gamma))
     record[20:24] = (float(shadow.cube), shadow.aov_channel, float(light.shadow.distance),
                      float(light.shadow.falloff))

@@ -9,7 +9,7 @@ struct Light {
     vec4 position_kind;    // xyz world position (m), w kind
     vec4 axis_cos_outer;   // xyz unit emission axis (distant: unit direction towards the light), w cos(cone angle)
     vec4 color_diffuse;    // rgb J (point-like) or E (distant), a inputs:diffuse
-    vec4 cone;             // x cos(inner cone angle), y focus, z inputs:specular, w first shadow tile (-1: none)
+    vec4 cone;             // x cone scale 1 / (cos inner - cos outer angle), y focus, z inputs:specular, w first shadow tile (-1: none)
     vec4 shadow_color;     // rgb ShadowAPI shadow:color, a shadow:falloffGamma
     vec4 shadow_info;      // x 1 = six cube tiles, y shadow AOV channel (-1: none), z shadow:distance, w shadow:falloff
 };
@@ -31,18 +31,16 @@ vec3 incident(int i, vec3 p, out vec3 to_light) {
         return emitted;
     }
     vec3 d = position_kind.xyz - p;
-    float dist2 = max(dot(d, d), 1e-12);
-    to_light = d * inversesqrt(dist2);
+    float inv_dist = inversesqrt(max(dot(d, d), 1e-12));  // divisions cost a CPU rasterizer dearly
+    to_light = d * inv_dist;
     float cos_axis = dot(-to_light, axis_cos_outer.xyz);
     float shaping = 1.0;
     // Each feature is compiled only when some light in the scene uses it (LIGHT_* from the plan).
 #ifdef LIGHT_CONES
-    if (axis_cos_outer.w > -1.0) {
-        // ShapingAPI cone: smoothstep from the cone angle to the softened inner angle.
-        float cos_outer = axis_cos_outer.w, cos_inner = lights[i].cone.x;
-        shaping = cos_inner > cos_outer ? smoothstep(cos_outer, cos_inner, cos_axis)
-                                        : step(cos_outer, cos_axis);
-    }
+    // ShapingAPI cone: smoothstep from the cone angle to the softened inner angle, as
+    // clamp((cos - cos_outer) * scale) with the scale from renderer/gl/light_block.py.
+    float t = clamp((cos_axis - axis_cos_outer.w) * lights[i].cone.x, 0.0, 1.0);
+    shaping = t * t * (3.0 - 2.0 * t);
 #endif
 #ifdef LIGHT_FOCUS
     float focus = lights[i].cone.y;
@@ -51,5 +49,5 @@ vec3 incident(int i, vec3 p, out vec3 to_light) {
 #ifdef LIGHT_AREA
     if (kind == KIND_AREA) shaping *= max(cos_axis, 0.0);
 #endif
-    return emitted * (shaping / dist2);
+    return emitted * (shaping * inv_dist * inv_dist);
 }

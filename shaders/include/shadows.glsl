@@ -78,16 +78,20 @@ float compare_at(int t, vec2 uv, float depth) {
 
 // k x k hardware-compared (bilinear) taps one texel apart, centred on uv: k = 2 covers 3x3 texels
 // with tent weights, k = 3 covers 4x4.
+// Do-while loops: a CPU rasterizer runs a for loop's body once more than its trip count (with every
+// lane masked off), a do-while's exactly, so k = 1 costs one tap.
 float pcf(int t, vec2 uv, float depth, float taps, vec2 slope) {
-    int k = int(taps);
-    if (k <= 1) return compare_at(t, uv, depth);
+    int k = max(int(taps), 1);
     float centre = 0.5 * float(k - 1);
     float sum = 0.0;
-    for (int y = 0; y < k; ++y)
-        for (int x = 0; x < k; ++x) {
+    int y = 0;
+    do {
+        int x = 0;
+        do {
             vec2 offset = (vec2(x, y) - centre) * u_atlas_texel;
             sum += compare_at(t, uv + offset, depth + dot(slope, offset));
-        }
+        } while (++x < k);
+    } while (++y < k);
     return sum / float(k * k);
 }
 
