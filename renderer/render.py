@@ -131,6 +131,7 @@ class Renderer:
         self.ctx = ctx or create_context()
         self.gl_renderer = renderer_string(self.ctx)
         self.counters = Counters()
+        self._uniform_cache: dict[tuple, dict[str, Any]] = {}
         self.registry = ShaderRegistry(self.ctx)
         self.program = self.registry.program("surface", self.plan.defines)
         self.light_ubo = self.ctx.buffer(reserve=light_block.block_size())
@@ -336,20 +337,12 @@ class Renderer:
         self.ctx.enable(moderngl.DEPTH_TEST)
         for index in self._front_to_back(state):
             inst, data = state.instances[index], self.scene.instances[index]
-            model = np.asarray(inst.transform, dtype=np.float64)
-            linear = model[:3, :3]
-            det = float(np.linalg.det(linear))
-            if det == 0.0 or not np.isfinite(det):
+            uniforms = self._draw_uniforms(inst, state.materials[inst.material])
+            if uniforms is None:
                 continue  # zero scale: nothing to see
-            material = state.materials[inst.material]
-            kd, ks, exponent = _material_terms(material)
-            prog["u_model"].write(model.T.astype(np.float32).tobytes())
-            prog["u_normal_matrix"].write(np.linalg.inv(linear).astype(np.float32).tobytes())
-            prog["u_kd"].value = tuple(kd)
-            prog["u_ks"].value = tuple(ks)
-            prog["u_exponent"].value = exponent
-            prog["u_emissive"].value = tuple(np.asarray(material.emissive_color, dtype=np.float64))
-            prog["u_double_sided"].value = bool(inst.double_sided)
+            det = uniforms.pop("det")
+            for name, value in uniforms.items():
+                prog[name].write(value)
             if inst.double_sided:
                 self.ctx.disable(moderngl.CULL_FACE)
             else:
@@ -362,6 +355,30 @@ class Renderer:
         self.ctx.front_face = "ccw"
         self.counters.main_passes += 1
         self.counters.frames += 1
+
+    def _draw_uniforms(self, inst: Any, material: Any) -> dict[str, Any] | None:
+        """The main pass's per-draw uniforms as bytes (and the transform's determinant), or None for a
+        zero or non-finite scale. Kept from the last frame while the transform and material are the
+        same: a static scene pays for the matrix inverse and the material terms once."""
+        key = (np.asarray(inst.transform, dtype=np.float64).tobytes(), bool(inst.double_sided),
+               tuple((name, value.tobytes() if isinstance(value, np.ndarray) else value)
+                     for name, value in material.items()))
+        cached = self._uniform_cache.get(key)
+        if cached is None:
+            model = np.asarray(inst.transform, dtype=np.float64)
+            det = float(np.linalg.det(model[:3, :3]))
+            if det == 0.0 or not np.isfinite(det):
+                return None
+            kd, ks, exponent = _material_terms(material)
+            f4 = lambda value: np.asarray(value, dtype=np.float32).tobytes()  # noqa: E731
+            cached = {"det": det, "u_model": f4(model.T), "u_normal_matrix": f4(np.linalg.inv(model[:3, :3])),
+                      "u_kd": f4(kd), "u_ks": f4(ks), "u_exponent": f4(exponent),
+                      "u_emissive": f4(material.emissive_color),
+                      "u_double_sided": np.int32(bool(inst.double_sided)).tobytes()}
+            if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
+                self._uniform_cache.clear()  # animated scenes: keep memory flat
+            self._uniform_cache[key] = cached
+        return dict(cached)
 
     def _camera_boxes(self, state: Any, view: np.ndarray) -> list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]:
         """Bounds and object-to-camera matrices of the instances the main pass draws."""

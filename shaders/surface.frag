@@ -46,7 +46,7 @@ float shadow_aov[4 * SHADOW_AOV_TARGETS];  // each shadowed light's visibility, 
 
 // Adds light i's irradiance to the diffuse sum (weighted by N.L) and to the specular sum (by the
 // lobe); the material's colours multiply the sums once, after every light.
-void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, inout vec3 diffuse, inout vec3 specular) {
+void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v, inout vec3 diffuse, inout vec3 specular) {
     vec3 to_light;
     vec3 irradiance = incident(i, v_position, to_light);
     float n_dot_l = dot(n, to_light);
@@ -64,20 +64,21 @@ void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, inout vec3 diffuse, in
     // No early exit for back-facing lights: a CPU rasterizer would run the rest anyway.
     float facing = n_dot_l > 0.0 ? 1.0 : 0.0;
     diffuse += irradiance * (lights[i].color_diffuse.a * max(n_dot_l, 0.0));
-    specular += irradiance * (facing * lights[i].cone.z * specular_lobe(n, to_light, to_eye, u_exponent));
+    float lobe = specular_lobe(n_dot_l, n_dot_v, dot(to_light, to_eye), u_exponent);
+    specular += irradiance * (facing * lights[i].cone.z * lobe);
 }
 
 // Lights first .. end-1. `first` and `unrolled` are constants at each call, so the first lights get
 // indices the compiler knows, which a CPU rasterizer reads once per draw instead of gathering them
 // per pixel. The last planned light, and any a script adds (no recompile), go to a do-while loop:
 // a CPU rasterizer runs a loop body once more than a for loop's trip count, a do-while's exactly.
-void add_lights(int first, int unrolled, int end, bool shadowed, vec3 n, vec3 to_eye,
+void add_lights(int first, int unrolled, int end, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v,
                 inout vec3 diffuse, inout vec3 specular) {
     for (int k = 0; k < unrolled - 1; ++k)
-        if (first + k < end) add_light(first + k, shadowed, n, to_eye, diffuse, specular);
+        if (first + k < end) add_light(first + k, shadowed, n, to_eye, n_dot_v, diffuse, specular);
     int i = first + max(unrolled - 1, 0);
     do {
-        if (i < end) add_light(i, shadowed, n, to_eye, diffuse, specular);
+        if (i < end) add_light(i, shadowed, n, to_eye, n_dot_v, diffuse, specular);
     } while (++i < end);
 }
 
@@ -106,11 +107,12 @@ void main() {
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) shadow_aov[i] = 1.0;
 #endif
+    float n_dot_v = dot(n, to_eye);
     vec3 diffuse = vec3(0.0), specular = vec3(0.0);
 #ifdef SHADOWS
-    add_lights(0, UNROLLED_SHADOWED, SHADOWED_SLOTS, true, n, to_eye, diffuse, specular);
+    add_lights(0, UNROLLED_SHADOWED, SHADOWED_SLOTS, true, n, to_eye, n_dot_v, diffuse, specular);
 #endif
-    add_lights(SHADOWED_SLOTS, UNROLLED_LIGHTS, light_count.x, false, n, to_eye, diffuse, specular);
+    add_lights(SHADOWED_SLOTS, UNROLLED_LIGHTS, light_count.x, false, n, to_eye, n_dot_v, diffuse, specular);
     color += u_kd * (diffuse / PI) + u_ks * specular;
     out_color = vec4(color, 1.0);
 #ifdef GEOMETRY_AOV_LOCATION
