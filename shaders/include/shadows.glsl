@@ -46,7 +46,7 @@ float linear_depth(int t, float depth01) {
 // Atlas uv and depth of world point x in tile t.
 vec3 project_to_tile(int t, vec3 x) {
     vec4 clip = tiles[t].view_projection * vec4(x, 1.0);
-    vec3 ndc = clip.xyz / clip.w;
+    vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three
     vec4 rect = tiles[t].rect;
     return vec3(rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw, ndc.z * 0.5 + 0.5);
 }
@@ -143,7 +143,7 @@ float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     float sin_l = sqrt(max(1.0 - n_dot_l * n_dot_l, 0.0));
     vec3 q = p + n * (filter_params.w * texel * sin_l);
     vec4 clip = tiles[t].view_projection * vec4(q, 1.0);
-    vec3 ndc = clip.xyz / clip.w;
+    vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
     vec4 rect = tiles[t].rect;
     vec2 uv = rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw;
