@@ -544,3 +544,30 @@ def test_shadows_on_but_no_casters_is_fully_lit(tmp_path, gl_ctx):
         reached = ~np.isnan(truth)
         assert reached.sum() > 3000 and np.all(truth[reached] == 1.0) and np.all(vis[reached] == 1.0)
     assert relative_rmse(frames[1.0], ref.beauty) < 1e-3
+
+
+def test_more_shadowed_lights_than_the_unrolled_ones_add_up(tmp_path, gl_ctx):
+    """Six shadowed lamps and two unshadowed ones: the main pass shades the first four of each group
+    at compile-time indices and the rest in a loop (shaders/surface.frag). Together they give the
+    sum of the eight single-light frames (relative 1e-4), shadows included."""
+    spots = [((x, 2.5, z), 20.0 + 5 * i) for i, (x, z) in enumerate([(-2, -2), (2, -2), (-2, 2), (2, 2), (0, 3), (3, 0)])]
+    def lamps(shadowed: bool) -> list[str]:
+        return [light("SphereLight", f"/Lamp{i}", translate(pos), intensity=power, radius=0.05, normalize=True,
+                      shadow_enable=shadowed) for i, (pos, power) in enumerate(spots)] + \
+               [light("SphereLight", f"/Fill{i}", translate(pos), intensity=8.0, radius=0.05, normalize=True,
+                      shadow_enable=False) for i, pos in enumerate([(-3.0, 1.5, 0.0), (0.0, 1.5, -3.0)])]
+    scene_prims = [ground(size=12.0), cube("/Box", (0.0, 0.5, 0.0), 1.0), material(),
+                   camera(eye=(4.0, 5.0, 6.0), target=(0.0, 0.3, 0.0))]
+    def frame(folder: Path, *lights: str) -> np.ndarray:
+        folder.mkdir()
+        scene = load_usd(write_stage(folder, *scene_prims, *lights))
+        r = Renderer(scene, RenderSettings(width=64, height=64), ctx=gl_ctx, frames=[1.0])
+        defines = r.plan.defines
+        return r.frame(1.0)[..., :3].astype(np.float64), defines
+    together, defines = frame(tmp_path / "all", *lamps(True))
+    assert (defines["SHADOWED_SLOTS"], defines["UNROLLED_SHADOWED"], defines["UNROLLED_LIGHTS"]) == (6, 4, 2)
+    singles = sum(frame(tmp_path / f"only{i}", lamp)[0] for i, lamp in enumerate(lamps(True)))
+    np.testing.assert_allclose(together, singles, rtol=1e-4, atol=1e-6 * singles.max())
+    unshadowed, _ = frame(tmp_path / "unshadowed", *lamps(False))
+    darker = together < 0.9 * unshadowed  # the box's six shadows on the ground
+    assert darker.any(axis=-1).sum() > 50 and np.all(together <= unshadowed * (1 + 1e-4) + 1e-6)
