@@ -123,10 +123,13 @@ def test_camera_inside_a_single_sided_box_sees_out(gl_ctx, tmp_path, record_prop
 
 @known_failure(
     "shadow maps leak light into a closed double-sided box: with the camera inside, 49 of the 4096 pixels (1.2 %,"
-    " 64x64; the inside edges where floor meets walls) are fully lit (0.2757 = 0.5/pi * 2 cos 30 deg) where the "
-    "image must be exactly 0. The floor meets the sun-side walls on the box's silhouette as the light sees it, and "
-    "a lookup within a texel of it reads the ground outside: the strip is one shadow texel wide (hard filter: 122, "
-    "31, 8 lit pixels at 256, 1024, 4096 texels; normal offset and slope bias do not change it)")
+    " 64x64; the inside edges where the floor meets the sun-side walls) are fully lit (0.2757 = 0.5/pi * 2 cos 30"
+    " deg) where the image must be exactly 0. The depth pass's slope-scaled offset (glPolygonOffset factor"
+    " 1.5 * bias) pushes the steep sun-side walls back behind the floor they stand on, so floor points within about"
+    " a texel of the junction compare as lit (hard filter: 122 / 31 lit pixels at 256 / 1024 texels; with bias 0:"
+    " 14 / 5). Moving the slope bias to the receiver's side cuts it by a third to a half but lets edge-on casters"
+    " shadow (test_a_light_coincident_with_a_surface) and brings back spot-light acne; half-texel conservative"
+    " rasterization of the casters changes nothing")
 def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, record_property):
     """Closed double-sided box under the sun: the inside is exactly 0 (the reference's too)."""
     run = run_case("camera_inside_room", gl_ctx, tmp_path, record_property)
