@@ -84,11 +84,11 @@ void add_lights(int first, int unrolled, int end, bool shadowed, vec3 n, vec3 to
 
 void main() {
     // Interpolated normals can cancel (vertex normals +Y and -Y): fall back to the facet's own.
-    float normal_length2 = dot(v_normal, v_normal);
-    vec3 facet = normalize(cross(dFdx(v_position), dFdy(v_position)));
-    if (dot(facet, u_eye - v_position) < 0.0) facet = -facet;
-    vec3 n = normal_length2 > 1e-8 ? v_normal * inversesqrt(normal_length2) : facet;  // unit normals
-    vec3 to_eye = normalize(u_eye - v_position);
+    vec3 eye_offset = u_eye - v_position;
+    vec3 facet = cross(dFdx(v_position), dFdy(v_position));
+    if (dot(facet, eye_offset) < 0.0) facet = -facet;
+    vec3 n = normalize(dot(v_normal, v_normal) > 1e-8 ? v_normal : facet);  // one normalize for either
+    vec3 to_eye = normalize(eye_offset);
     bool back_side = u_double_sided && dot(n, to_eye) < 0.0;
     if (back_side) n = -n;
 

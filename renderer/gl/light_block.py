@@ -20,7 +20,6 @@ from ..scene.radiometry import emission
 MAX_LIGHTS = 128
 UNROLLED_LIGHTS = 4  # at most this many lights of each group get compile-time indices
 FLOATS_PER_LIGHT = 24  # six vec4
-_KIND_CODE = {DISTANT: 0, SPHERE: 1, RECT: 2, DISK: 2}
 HEADER_BYTES = 16
 HARD_CONE_SCALE = 1e30
 
@@ -60,10 +59,16 @@ def light_record(light: Evaluated, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray
     else:
         cos_outer, cone_scale = -2.0, 1.0
     record = np.empty(FLOATS_PER_LIGHT, dtype=np.float64)
-    record[0:4] = (*m[:3, 3], _KIND_CODE[light.kind])
+    # Homogeneous position: a point (w = 1), or for a distant light the unit direction towards it
+    # (w = 0), so that one branch-free formula lights both (shaders/include/lights.glsl).
+    record[0:4] = (*axis, 0.0) if light.kind == DISTANT else (*m[:3, 3], 1.0)
     record[4:8] = (*axis, cos_outer)
     record[8:12] = (*emitted, float(light.diffuse))
-    record[12:16] = (cone_scale, max(float(light.focus), 0.0), float(light.specular), shadow.first_tile)
+    # Focus exponent; Rect and Disk lights, one-sided cosine emitters, add one power of cos (to the axis).
+    focus = 0.0 if light.kind == DISTANT else max(float(light.focus), 0.0)
+    if light.kind in (RECT, DISK):
+        focus += 1.0
+    record[12:16] = (cone_scale, focus, float(light.specular), shadow.first_tile)
     record[16:20] = (*np.asarray(light.shadow.color, dtype=np.float64), float(light.shadow.falloff_gamma))
     record[20:24] = (float(shadow.cube), shadow.aov_channel, float(light.shadow.distance),
                      float(light.shadow.falloff))

@@ -128,11 +128,10 @@ float pcss(int t, vec2 uv, float depth, vec2 slope) {
 
 // Fraction of light number `light` reaching point p with normal n (1 lit, 0 shadowed).
 float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
-    vec3 light_position = lights[light].position_kind.xyz;
+    vec3 light_position = lights[light].position.xyz;  // used by point-like lights only
     vec4 shadow_info = lights[light].shadow_info;
-    int index = int(lights[light].cone.w);
-    if (shadow_info.x > 0.5) index += cube_face(p - light_position);
-    int t = index;
+    int t = int(lights[light].cone.w);
+    if (shadow_info.x > 0.5) t += cube_face(p - light_position);
     vec4 proj = tiles[t].projection;
     vec4 filter_params = tiles[t].filter_params;
     // Normal offset: move the lookup along the normal by a few texels' world size at p, scaled by
