@@ -100,6 +100,11 @@ class _GpuMesh:
     depth_vao: moderngl.VertexArray | None = None
 
 
+def _f4(value: Any) -> bytes:
+    """float32 bytes, as the GL reads uniforms."""
+    return np.asarray(value, dtype=np.float32).tobytes()
+
+
 def _material_terms(material: Any) -> tuple[np.ndarray, np.ndarray, float]:
     """(k_d, k_s, exponent) from evaluated UsdPreviewSurface inputs, as docs/radiometry.md says."""
     diffuse = np.asarray(material.diffuse_color, dtype=np.float64)
@@ -370,10 +375,9 @@ class Renderer:
             if det == 0.0 or not np.isfinite(det):
                 return None
             kd, ks, exponent = _material_terms(material)
-            f4 = lambda value: np.asarray(value, dtype=np.float32).tobytes()  # noqa: E731
-            cached = {"det": det, "u_model": f4(model.T), "u_normal_matrix": f4(np.linalg.inv(model[:3, :3])),
-                      "u_kd": f4(kd), "u_ks": f4(ks), "u_exponent": f4(exponent),
-                      "u_emissive": f4(material.emissive_color),
+            cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(np.linalg.inv(model[:3, :3])),
+                      "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
+                      "u_emissive": _f4(material.emissive_color),
                       "u_double_sided": np.int32(bool(inst.double_sided)).tobytes()}
             if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
                 self._uniform_cache.clear()  # animated scenes: keep memory flat

@@ -14,7 +14,7 @@ from typing import Iterable
 
 import numpy as np
 
-from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated
+from ..scene import DISK, DISTANT, DOME, RECT, Evaluated
 from ..scene.radiometry import emission
 
 MAX_LIGHTS = 128
