@@ -244,6 +244,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         defines.update(SHADOWS="", MAX_SHADOW_TILES=MAX_SHADOW_TILES, MAX_SOFT_TEXELS=MAX_SOFT_TEXELS)
         for filt in sorted({s.filter for s in shadowed}):
             defines[f"SHADOW_FILTER_{filt.upper()}"] = ""
+        kernels = [int(scene.lights[s.index].shadow.kernel) for s in shadowed if s.filter == "pcf"]
+        if kernels:  # the widest PCF kernel: 1 compiles the single tap without a loop
+            defines["SHADOW_PCF_KERNEL"] = max(max(kernels), 1)
         if any(s.filter == "pcss" or (s.filter == "pcf" and scene.lights[s.index].shadow.kernel > 2)
                for s in shadowed):
             defines["SHADOW_RECEIVER_PLANE"] = ""  # wide kernels follow the receiver's slope

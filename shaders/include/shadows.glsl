@@ -78,9 +78,14 @@ float compare_at(int t, vec2 uv, float depth) {
 
 // k x k hardware-compared (bilinear) taps one texel apart, centred on uv: k = 2 covers 3x3 texels
 // with tent weights, k = 3 covers 4x4.
-// Do-while loops: a CPU rasterizer runs a for loop's body once more than its trip count (with every
-// lane masked off), a do-while's exactly, so k = 1 costs one tap.
+// When every PCF light has kernel 1 (SHADOW_PCF_KERNEL, the plan's widest) there is no loop: on a
+// CPU rasterizer the loop's bookkeeping costs as much as the tap. Otherwise do-while loops: a CPU
+// rasterizer runs a for loop's body once more than its trip count (every lane masked off), a
+// do-while's exactly.
 float pcf(int t, vec2 uv, float depth, float taps, vec2 slope) {
+#if SHADOW_PCF_KERNEL == 1
+    return compare_at(t, uv, depth);
+#else
     int k = max(int(taps), 1);
     float centre = 0.5 * float(k - 1);
     float sum = 0.0;
@@ -93,6 +98,7 @@ float pcf(int t, vec2 uv, float depth, float taps, vec2 slope) {
         } while (++x < k);
     } while (++y < k);
     return sum / float(k * k);
+#endif
 }
 
 float pcss(int t, vec2 uv, float depth, vec2 slope) {
