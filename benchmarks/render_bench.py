@@ -170,22 +170,33 @@ def bench(width: int, height: int, runs: int) -> list[str]:
         r.release()
     lines.append("")
 
+    # The ratio's three terms are timed in turn (paired_ms), so that load from other processes
+    # falls on all of them alike: the depth passes, the shadowless main pass, the whole frame.
+    plain = Renderer(without_shadows(renderer.load(SCENE)), RenderSettings(width, height), ctx, frames)
+    plain_state = plain.prepare(1.0)
     r = Renderer(renderer.load(SCENE), RenderSettings(width, height, shadow_reuse=False), ctx, frames)
     state = r.scene.at(1.0)
     work = r.work_for(1.0)
-    depth_only = median_ms(lambda: r.draw_shadows(work, state), ctx, runs)
+
+    def plain_main() -> None:
+        plain.light_ubo.bind_to_uniform_block(0)  # the shadowed renderer's frame binds its own block
+        plain.draw_main(plain_state)
+
+    depth_only, plain_ms, shadowed_frame = paired_ms(
+        [lambda: r.draw_shadows(work, state), plain_main, lambda: r.frame(1.0)], ctx, runs)
     r.prepare(1.0)
     shadowed_main = median_ms(lambda: r.draw_main(state), ctx, runs)
-    shadowed_frame = median_ms(lambda: r.frame(1.0), ctx, runs)
     r.release()
+    plain.release()
     lines += ["## All four lights shadowed (defaults: one hardware PCF tap, 1024 maps)", "",
+              "The first, second and fourth rows are timed in turn, frame by frame, for the ratio.", "",
               "| what | ms (median) |", "|---|---|",
               f"| depth-only passes, all maps | {depth_only:.1f} |",
-              f"| shadowless main pass (above) | {main:.1f} |",
+              f"| shadowless main pass | {plain_ms:.1f} |",
               f"| main pass with shadow lookups | {shadowed_main:.1f} |",
               f"| whole frame, shadows re-rendered every frame | {shadowed_frame:.1f} |",
               f"| ratio frame / (depth passes + shadowless main) (target <= 1.3) | "
-              f"{shadowed_frame / (depth_only + main):.2f} |", ""]
+              f"{shadowed_frame / (depth_only + plain_ms):.2f} |", ""]
 
     # --- reuse on / off over the sequence ----------------------------------------------------------
     rows = []
