@@ -375,7 +375,12 @@ class Renderer:
             if det == 0.0 or not np.isfinite(det):
                 return None
             kd, ks, exponent = _material_terms(material)
-            cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(np.linalg.inv(model[:3, :3])),
+            # Inverse transpose (column-major bytes of the inverse), scaled to stretch by at most 1:
+            # the shader normalizes it anyway, and its test for normals that cancel out stays
+            # meaningful at any scene scale.
+            normal_matrix = np.linalg.inv(model[:3, :3])
+            normal_matrix /= np.linalg.norm(normal_matrix, 2)
+            cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(normal_matrix),
                       "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
                       "u_emissive": _f4(material.emissive_color),
                       "u_double_sided": np.int32(bool(inst.double_sided)).tobytes()}

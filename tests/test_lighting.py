@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import (assert_close, camera, ground, light, material, plane_points, point_irradiance, render,
+from conftest import (assert_close, attr, camera, ground, light, material, plane_points, point_irradiance, prim, render,
                       translate, write_stage)
 from renderer.scene import SPHERE, Light, Track, evaluate
 from renderer.scene.camera import look_at, projection_matrix, view_matrix
@@ -346,3 +346,21 @@ def test_light_diffuse_and_specular_inputs_scale_their_lobes(tmp_path, gl_ctx):
     assert_close(image("d", diffuse_mat, diffuse=0.25), 0.25 * image("d1", diffuse_mat), rtol=1e-5, what="diffuse")
     assert_close(image("s", specular_mat, specular=0.5), 0.5 * image("s1", specular_mat), rtol=1e-5, what="specular")
     assert np.all(image("s0", specular_mat, specular=0.0) == 0.0)
+
+
+@pytest.mark.parametrize("meters_per_unit", [1e-3, 1e4])
+def test_smooth_normals_stay_smooth_at_any_scene_scale(tmp_path, gl_ctx, meters_per_unit):
+    """A sphere under a distant light looks the same in metres, millimetres and 10 km units: the
+    normal matrix is scaled to stretch by at most 1, so the shader's test for normals that cancel
+    (and its facet fallback) does not trip on a large scale."""
+    sun = light("DistantLight", "/Sun", look_at((1.0, 2.0, 1.5), (0.0, 0.0, 0.0)), intensity=3.0, normalize=True,
+                shadow_enable=False)
+    prims = [prim("Sphere", "/Ball", attr("double", "radius", 1.0)), camera(eye=(0.0, 1.0, 4.0)), sun]
+    images = []
+    for mpu in (1.0, meters_per_unit):
+        folder = tmp_path / f"mpu{mpu:g}"
+        folder.mkdir()
+        images.append(render(write_stage(folder, *prims, meters_per_unit=mpu), gl_ctx, size=96)[0])
+    lit = images[0][..., 0] > 1e-3
+    assert lit.sum() > 1000
+    np.testing.assert_allclose(images[1][lit], images[0][lit], rtol=1e-4)
