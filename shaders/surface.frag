@@ -72,13 +72,14 @@ void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v, inout v
 // indices the compiler knows, which a CPU rasterizer reads once per draw instead of gathering them
 // per pixel. The last planned light, and any a script adds (no recompile), go to a do-while loop:
 // a CPU rasterizer runs a loop body once more than a for loop's trip count, a do-while's exactly.
+// No `i < end` guard: past `end` the block holds zeros (renderer/gl/light_block.py), and a zero
+// record adds exactly 0, so when fewer lights are on than planned nothing is masked.
 void add_lights(int first, int unrolled, int end, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v,
                 inout vec3 diffuse, inout vec3 specular) {
-    for (int k = 0; k < unrolled - 1; ++k)
-        if (first + k < end) add_light(first + k, shadowed, n, to_eye, n_dot_v, diffuse, specular);
+    for (int k = 0; k < unrolled - 1; ++k) add_light(first + k, shadowed, n, to_eye, n_dot_v, diffuse, specular);
     int i = first + max(unrolled - 1, 0);
     do {
-        if (i < end) add_light(i, shadowed, n, to_eye, n_dot_v, diffuse, specular);
+        add_light(i, shadowed, n, to_eye, n_dot_v, diffuse, specular);
     } while (++i < end);
 }
 

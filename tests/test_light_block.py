@@ -20,7 +20,7 @@ def test_shadowed_lights_fill_their_slots_first_and_the_header_says_where_they_e
     block = pack(zip(lights, slots), shadowed_slots=3, max_lights=8)
     end, shadowed_slots = np.frombuffer(block[:HEADER_BYTES], dtype=np.int32)[:2]
     assert (end, shadowed_slots) == (5, 3)
-    records = np.frombuffer(block[HEADER_BYTES:], dtype=np.float32).reshape(8, FLOATS_PER_LIGHT)
+    records = np.frombuffer(block[HEADER_BYTES:], dtype=np.float32).reshape(9, FLOATS_PER_LIGHT)  # 8 and a zero one
     expected = [light_record(lights[i], slots[i]) for i in (0, 2)]  # order kept within each group
     np.testing.assert_array_equal(records[:2], np.asarray(expected, dtype=np.float32))
     np.testing.assert_array_equal(records[2], inert_record().astype(np.float32))

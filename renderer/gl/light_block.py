@@ -25,7 +25,8 @@ HARD_CONE_SCALE = 1e30
 
 
 def block_size(max_lights: int = MAX_LIGHTS) -> int:
-    return HEADER_BYTES + max_lights * FLOATS_PER_LIGHT * 4
+    """Bytes of the block: the header, ``max_lights`` records and one zero record after them."""
+    return HEADER_BYTES + (max_lights + 1) * FLOATS_PER_LIGHT * 4
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,8 @@ def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], shadowed_slots: int = 0
          max_lights: int = MAX_LIGHTS) -> bytes:
     """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block.
 
-    The header is (end of the lights in use, ``shadowed_slots``, 0, 0)."""
+    The header is (end of the lights in use, ``shadowed_slots``, 0, 0). Past the end the block is
+    zeros: the main pass shades a few entries past it unguarded, and a zero record adds exactly 0."""
     pairs = [(light, slot) for light, slot in lights if light.kind != DOME]
     shadowed = [light_record(light, slot) for light, slot in pairs if slot.first_tile >= 0]
     unshadowed = [light_record(light, slot) for light, slot in pairs if slot.first_tile < 0]
@@ -97,7 +99,7 @@ def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], shadowed_slots: int = 0
         raise ValueError(f"{end} lights exceed the light block's {max_lights}")
     records = shadowed + [inert_record()] * (shadowed_slots - len(shadowed)) + unshadowed
     header = np.array([end, shadowed_slots, 0, 0], dtype=np.int32).tobytes()
-    body = np.zeros((max_lights, FLOATS_PER_LIGHT), dtype=np.float32)
+    body = np.zeros((max_lights + 1, FLOATS_PER_LIGHT), dtype=np.float32)
     if records:
         body[:end] = np.asarray(records, dtype=np.float32)
     return header + body.tobytes()

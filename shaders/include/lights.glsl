@@ -11,7 +11,7 @@ struct Light {
 
 layout(std140) uniform LightBlock {
     ivec4 light_count;     // x end of the lights in use, y SHADOWED_SLOTS
-    Light lights[MAX_LIGHTS];
+    Light lights[MAX_LIGHTS + 1];  // the last one always zeros: the main pass may read one past the end
 };
 
 // Irradiance at normal incidence arriving from light `i` at point `p`, and the unit direction to it.
