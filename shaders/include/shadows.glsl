@@ -83,7 +83,12 @@ float compare_at(int t, vec2 uv, float depth) {
 // rasterizer runs a for loop's body once more than its trip count (every lane masked off), a
 // do-while's exactly.
 float pcf(int t, vec2 uv, float depth, float taps, vec2 slope) {
+#ifdef SHADOW_PCF_KERNEL  // GLSL refuses an undefined name in #if: test it is defined first
 #if SHADOW_PCF_KERNEL == 1
+#define PCF_SINGLE_TAP
+#endif
+#endif
+#ifdef PCF_SINGLE_TAP
     return compare_at(t, uv, depth);
 #else
     int k = max(int(taps), 1);
