@@ -89,13 +89,12 @@ class LambertFloor:
 
     def draw(self, state) -> None:
         r = self.r
-        self.prog["u_view_projection"].write(r.view_projection.T.astype("f4").tobytes())
-        r.fbo.use()
-        r.fbo.clear(0.0, 0.0, 0.0, 0.0)
-        r.ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        for inst, data in zip(state.instances, r.scene.instances):
-            self.prog["u_model"].write(np.asarray(inst.transform).T.astype("f4").tobytes())
-            self.vaos[data.mesh].render(moderngl.TRIANGLES)
+        self.prog["u_view_projection"].write(r.main_view_projection.T.astype("f4").tobytes())
+        with r.main_pass_target():
+            r.ctx.enable(moderngl.CULL_FACE)
+            for inst, data in zip(state.instances, r.scene.instances):
+                self.prog["u_model"].write(np.asarray(inst.transform).T.astype("f4").tobytes())
+                self.vaos[data.mesh].render(moderngl.TRIANGLES)
 
 
 def bench(width: int, height: int, runs: int) -> list[str]:
@@ -110,24 +109,24 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     main, floor_ms = paired_ms([lambda: r.draw_main(state), lambda: floor.draw(state)], ctx, runs)
     r.prepare(1.0)
     r.draw_main(state)
-    readback = median_ms(r.read_back, ctx, runs)
-    pixels = r.read_back()
+    readback = median_ms(lambda: r.read_back(half=True), ctx, runs)  # as render_sequence reads for half EXRs
+    pixels = r.read_back(half=True)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "frame.exr"
         def write_frame() -> None:
             write_exr(out, pixels, ["R", "G", "B", "A"], r.metadata(1.0))
         write = median_ms(write_frame, ctx, runs)
         write_cpu = median_ms(write_frame, ctx, runs, clock=time.process_time)
-    whole = median_ms(lambda: r.frame(1.0), ctx, runs)
-    whole_cpu = median_ms(lambda: r.frame(1.0), ctx, runs, clock=time.process_time)
+    whole = median_ms(lambda: r.frame(1.0, half=True), ctx, runs)
+    whole_cpu = median_ms(lambda: r.frame(1.0, half=True), ctx, runs, clock=time.process_time)
     r.release()
     lines += ["## Main pass, shadows off (demo courtyard, 4 lights)", "",
               "| what | ms (median) |", "|---|---|",
               f"| main pass (Blinn-Phong, light block of 4) | {main:.1f} |",
               f"| floor: trivial 4-light Lambert, same triangles | {floor_ms:.1f} |",
               f"| ratio main / floor (target <= 1.5) | {main / floor_ms:.2f} |",
-              f"| readback (RGBA float32) | {readback:.1f} |",
-              f"| EXR write (half, zip, metadata) | {write:.1f} |",
+              f"| readback (RGBA, converted to half by the GL) | {readback:.1f} |",
+              f"| EXR write (half pixels in, zip, metadata) | {write:.1f} |",
               f"| whole frame in memory (prepare + main + readback) | {whole:.1f} |", ""]
 
     # --- whole luces render with the background writer --------------------------------------------

@@ -12,6 +12,8 @@ import time
 from dataclasses import asdict, dataclass, field
 from dataclasses import replace as dataclass_replace
 from pathlib import Path
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, Callable
 
 import moderngl
@@ -22,6 +24,7 @@ from .errors import RenderError, UsageError
 from .frames import expand_pattern
 from .gl import light_block
 from .gl.context import create_context, renderer_string
+from .gl.depth import MainDepth
 from .gl.registry import ShaderRegistry
 from .io.exr import BackgroundWriter, check_writable
 from .progress import progress
@@ -51,6 +54,7 @@ class RenderSettings:
     aovs: tuple[str, ...] = ()
     sh_per_vertex: bool | None = None  # None: as the DomeLights say
     supersample: int = 1  # k: render k x k samples per pixel and average them
+    reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
@@ -188,8 +192,9 @@ class Renderer:
         self.geometry_target = "GEOMETRY_AOV_LOCATION" in self.plan.defines
         count = 1 + self.shadow_targets + int(self.geometry_target)
         self.color_targets = [self.ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(count)]
+        self.depth = MainDepth(self.ctx, (w, h), self.settings.reversed_depth)
         self.fbo = self.ctx.framebuffer(color_attachments=self.color_targets,
-                                        depth_attachment=self.ctx.depth_renderbuffer((w, h)))
+                                        depth_attachment=self.depth.renderbuffer)
 
     def _upload(self, mesh: Any) -> _GpuMesh:
         interleaved = np.hstack([mesh.points, mesh.normals]).astype(np.float32)
@@ -267,15 +272,16 @@ class Renderer:
             self.depth_program["u_model"].write(model.T.astype(np.float32).tobytes())
             self.meshes[data.mesh].depth_vao.render(moderngl.TRIANGLES)
 
-    def frame(self, t: float) -> np.ndarray:
+    def frame(self, t: float, half: bool = False) -> np.ndarray:
         """Render time code ``t``: (height, width, 4) float32 scene-linear RGBA, top row first.
 
         With the shadow AOV on, further channels follow RGBA: one visibility per shadowed light.
+        ``half`` asks for float16 pixels, as a half EXR stores them (see ``read_back``).
         """
         before = asdict(self.counters)
         state = self.prepare(t)
         self.draw_main(state)
-        pixels = self.read_back()
+        pixels = self.read_back(half)
         after = asdict(self.counters)
         per_scene = ("programs_compiled", "sh_projections", "sh_cache_hits")
         self.frame_counters = {k: after[k] - before[k] for k in after if k not in per_scene}
@@ -321,9 +327,10 @@ class Renderer:
         w, h = self.settings.width, self.settings.height
         view = view_matrix(cam)
         near, far = fitted_clipping_range(cam, w / h, self._camera_boxes(state, view))
-        self.view_projection = projection_matrix(cam, w / h, near, far) @ view
+        self.view_projection = projection_matrix(cam, w / h, near, far) @ view  # GL's convention
+        self.main_view_projection = self.depth.clip_matrix(self.view_projection)  # as the depth buffer needs
         prog = self.program
-        prog["u_view_projection"].write(self.view_projection.T.astype(np.float32).tobytes())
+        prog["u_view_projection"].write(self.main_view_projection.T.astype(np.float32).tobytes())
         self._eye = np.asarray(cam.transform, dtype=np.float64)[:3, 3]
         prog["u_eye"].value = tuple(self._eye)
         if self.geometry_target:
@@ -334,12 +341,25 @@ class Renderer:
 
     def draw_main(self, state: Any) -> None:
         """The main pass: every visible instance, lit by the light block (and shadow atlas)."""
-        prog = self.program
+        with self.main_pass_target():
+            self._draw_instances(state)
+        self.ctx.front_face = "ccw"
+        self.counters.main_passes += 1
+        self.counters.frames += 1
+
+    @contextmanager
+    def main_pass_target(self) -> Iterator[None]:
+        """The main pass's framebuffer, cleared, with its depth state (anything drawn with
+        ``main_view_projection`` inside lands as the main pass's own triangles would)."""
         self.fbo.use()
         k = self.settings.supersample
         self.fbo.viewport = (0, 0, self.settings.width * k, self.settings.height * k)
-        self.fbo.clear(0.0, 0.0, 0.0, 0.0)
-        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=self.depth.clear_value)
+        with self.depth.state():
+            yield
+
+    def _draw_instances(self, state: Any) -> None:
+        prog = self.program
         for index in self._front_to_back(state):
             inst, data = state.instances[index], self.scene.instances[index]
             uniforms = self._draw_uniforms(inst, state.materials[inst.material])
@@ -357,9 +377,6 @@ class Renderer:
             if self.transfer_ubo is not None:
                 prog["u_has_transfer"].value = transfer is not None
             (transfer[0] if transfer is not None else self.meshes[data.mesh].vao).render(moderngl.TRIANGLES)
-        self.ctx.front_face = "ccw"
-        self.counters.main_passes += 1
-        self.counters.frames += 1
 
     def _draw_uniforms(self, inst: Any, material: Any) -> dict[str, Any] | None:
         """The main pass's per-draw uniforms as bytes (and the transform's determinant), or None for a
@@ -412,11 +429,31 @@ class Renderer:
                 order.append((float(np.sum((centre - eye) ** 2)), index))
         return [index for _, index in sorted(order)]
 
-    def read_back(self) -> np.ndarray:
-        """Float32 pixels of the main pass (RGBA, then shadow AOV channels), top row first."""
+    def read_back(self, half: bool = False) -> np.ndarray:
+        """Float32 pixels of the main pass (RGBA, then shadow AOV channels), top row first.
+
+        With ``half`` the GL converts to float16 as it reads (round to nearest even, as OpenEXR
+        would): half the bytes to move, and no conversion left for the EXR writer, which shares the
+        CPU with the rasterizer. Where a value does not fit in half (or is not finite) float32
+        comes back instead, so that the caller can still write that frame as float. Supersampled
+        frames are averaged in float, so they come back as float32 too.
+        """
+        k = self.settings.supersample
+        if half and k == 1:
+            pixels = self._read_layers("f2", np.float16)
+            if int((pixels.view(np.uint16) & 0x7FFF).max(initial=0)) < _HALF_NONFINITE:
+                return pixels
+        pixels = self._read_layers("f4", np.float32)
+        if k > 1:  # box filter of the k x k samples of each pixel
+            h, w = pixels.shape[:2]
+            pixels = pixels.reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+        return np.ascontiguousarray(pixels)
+
+    def _read_layers(self, gl_dtype: str, dtype: type) -> np.ndarray:
+        """Every colour target read as ``gl_dtype``, assembled into the output channels, top row first."""
         k = self.settings.supersample
         w, h = self.settings.width * k, self.settings.height * k
-        layers = [np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=i), dtype=np.float32)
+        layers = [np.frombuffer(self.fbo.read(components=4, dtype=gl_dtype, attachment=i), dtype=dtype)
                   .reshape(h, w, 4) for i in range(len(self.color_targets))]
         parts = [layers[0]]
         if self.shadow_targets:
@@ -427,10 +464,7 @@ class Renderer:
                 parts.append(geometry[:, :, :3])
             if "Z" in self.settings.aovs:
                 parts.append(geometry[:, :, 3:4])
-        pixels = (np.concatenate(parts, axis=2) if len(parts) > 1 else parts[0])[::-1]
-        if k > 1:  # box filter of the k x k samples of each pixel
-            pixels = pixels.reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
-        return np.ascontiguousarray(pixels)
+        return np.ascontiguousarray((np.concatenate(parts, axis=2) if len(parts) > 1 else parts[0])[::-1])
 
     def channel_names(self) -> list[str]:
         names = ["R", "G", "B", "A"]
@@ -455,6 +489,7 @@ class Renderer:
             "luces:settings": json.dumps(asdict(self.settings), sort_keys=True),
             "luces:version": __version__,
             "luces:glRenderer": self.gl_renderer,
+            "luces:depth": self.depth.description,
             "luces:counters": json.dumps({"frame": getattr(self, "frame_counters", {}),
                                           "programs_compiled": self.registry.compiles,
                                           "sh_projections": self.counters.sh_projections,
@@ -471,6 +506,7 @@ class Renderer:
             if mesh.depth_vao is not None:
                 mesh.depth_vao.release()
         self.fbo.release()
+        self.depth.renderbuffer.release()
         for target in self.color_targets:
             target.release()
         self.light_ubo.release()
@@ -488,6 +524,7 @@ class Renderer:
 
 
 HALF_MAX = 65504.0
+_HALF_NONFINITE = 0x7C00  # |bits| of a half float at or above this: inf or NaN
 
 
 def _overflows_half(pixels: np.ndarray) -> bool:
@@ -529,7 +566,10 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
                     show_progress: bool = True, ctx: moderngl.Context | None = None,
                     on_frame: Callable[[float, np.ndarray], None] | None = None,
                     on_plan: Callable[[Plan], None] | None = None) -> RenderResult:
-    """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory)."""
+    """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory).
+
+    ``on_frame`` sees each frame's pixels as written: float16 for a half EXR, else float32.
+    """
     start = time.perf_counter()
     renderer = Renderer(scene, settings, ctx, frames)
     result = RenderResult(gl_renderer=renderer.gl_renderer, setup_seconds=time.perf_counter() - start)
@@ -545,10 +585,10 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
         with progress("render", len(frames), enabled=show_progress) as bar:
             for i, t in enumerate(frames):
                 t0 = time.perf_counter()
-                pixels = renderer.frame(t)
+                pixels = renderer.frame(t, half=settings.half and writer is not None)
                 result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
                 if writer is not None:
-                    half = settings.half and not _overflows_half(pixels)
+                    half = settings.half and (pixels.dtype == np.float16 or not _overflows_half(pixels))
                     if settings.half and not half:
                         result.float_frames.append(t)
                     writer.submit(paths[i], pixels, renderer.channel_names(), renderer.metadata(t), half)

@@ -201,8 +201,11 @@ def _heavy_stage(folder: Path) -> Path:
 def test_interrupted_render_leaves_only_complete_frames(tmp_path, sig):
     out = tmp_path / "out"
     pattern = str(out / "shot.####.exr")
+    # A shell starts background jobs with SIGINT ignored, and children inherit that: give the CLI
+    # the default disposition, as an interactive terminal would, whatever launched pytest.
     proc = subprocess.Popen(_cli("render", _heavy_stage(tmp_path), "-o", pattern, "--frames", "1:40", *SMALL),
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     named = pattern_regex(pattern)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:

@@ -153,3 +153,21 @@ def test_rendered_sequence_round_trip(tmp_path, gl_ctx, half):
         "luces:version": renderer.__version__, "luces:glRenderer": renderer_string(gl_ctx)})
     settings_back = json.loads(spec.getattribute("luces:settings"))
     assert (settings_back["width"], settings_back["height"], settings_back["half"]) == (64, 48, half)
+
+
+@pytest.mark.parametrize("intensity, fits", [(10.0, True), (1e9, False)], ids=["fits", "overflows"])
+def test_half_read_back_is_the_float_frame_rounded(tmp_path, gl_ctx, intensity, fits):
+    """The GL's float-to-half readback (what half EXRs are written from) rounds as numpy and OpenEXR
+    do; a frame with values beyond half's range comes back as float32 so that it can be written as
+    float."""
+    stage = write_stage(tmp_path, ground(), material(), camera(),
+                        light("SphereLight", "/L", translate((0.5, 2.0, 0.3)), intensity=intensity, normalize=True))
+    r = Renderer(load_usd(stage), RenderSettings(width=64, height=48), ctx=gl_ctx)
+    full = r.frame(1.0)
+    halved = r.read_back(half=True)
+    if fits:
+        assert halved.dtype == np.float16 and np.array_equal(halved, full.astype(np.float16))
+        assert np.all(np.isfinite(halved))
+    else:
+        assert np.abs(full).max() > 65504.0
+        assert halved.dtype == np.float32 and np.array_equal(halved, full)

@@ -31,7 +31,11 @@ def check_writable(folder: Path) -> None:
 
 def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dict[str, Any],
               half: bool = True) -> None:
-    """Write one EXR atomically (temporary name in the same folder, then rename)."""
+    """Write one EXR atomically (temporary name in the same folder, then rename).
+
+    ``pixels`` may be float16 (written as is into a half file: no conversion on this thread) or
+    anything numpy can turn into float32.
+    """
     height, width, n = pixels.shape
     spec = oiio.ImageSpec(width, height, n, oiio.HALF if half else oiio.FLOAT)
     spec.channelnames = tuple(channels)
@@ -54,7 +58,7 @@ def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dic
         raise RenderError(f"cannot open EXR for writing: {oiio.geterror()}", file=str(path),
                           hint="check the output folder")
     try:
-        ok = out.write_image(np.ascontiguousarray(pixels, dtype=np.float32))
+        ok = out.write_image(np.ascontiguousarray(pixels, dtype=pixels.dtype if pixels.dtype == np.float16 else np.float32))
         err = out.geterror()
     finally:
         out.close()

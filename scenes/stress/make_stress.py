@@ -282,12 +282,13 @@ for _s in SCALES:
               _unit_scene(_s * _s), meters_per_unit=_s)
 
 
-def _clip_scene(near: float, far: float) -> Callable[[Author], None]:
+def _clip_scene(near: float, far: float, plate_z: float = 0.0) -> Callable[[Author], None]:
     def build(a: Author) -> None:
         a.ground()
         red = a.material(diffuse=(0.8, 0.1, 0.1))
-        a.mesh("/World/Plate", [(-0.6, PLATE_GAP, 0.6), (0.6, PLATE_GAP, 0.6), (0.6, PLATE_GAP, -0.6),
-                                (-0.6, PLATE_GAP, -0.6)], [4], [0, 1, 2, 3], red)
+        a.mesh("/World/Plate", [(-0.6, PLATE_GAP, plate_z + 0.6), (0.6, PLATE_GAP, plate_z + 0.6),
+                                (0.6, PLATE_GAP, plate_z - 0.6), (-0.6, PLATE_GAP, plate_z - 0.6)],
+               [4], [0, 1, 2, 3], red)
         a.cube("/World/Box", translate_scale((-1.0, 0.25, -0.8), (0.5, 0.5, 0.5)))
         a.camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0), clipping=(near, far))
         a.sun("/World/Sun", direction(40.0, 30.0), 2.0)
@@ -300,6 +301,34 @@ for _near, _far in CLIP_RANGES:
               f"5 m from a red plate {PLATE_GAP * 1e3:g} mm above the grey ground: every pixel shows the surface "
               "the exact reference's ray hits (no depth fighting), shadows as the reference.",
               _clip_scene(_near, _far))
+
+
+def _clip_scene_with_speck(near: float, far: float, distance: float) -> Callable[[Author], None]:
+    """The clipping-range scene plus a speck of geometry ``distance`` in front of the camera, in the
+    image's top-left corner: visible, so no fitting of the clipping range can skip the depths near it.
+    The plate moves 1 m back, so that its centre is farther than the ground's: the main pass draws
+    the ground first, and a depth buffer that cannot tell the two apart shows the ground."""
+    eye, target = (0.0, 3.0, 4.0), (0.0, 0.0, 0.0)
+
+    def build(a: Author) -> None:
+        _clip_scene(near, far, plate_z=-1.0)(a)
+        to_world = look_at(np.asarray(eye, dtype=np.float64), np.asarray(target, dtype=np.float64))
+        half = 0.5 * distance  # the half-width of the 20 mm / 20 mm camera's view at that distance
+        corners = [(-1.0 * half, 0.6 * half), (-0.6 * half, 0.6 * half), (-0.6 * half, 1.0 * half),
+                   (-1.0 * half, 1.0 * half)]
+        points = [tuple(to_world[:3, :3] @ (x, y, -distance) + to_world[:3, 3]) for x, y in corners]
+        a.mesh("/World/Speck", points, [4], [0, 1, 2, 3], a.material(diffuse=(0.1, 0.1, 0.8)), double_sided=True)
+    return build
+
+
+SPECK_DISTANCE = 2e-4  # metres from the camera to the speck of clip_1e-4_1e5_speck
+_register("clip_1e-4_1e5_speck",
+          f"clip_1e-4_1e5 plus a blue speck {SPECK_DISTANCE:g} m in front of the camera (top-left corner), so the "
+          "depths from 2e-4 m to 6 m are all in view, and the plate, 1 m further back, is drawn after the ground: "
+          "the 24-bit buffer would resolve z^2 / (near 2^24) = 1 cm at the plate, more than its "
+          f"{PLATE_GAP * 1e3:g} mm gap; reversed float depth resolves it. Every pixel shows the surface the exact "
+          "reference's ray hits.",
+          _clip_scene_with_speck(1e-4, 1e5, SPECK_DISTANCE))
 
 
 def _intensity_scene(intensity: float) -> Callable[[Author], None]:

@@ -31,7 +31,10 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 TARGETS = (ROOT / "docs" / "ACCURACY.md", ROOT / "docs" / "stress.md")
 IMAGES = ROOT / "docs" / "images" / "stress"
-PICTURES = {"transforms": 96, "camera_inside_room": 64, "clip_1e-4_1e5": 128, "normals_zero_flipped": 65}  # size
+PICTURES = {"transforms": 96, "camera_inside_room": 64, "clip_1e-4_1e5": 128, "clip_1e-4_1e5_speck": 128,
+            "normals_zero_flipped": 65}  # size
+# Cases also drawn as <case>.before.png with the settings that show what their fix fixed.
+BEFORE = {"clip_1e-4_1e5_speck": {"reversed_depth": False}}
 SHARED_NUMBERS = ("nonfinite", "exr_nonfinite", "exr_frames_differing")  # the common checks, shown once
 
 
@@ -82,8 +85,9 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def draw(case: str, size: int, ctx) -> Path:
-    """docs/images/stress/<case>.png: render | reference | per light: AOV | reference visibility."""
+def draw(case: str, size: int, ctx, suffix: str = "", **settings: Any) -> Path:
+    """docs/images/stress/<case><suffix>.png: render | reference | per light: AOV | reference
+    visibility, rendered with ``settings``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -96,7 +100,7 @@ def draw(case: str, size: int, ctx) -> Path:
 
     scene = load_case(case)
     t = float(scene.start)
-    r, frames = render_frames(scene, ctx, [t], size)
+    r, frames = render_frames(scene, ctx, [t], size, **settings)
     ref = reference(scene, t, size, size)
     peak = max(float(np.max(ref.beauty[..., :3])), 1e-30)
     panels = [("render", srgb_encode(frames[t][..., :3] / peak)),
@@ -110,10 +114,10 @@ def draw(case: str, size: int, ctx) -> Path:
         axis.imshow(np.clip(image, 0.0, 1.0), cmap="gray", vmin=0.0, vmax=1.0, interpolation="nearest")
         axis.set_title(title, fontsize=8)
         axis.axis("off")
-    fig.suptitle(f"{case} ({size}x{size})", fontsize=9)
+    fig.suptitle(f"{case}{suffix} ({size}x{size}, {r.depth.description} depth)", fontsize=9)
     fig.tight_layout()
     IMAGES.mkdir(parents=True, exist_ok=True)
-    path = IMAGES / f"{case}.png"
+    path = IMAGES / f"{case}{suffix}.png"
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
@@ -170,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         gl = renderer_string(ctx)
         pictures = [draw(case, size, ctx) for case, size in PICTURES.items()]
+        for case, settings in BEFORE.items():
+            draw(case, PICTURES[case], ctx, ".before", **settings)
     finally:
         ctx.release()
     text = table(rows, command, seconds, gl, pictures)

@@ -7,10 +7,10 @@ import pytest
 
 from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, record,
                      render_frames, run_case, visibility_mismatch)
-from make_stress import CLIP_RANGES, PLATE_GAP, SCALES, tag
+from make_stress import CLIP_RANGES, PLATE_GAP, SCALES, SPECK_DISTANCE, tag
 
 SCALE_CASES = [f"scale_{tag(s)}_{how}" for s in SCALES for how in ("coords", "mpu")]
-DEPTH_BITS = 24  # the main pass's depth renderbuffer (moderngl's depth_renderbuffer: GL_DEPTH_COMPONENT24)
+DEPTH_BITS = 24  # the main pass's depth buffer without reversed float depth (moderngl's GL_DEPTH_COMPONENT24)
 
 
 @pytest.fixture(scope="module")
@@ -61,23 +61,56 @@ def _clip_params() -> list:
 def test_clipping_range_keeps_visibility_and_shadows(gl_ctx, tmp_path, record_property, name, near):
     """Every interior pixel of the red plate 2 mm above the ground shows the plate (within 5 % of
     the reference); the sun's shadow AOV as the reference (shadow maps do not use the camera's
-    clipping range). With the authored near plane, 24-bit depth would resolve only
-    z^2 / (near 2^24) = 17 mm at the plate for near 1e-4 m; the rasterizer narrows the range to the
-    visible bounds (scene/camera.py fitted_clipping_range), which is what lets it pass."""
-    size = 128  # depth fighting comes in stripes narrower than 64x64's pixels
-    run = run_case(name, gl_ctx, tmp_path, record_property, size=size)
-    image, ref = run.frames[1.0], run.refs[1.0]
-    plate = interior(ref) & hit_mask(ref, instance_index(run.scene, "/World/Plate"))
-    error = np.max(np.abs(image[plate][:, :3] - ref.beauty[plate][:, :3]), axis=-1) / \
-        np.max(ref.beauty[plate][:, :3], axis=-1)
-    wrong = int(np.count_nonzero(error > 0.05))
-    depth = np.full(size * size, np.nan)
-    depth[ref.hits.pixels] = ref.hits.depth
-    z = float(np.nanmax(depth.reshape(size, size)[plate]))
-    resolution = z * z / (near * 2 ** DEPTH_BITS)
+    clipping range). The main pass has reversed float depth (renderer/gl/depth.py); it also narrows
+    the range to the visible bounds (scene/camera.py fitted_clipping_range), which is what a GL
+    without float depth relies on: 24-bit depth with the authored near plane would resolve only
+    z^2 / (near 2^24) = 17 mm at the plate for near 1e-4 m."""
+    run = run_case(name, gl_ctx, tmp_path, record_property, size=CLIP_SIZE)
+    plate, wrong = _plate_pixels(run, run.frames[1.0])
     record(record_property, plate_pixels=int(plate.sum()), wrong_surface=wrong,
-           depth_step_at_plate_with_authored_near_m=resolution,
+           depth_step_at_plate_with_authored_near_m=_depth_step_24_bit(run, plate, near),
            plate_gap_m=PLATE_GAP)
     assert plate.sum() > 300
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
     assert wrong == 0, f"{wrong} of {int(plate.sum())} plate pixels show another surface"
+
+
+def test_reversed_float_depth_holds_from_2e_4_m_to_6_m(gl_ctx, tmp_path, record_property):
+    """A speck 2e-4 m from the camera is in view, so the clipping range cannot be narrowed past it:
+    with reversed float depth (renderer/gl/depth.py) every plate pixel still shows the plate. The
+    same frame in 24-bit depth (reversed_depth=False) shows the ground through the plate, which is
+    what makes this case need the float buffer."""
+    run = run_case("clip_1e-4_1e5_speck", gl_ctx, tmp_path, record_property, size=CLIP_SIZE)
+    plate, wrong = _plate_pixels(run, run.frames[1.0])
+    speck = hit_mask(run.refs[1.0], instance_index(run.scene, "/World/Speck"))
+    _, fixed = render_frames(run.scene, gl_ctx, [1.0], CLIP_SIZE, reversed_depth=False)
+    _, wrong_in_24_bits = _plate_pixels(run, fixed[1.0])
+    record(record_property, depth=run.renderer.depth.description, plate_pixels=int(plate.sum()),
+           speck_pixels=int(speck.sum()), wrong_surface=wrong, wrong_surface_in_24_bits=wrong_in_24_bits,
+           depth_step_at_plate_in_24_bits_m=_depth_step_24_bit(run, plate, SPECK_DISTANCE))
+    assert run.renderer.depth.reversed, "this GL offers no glClipControl / float depth"
+    assert plate.sum() > 150 and speck.sum() > 50
+    assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
+    assert wrong == 0, f"{wrong} of {int(plate.sum())} plate pixels show another surface"
+    assert wrong_in_24_bits > 0.1 * plate.sum(), "the 24-bit contrast no longer fights: the case lost its point"
+
+
+CLIP_SIZE = 128  # depth fighting comes in stripes narrower than 64x64's pixels
+
+
+def _plate_pixels(run, image: np.ndarray) -> tuple[np.ndarray, int]:
+    """The interior pixels where the reference sees the plate, and how many of them ``image``
+    shades as another surface (off the reference by more than 5 %)."""
+    ref = run.refs[1.0]
+    plate = interior(ref) & hit_mask(ref, instance_index(run.scene, "/World/Plate"))
+    error = np.max(np.abs(image[plate][:, :3] - ref.beauty[plate][:, :3]), axis=-1) / \
+        np.max(ref.beauty[plate][:, :3], axis=-1)
+    return plate, int(np.count_nonzero(error > 0.05))
+
+
+def _depth_step_24_bit(run, plate: np.ndarray, near: float) -> float:
+    """z^2 / (near 2^24): the 24-bit buffer's depth step at the plate's farthest pixel."""
+    depth = np.full(CLIP_SIZE * CLIP_SIZE, np.nan)
+    depth[run.refs[1.0].hits.pixels] = run.refs[1.0].hits.depth
+    z = float(np.nanmax(depth.reshape(CLIP_SIZE, CLIP_SIZE)[plate]))
+    return z * z / (near * 2 ** DEPTH_BITS)
