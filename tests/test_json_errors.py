@@ -257,3 +257,13 @@ def test_a_vertex_index_past_int64_is_a_located_problem(tmp_path: Path) -> None:
            "instances": [{"name": "a", "mesh": "tri"}]}
     found = {p.where: p for p in problems(write(tmp_path, json.dumps(doc, indent=2)))}
     assert found["meshes/0/triangles/0"].reason == "vertex index 7 is out of range: the mesh has 3 points"
+
+
+def test_a_point_past_float32_is_a_located_problem(tmp_path: Path) -> None:
+    """Found by the property test (an overflow warning): points are stored as 32-bit floats, so a
+    coordinate the GL would hold as inf is refused where it is written, not rendered as NaN."""
+    doc = {**BASE, "meshes": [{"name": "tri", "points": [[0, 0, 0], [1e39, 0, 0], [0, 1, 0]],
+                               "triangles": [[0, 1, 2]]}],
+           "instances": [{"name": "a", "mesh": "tri"}]}
+    found = {p.where: p for p in problems(write(tmp_path, json.dumps(doc, indent=2)))}
+    assert found["meshes/0/points/1"].reason == "a coordinate is too large: points are 32-bit floats, at most 3.4e38"

@@ -3,7 +3,6 @@ JSON with the model's defaults, transforms/keyframes/units follow closed forms a
 its USD conversion are the same Scene and render the same EXRs, jobs apply their changes."""
 from __future__ import annotations
 
-import copy
 import dataclasses
 import inspect
 import json

@@ -433,7 +433,12 @@ class _Builder:
             return _SHAPES[obj["shape"]](**params, name=name)
         if "file" in obj:
             return self.file_mesh(ptr, obj)
-        points = np.asarray(obj["points"], dtype=np.float64)
+        points = _single(obj["points"])
+        if not np.all(np.isfinite(points)):
+            row = int(np.argwhere(~np.all(np.isfinite(points), axis=-1))[0][0])
+            self.problem(f"{ptr}/points/{row}", "a coordinate is too large: points are 32-bit floats, at most 3.4e38",
+                         hint="scale the mesh down (or give the scene a larger metersPerUnit)")
+            return shapes.cube(name=name)
         # Checked on the Python ints: an index past the points may not even fit in an int64.
         too_big = next((j for j, tri in enumerate(obj["triangles"]) if max(tri) >= len(points)), None)
         if too_big is not None:

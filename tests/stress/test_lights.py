@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import renderer
-from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, known_failure, load_case, nonfinite,
+from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, nonfinite,
                      record, render_frames, run_case)
 from renderer.io.exr import read_exr
 from make_stress import GRAZING_ZENITH, INTENSITIES, tag

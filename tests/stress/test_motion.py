@@ -4,10 +4,9 @@ compared with that frame's exact reference, and shadow-map reuse must not change
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from pxr import Usd, UsdGeom
 
-from helpers import (MISMATCH_LIMIT, aov, frames_of, instance_index, known_failure, load_case, record, render_frames,
+from helpers import (MISMATCH_LIMIT, aov, frames_of, instance_index, load_case, record, render_frames,
                      run_case, scene_file, visibility_mismatch)
 from make_stress import STIFF_AT, STIFF_STEP
 from renderer.reference import render as reference

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import renderer
-from helpers import exr_bytes, gl_object_count, known_failure, load_case, record, rss_mib
+from helpers import exr_bytes, gl_object_count, load_case, record, rss_mib
 from make_stress import ORBIT_PERIOD, SEQUENCE_FRAMES
 from renderer.render import RenderSettings, render_sequence
 
