@@ -106,6 +106,15 @@ def test_non_finite_attribute_names_prim_and_attribute(tmp_path, capsys, case):
     assert not list(tmp_path.glob("f.*.exr"))
 
 
+def test_an_implicit_prim_too_large_for_float32_is_refused(tmp_path, capsys):
+    """A finite radius of 1e39 would tessellate into points the GL stores as inf (and a NaN frame)."""
+    stage = lit_ground(tmp_path, 'def Sphere "Huge"\n{\n    double radius = 1e39\n}')
+    code, err = luces(capsys, "render", stage, "-o", tmp_path / "f.####.exr", *SMALL)
+    line = one_line_error(err)
+    assert code == 1 and "/Huge" in line and "too large" in line and "32-bit" in line
+    assert not list(tmp_path.glob("f.*.exr"))
+
+
 def test_degenerate_triangles_and_zero_normals_render_without_nan(tmp_path, capsys, gl_ctx):
     """The ground quad plus a triangle with a repeated corner, one with three collinear corners and
     a zero-area quad; one vertex normal is zero. Repaired or dropped, the rest is the closed form."""

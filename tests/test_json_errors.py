@@ -267,3 +267,12 @@ def test_a_point_past_float32_is_a_located_problem(tmp_path: Path) -> None:
            "instances": [{"name": "a", "mesh": "tri"}]}
     found = {p.where: p for p in problems(write(tmp_path, json.dumps(doc, indent=2)))}
     assert found["meshes/0/points/1"].reason == "a coordinate is too large: points are 32-bit floats, at most 3.4e38"
+
+
+def test_a_shape_too_large_for_float32_is_a_located_problem(tmp_path: Path) -> None:
+    """Found by the property test: a plane 1e200 m wide overflowed computing its winding; any shape
+    whose points pass float32 is refused where it is written."""
+    doc = {**BASE, "meshes": [{"name": "big", "shape": "plane", "width": 1e200, "length": 1e200}],
+           "instances": [{"name": "a", "mesh": "big"}]}
+    found = {p.where: p for p in problems(write(tmp_path, json.dumps(doc, indent=2)))}
+    assert found["meshes/0"].reason == "the plane is too large: points are 32-bit floats, at most 3.4e38"

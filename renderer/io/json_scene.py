@@ -25,7 +25,7 @@ from ..resources import schemas_dir
 from .. import sh
 from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
 from ..scene.camera import look_at
-from ..scene.meshprep import build_mesh
+from ..scene.meshprep import build_mesh, fits_float32
 from ..scene.track import HELD, LINEAR
 from .json_errors import (LucesValidator, Problem, did_you_mean, fail, pointer, read_json, schema_problems,
                           show, value_problems)
@@ -430,7 +430,12 @@ class _Builder:
         name = obj["name"]
         if "shape" in obj:
             params = {k: v for k, v in obj.items() if k not in ("name", "shape")}
-            return _SHAPES[obj["shape"]](**params, name=name)
+            mesh = _SHAPES[obj["shape"]](**params, name=name)
+            if not fits_float32(mesh.points):
+                self.problem(ptr, f"the {obj['shape']} is too large: points are 32-bit floats, at most 3.4e38",
+                             hint="make it smaller (or give the scene a larger metersPerUnit)")
+                return shapes.cube(name=name)
+            return mesh
         if "file" in obj:
             return self.file_mesh(ptr, obj)
         points = _single(obj["points"])

@@ -20,7 +20,7 @@ from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Came
 from ..scene import shapes
 from ..scene.camera import look_at
 from ..gl.shadows import validate_settings
-from ..scene.meshprep import build_mesh
+from ..scene.meshprep import build_mesh, fits_float32
 from ..scene.track import HELD, LINEAR
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -242,6 +242,9 @@ class _Loader:
             mesh = make()
             if mesh is None:
                 return
+            if not fits_float32(mesh.points):
+                raise SceneError(f"{type_name} is too large: points are 32-bit floats, at most 3.4e38",
+                                 file=self.file, where=where, hint="author a smaller size")
             self.mesh_index[key] = len(self.scene.meshes)
             self.scene.meshes.append(mesh)
         cast = True

@@ -12,6 +12,15 @@ from .model import Mesh
 _EPS_AREA = 1e-20
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def fits_float32(points: np.ndarray) -> bool:
+    """Whether every coordinate survives the upload as float32 (past 3.4e38 it turns inf, and the
+    frame NaN): loaders refuse such geometry with the prim or JSON pointer that made it."""
+    return bool(np.all(np.abs(points) <= FLOAT32_MAX))
+
+
 def fan_triangulate(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(triangles as corner numbers into ``indices``, face number of each triangle)."""
     counts = np.asarray(counts, dtype=np.int64)

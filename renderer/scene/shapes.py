@@ -179,10 +179,10 @@ def plane(width: float = 2.0, length: float = 2.0, axis: str = "Z", *, name: str
     if axis not in AXES:
         raise ValueError(f"axis must be one of {', '.join(AXES)}, not {axis!r}")
     normal = np.eye(3)[AXES.index(axis)]
-    u = np.eye(3)[2 if axis == "X" else 0] * (width / 2.0)
-    v = np.eye(3)[2 if axis == "Y" else 1] * (length / 2.0)
+    u_axis, v_axis = np.eye(3)[2 if axis == "X" else 0], np.eye(3)[2 if axis == "Y" else 1]
+    u, v = u_axis * (width / 2.0), v_axis * (length / 2.0)
     points = np.array([-u - v, u - v, u + v, -u + v])
     tris = np.array([[0, 1, 2], [0, 2, 3]])
-    if np.dot(np.cross(u, v), normal) < 0:
+    if np.dot(np.cross(u_axis, v_axis), normal) < 0:  # the winding from the axes: sizes may be huge
         tris = tris[:, [0, 2, 1]]
     return Mesh(name=name, points=points, normals=np.tile(normal, (4, 1)), triangles=tris.astype(np.int32))
