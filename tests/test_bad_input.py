@@ -106,12 +106,17 @@ def test_non_finite_attribute_names_prim_and_attribute(tmp_path, capsys, case):
     assert not list(tmp_path.glob("f.*.exr"))
 
 
-def test_an_implicit_prim_too_large_for_float32_is_refused(tmp_path, capsys):
-    """A finite radius of 1e39 would tessellate into points the GL stores as inf (and a NaN frame)."""
-    stage = lit_ground(tmp_path, 'def Sphere "Huge"\n{\n    double radius = 1e39\n}')
+@pytest.mark.parametrize("prim, reason", [
+    ('def Sphere "Huge"\n{\n    double radius = 1e39\n}', "too large"),
+    ('def Cube "Huge"\n{\n    double3 xformOp:scale = (1e39, 1, 1)\n'
+     '    uniform token[] xformOpOrder = ["xformOp:scale"]\n}', "xformOp"),
+], ids=["radius", "scale"])
+def test_geometry_too_large_for_float32_is_refused(tmp_path, capsys, prim, reason):
+    """A finite radius or scale of 1e39 would reach the GL as inf (and an empty or NaN frame)."""
+    stage = lit_ground(tmp_path, prim)
     code, err = luces(capsys, "render", stage, "-o", tmp_path / "f.####.exr", *SMALL)
     line = one_line_error(err)
-    assert code == 1 and "/Huge" in line and "too large" in line and "32-bit" in line
+    assert code == 1 and "/Huge" in line and reason in line and "32-bit" in line
     assert not list(tmp_path.glob("f.*.exr"))
 
 

@@ -199,6 +199,9 @@ class _Loader:
             self.xform_cache.SetTime(t if moving else Usd.TimeCode.EarliestTime())
             mats.append(self.to_world @ _matrix(self.xform_cache.GetLocalToWorldTransform(prim)) @ local_units)
         mats = self._finite(np.asarray(mats), str(prim.GetPath()), "xformOp (transform)")
+        if not fits_float32(mats):
+            raise SceneError("attribute xformOp (transform) is past 32-bit float range, at most 3.4e38",
+                             file=self.file, where=str(prim.GetPath()), hint="author a smaller scale or translation")
         return Track.sampled(times, mats) if moving else Track.constant(mats[0])
 
     def visibility_track(self, prim: Usd.Prim) -> Track:
