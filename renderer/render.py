@@ -9,11 +9,11 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from dataclasses import replace as dataclass_replace
 from pathlib import Path
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any, Callable
 
 import moderngl

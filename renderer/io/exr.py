@@ -58,7 +58,8 @@ def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dic
         raise RenderError(f"cannot open EXR for writing: {oiio.geterror()}", file=str(path),
                           hint="check the output folder")
     try:
-        ok = out.write_image(np.ascontiguousarray(pixels, dtype=pixels.dtype if pixels.dtype == np.float16 else np.float32))
+        data = pixels if pixels.dtype == np.float16 else pixels.astype(np.float32, copy=False)
+        ok = out.write_image(np.ascontiguousarray(data))
         err = out.geterror()
     finally:
         out.close()
