@@ -126,7 +126,10 @@ class Renderer:
     """One scene on one GL context; call ``frame(t)`` for each time code."""
 
     def __init__(self, scene: Scene, settings: RenderSettings | None = None,
-                 ctx: moderngl.Context | None = None, frames: list[float] | None = None) -> None:
+                 ctx: moderngl.Context | None = None, frames: list[float] | None = None, *,
+                 shader_folder: Path | None = None) -> None:
+        """``shader_folder``: another folder of the same shader files to compile instead of
+        shaders/ (shader development; benchmarks/shader_costs.py times edited copies)."""
         self.scene = scene
         self.settings = settings or RenderSettings()
         self.settings.validate()
@@ -141,7 +144,7 @@ class Renderer:
         self.gl_renderer = renderer_string(self.ctx)
         self.counters = Counters()
         self._uniform_cache: dict[tuple, dict[str, Any]] = {}
-        self.registry = ShaderRegistry(self.ctx)
+        self.registry = ShaderRegistry(self.ctx) if shader_folder is None else ShaderRegistry(self.ctx, shader_folder)
         self.program = self.registry.program("surface", self.plan.defines)
         self.light_ubo = self.ctx.buffer(reserve=light_block.block_size())
         self.program["LightBlock"].binding = 0

@@ -278,6 +278,26 @@ def test_registry_script_light_create_update_disable_enable_delete(tmp_path, gl_
     assert r.registry.compiles == compiles
 
 
+def test_a_renderer_compiles_another_shader_folder(tmp_path, gl_ctx):
+    """Renderer(shader_folder=...) compiles that folder's files (shader development, and
+    benchmarks/shader_costs.py): a copy of shaders/ whose surface doubles its output doubles the image."""
+    import shutil
+
+    from renderer.io.usd import load_usd
+    from renderer.render import Renderer, RenderSettings
+    from renderer.resources import shaders_dir
+    folder = tmp_path / "shaders"
+    shutil.copytree(shaders_dir(), folder)
+    surface = folder / "surface.frag"
+    surface.write_text(surface.read_text().replace("    out_color = vec4(color, 1.0);",
+                                                   "    out_color = vec4(2.0 * color, 1.0);"))
+    stage = lambert_stage(tmp_path, light("SphereLight", "/L", translate(POS), intensity=10.0, normalize=True))
+    img = Renderer(load_usd(stage), RenderSettings(width=32, height=32), gl_ctx, shader_folder=folder).frame(1.0)
+    shipped, _ = render(stage, gl_ctx, size=32)
+    assert shipped[..., :3].max() > 0.0
+    assert np.allclose(img[..., :3], 2.0 * shipped[..., :3], rtol=1e-6, atol=0.0)
+
+
 def test_registry_scene_light_disable_enable_delete(tmp_path, gl_ctx):
     stage = lambert_stage(tmp_path, light("SphereLight", "/A", translate(POS), intensity=10.0, normalize=True),
                           light("SphereLight", "/B", translate((-2.0, 1.0, 1.0)), intensity=8.0, normalize=True))
