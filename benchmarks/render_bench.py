@@ -212,13 +212,18 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     return [f"GL renderer: `{renderer_string(ctx)}`", ""] + lines
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def demo_arguments(description: str, runs: int) -> argparse.Namespace:
+    """The options every demo-scene timing script takes: image size, runs, the file it writes."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--width", type=int, default=1280)
     parser.add_argument("--height", type=int, default=720)
-    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--runs", type=int, default=runs)
     parser.add_argument("--output", default=str(ROOT / "docs" / "BENCHMARKS.md"))
-    args = parser.parse_args()
+    return parser.parse_args()
+
+
+def main() -> None:
+    args = demo_arguments(__doc__, runs=20)
     body = bench(args.width, args.height, args.runs)
     out = Path(args.output)
     kept = "".join(f"\n{block}\n" for block in sections(out.read_text() if out.exists() else "").values())

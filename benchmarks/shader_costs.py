@@ -10,7 +10,6 @@ the table cannot silently time the shipped code under another name.
 """
 from __future__ import annotations
 
-import argparse
 import datetime
 import shutil
 import sys
@@ -22,7 +21,8 @@ sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
 from benchmarks.doc_sections import write_section  # noqa: E402
-from benchmarks.render_bench import SCENE, LambertFloor, paired_ms, without_shadows  # noqa: E402
+from benchmarks.render_bench import (SCENE, LambertFloor, demo_arguments, paired_ms,  # noqa: E402
+                                     without_shadows)
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.render import Renderer, RenderSettings  # noqa: E402
 
@@ -131,12 +131,7 @@ def bound_note(plain: list[tuple[str, float, float, float]]) -> list[str]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--width", type=int, default=1280)
-    parser.add_argument("--height", type=int, default=720)
-    parser.add_argument("--runs", type=int, default=15)
-    parser.add_argument("--output", default=str(ROOT / "docs" / "BENCHMARKS.md"))
-    args = parser.parse_args()
+    args = demo_arguments(__doc__, runs=15)
     ctx = create_context()
     plain = timed_variants(ctx, PLAIN, False, args.width, args.height, args.runs)
     shadowed = timed_variants(ctx, SHADOWED, True, args.width, args.height, args.runs)
