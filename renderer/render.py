@@ -55,6 +55,7 @@ class RenderSettings:
     sh_per_vertex: bool | None = None  # None: as the DomeLights say
     supersample: int = 1  # k: render k x k samples per pixel and average them
     reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
+    shadow_slope_clamp: bool = True  # distant lights' caster slope offset clamped where the GL can (gl/shadows.py)
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
@@ -153,7 +154,7 @@ class Renderer:
         if self.plan.shadowed:
             self.depth_program = self.registry.program("depth")
             sizes = [s.resolution for s in self.plan.shadowed for _ in range(s.tiles)]
-            self.atlas = ShadowAtlas(self.ctx, sizes)
+            self.atlas = ShadowAtlas(self.ctx, sizes, self.settings.shadow_slope_clamp)
             self.program["ShadowBlock"].binding = 1
         self.sh_ubo: moderngl.Buffer | None = None
         if "SH_ORDER" in self.plan.defines:

@@ -5,8 +5,8 @@ A perspective camera's depth is a/z + b, so fixed-point depth spends its steps n
 (near at 1, far at 0, with glClipControl's 0..1 range) stored as float32 spends float's exponent
 exactly there instead, so the step is about 2^-24 of the depth at every distance. That needs
 glClipControl (GL 4.5 or ARB_clip_control) and a GL_DEPTH_COMPONENT32F buffer; moderngl wraps
-neither, so those two calls go through ctypes to the EGL context that is current (the one
-renderer/gl/context.py made). Without them the main pass keeps GL's default depth, in 24 bits.
+neither, so those two calls go through ctypes (renderer/gl/entry_points.py). Without them the main
+pass keeps GL's default depth, in 24 bits.
 
 Only the main pass uses this: shadow maps keep GL's default mapping, which their lookups assume,
 so the clip-control state is set for the main pass and restored after it.
@@ -14,14 +14,14 @@ so the clip-control state is set for the main pass and restored after it.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 from collections.abc import Iterator
 from contextlib import contextmanager
-from functools import cache
 from typing import Any
 
 import moderngl
 import numpy as np
+
+from .entry_points import gl_function
 
 GL_RENDERBUFFER = 0x8D41
 GL_DEPTH_COMPONENT32F = 0x8CAC
@@ -34,26 +34,13 @@ GL_ZERO_TO_ONE = 0x935F
 _REVERSE_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, -0.5, 0.5], [0.0, 0.0, 0.0, 1.0]])
 
 
-@cache
 def _gl_functions() -> dict[str, Any] | None:
-    """The GL entry points moderngl does not wrap, looked up through EGL, or None without EGL."""
-    name = ctypes.util.find_library("EGL") or "libEGL.so.1"
-    try:
-        egl = ctypes.CDLL(name)
-    except OSError:
-        return None
-    egl.eglGetProcAddress.restype = ctypes.c_void_p
-    egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+    """The three entry points reversed depth needs, or None where one is missing."""
     uint, sizei = ctypes.c_uint, ctypes.c_int
-    signatures = {"glClipControl": (uint, uint), "glBindRenderbuffer": (uint, uint),
-                  "glRenderbufferStorage": (uint, uint, sizei, sizei)}
-    functions = {}
-    for symbol, args in signatures.items():
-        address = egl.eglGetProcAddress(symbol.encode())
-        if not address:
-            return None
-        functions[symbol] = ctypes.CFUNCTYPE(None, *args)(address)
-    return functions
+    functions = {"glClipControl": gl_function("glClipControl", uint, uint),
+                 "glBindRenderbuffer": gl_function("glBindRenderbuffer", uint, uint),
+                 "glRenderbufferStorage": gl_function("glRenderbufferStorage", uint, uint, sizei, sizei)}
+    return functions if all(functions.values()) else None
 
 
 def reversed_depth_available(ctx: moderngl.Context) -> bool:

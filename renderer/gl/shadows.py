@@ -6,8 +6,10 @@ tile, point/rect/disk lights six cube-face tiles.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import moderngl
 import numpy as np
@@ -15,6 +17,7 @@ import numpy as np
 from ..errors import RenderError
 from ..scene import ShadowSettings
 from ..shadow_frusta import ShadowView
+from .entry_points import gl_function
 
 MAX_SHADOW_TILES = 256
 MAX_SHADOW_RESOLUTION = 8192
@@ -23,6 +26,22 @@ FLOATS_PER_TILE = 32  # mat4 + four vec4
 FILTERS = {"hard": 0, "pcf": 1, "pcss": 2}
 DEFAULT_BUDGET_BYTES = 256 * 1024 * 1024
 BYTES_PER_TEXEL = 4
+# Orthographic maps: the slope-scaled part of the caster offset is clamped to this many texels of
+# depth (glPolygonOffsetClamp), and the receiver's normal offset is this much larger to make up
+# for it (docs/shadows.md, "Bias").
+ORTHO_SLOPE_CLAMP_TEXELS = 0.5
+ORTHO_NORMAL_OFFSET_SCALE = math.sqrt(2.0)
+
+
+def polygon_offset_clamp(ctx: moderngl.Context) -> Callable[[float, float, float], None] | None:
+    """glPolygonOffsetClamp (GL 4.6, ARB/EXT_polygon_offset_clamp), or None where the GL lacks it."""
+    if ctx.version_code < 460 and not {"GL_ARB_polygon_offset_clamp", "GL_EXT_polygon_offset_clamp"} & set(ctx.extensions):
+        return None
+    for symbol in ("glPolygonOffsetClamp", "glPolygonOffsetClampEXT"):
+        function = gl_function(symbol, ctypes.c_float, ctypes.c_float, ctypes.c_float)
+        if function is not None:
+            return function
+    return None
 
 
 def validate_settings(settings: ShadowSettings, where: str) -> None:
@@ -81,7 +100,7 @@ def pack_tiles(sizes: list[int]) -> tuple[int, list[Tile]]:
 class ShadowAtlas:
     """The depth texture, its two samplers, and the tile block uploaded each frame."""
 
-    def __init__(self, ctx: moderngl.Context, sizes: list[int]) -> None:
+    def __init__(self, ctx: moderngl.Context, sizes: list[int], slope_clamp: bool = True) -> None:
         if len(sizes) > MAX_SHADOW_TILES:
             raise RenderError(f"{len(sizes)} shadow tiles exceed the limit of {MAX_SHADOW_TILES}",
                               hint="turn shadows off (shadow:enable = false) on some point lights")
@@ -99,6 +118,13 @@ class ShadowAtlas:
         self.fbo = ctx.framebuffer(depth_attachment=self.texture)
         self.block = ctx.buffer(reserve=MAX_SHADOW_TILES * FLOATS_PER_TILE * 4)
         self.records = np.zeros((MAX_SHADOW_TILES, FLOATS_PER_TILE), dtype=np.float32)
+        self.offset_clamp = polygon_offset_clamp(ctx) if slope_clamp else None
+
+    @property
+    def normal_offset_scale(self) -> float:
+        """How much farther than ``normalOffset`` texels orthographic lookups move: only where the
+        casters' slope offset is clamped does the receiver carry the margin against acne."""
+        return ORTHO_NORMAL_OFFSET_SCALE if self.offset_clamp is not None else 1.0
 
     @property
     def bytes(self) -> int:
@@ -110,7 +136,8 @@ class ShadowAtlas:
         rec = self.records[index]
         rec[0:16] = view.view_projection.T.reshape(-1)
         rec[16:20] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
-        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0, float(settings.normal_offset))
+        normal_offset = float(settings.normal_offset) * (self.normal_offset_scale if view.orthographic else 1.0)
+        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0, normal_offset)
         rec[24:28] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         rec[28:32] = (soft_size, view.extent, 0.0, 0.0)
 
@@ -123,9 +150,14 @@ class ShadowAtlas:
         self.fbo.clear(depth=1.0, viewport=viewport)
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE)  # both faces cast: thin and open geometry shadows too
-        self.ctx.polygon_offset = (1.5 * bias, 2.0 * bias)
+        factor, units = 1.5 * bias, 2.0 * bias
+        self.ctx.polygon_offset = (factor, units)  # also enables GL_POLYGON_OFFSET_FILL
+        if view.orthographic and self.offset_clamp is not None:
+            # A wall steep to the light would otherwise be pushed behind the floor it stands on,
+            # which then compares as lit next to it (light leaking in at inside corners).
+            self.offset_clamp(factor, units, ORTHO_SLOPE_CLAMP_TEXELS * view.texel_world / (view.far - view.near))
         draw_casters(view.view_projection)
-        self.ctx.polygon_offset = (0.0, 0.0)
+        self.ctx.polygon_offset = (0.0, 0.0)  # glPolygonOffset also resets the clamp
 
     def upload(self) -> None:
         self.block.write(self.records.tobytes())

@@ -16,7 +16,6 @@ from typing import Any, Callable
 
 import moderngl
 import numpy as np
-import pytest
 from pxr import Sdf
 
 import renderer
@@ -38,12 +37,6 @@ from benchmarks.shadow_quality import edge_band, relative_rmse, visibility_misma
 SIZE = 64
 MISMATCH_LIMIT = 0.005  # shadow AOV vs reference: at most 0.5 % of compared pixels (tests/test_shadows.py's)
 Record = Callable[[str, Any], None]  # pytest's record_property
-
-
-def known_failure(reason: str) -> pytest.MarkDecorator:
-    """A test that shows a bug or limit of the renderer: it must fail, by an assert, for ``reason``
-    (strict, so a fix turns it into an error until the mark comes off)."""
-    return pytest.mark.xfail(strict=True, raises=AssertionError, reason=reason)
 
 
 def scene_file(name: str) -> Path:
