@@ -458,7 +458,10 @@ _register("camera_inside_shell", "Camera inside a closed single-sided 1 m cube a
           "and culled, the camera sees the ground outside, lit and with the cube's shadow, as the exact reference.",
           _camera_inside(False))
 _register("camera_inside_room", "Camera inside a closed double-sided 1 m cube under the sun: the inside is in "
-          "shadow or faces away, the image is exactly 0.", _camera_inside(True))
+          "shadow or faces away, so the exact image is 0. The shadow map agrees by the shadow metric (< 0.5 %) and "
+          "lights nothing farther than 1.2 shadow texels from an inside edge (a PCF tap on the floor next to a "
+          "sun-side wall straddles the box's silhouette in the map); elsewhere the image is exactly 0.",
+          _camera_inside(True))
 
 
 def _light_at_camera(a: Author) -> None:

@@ -34,7 +34,7 @@ IMAGES = ROOT / "docs" / "images" / "stress"
 PICTURES = {"transforms": 96, "camera_inside_room": 64, "clip_1e-4_1e5": 128, "clip_1e-4_1e5_speck": 128,
             "normals_zero_flipped": 65}  # size
 # Cases also drawn as <case>.before.png with the settings that show what their fix fixed.
-BEFORE = {"clip_1e-4_1e5_speck": {"reversed_depth": False}}
+BEFORE = {"clip_1e-4_1e5_speck": {"reversed_depth": False}, "camera_inside_room": {"shadow_slope_clamp": False}}
 SHARED_NUMBERS = ("nonfinite", "exr_nonfinite", "exr_frames_differing")  # the common checks, shown once
 
 
@@ -136,9 +136,9 @@ def table(rows: list[Row], command: str, seconds: float, gl: str, pictures: list
              "output in all channels (float frames and EXRs read back), no pixel above the closed-form energy bound "
              "`radiance_bound`, and byte-identical EXRs from two renders (fresh and shared GL context; OIIO's "
              "DateTime stamp blanked, see `test_exr_bytes_do_not_depend_on_the_clock`); their counts (`nonfinite`, "
-             "`exr_nonfinite`, `exr_frames_differing`) are left out of the numbers where they are 0. *known failure* = "
-             "`xfail(strict=True)`: the test fails for the stated reason, "
-             "a bug or limit reported to the lead, and turns into an error once fixed.", "",
+             "`exr_nonfinite`, `exr_frames_differing`) are left out of the numbers where they are 0."
+             + (" *known failure* = `xfail(strict=True)`: the test fails for the stated reason, a bug or limit "
+                "reported to the lead, and turns into an error once fixed." if "known failure" in counts else ""), "",
              "| case | test | expectation | outcome | numbers |", "|---|---|---|---|---|"]
     for row in rows:
         case = str(row.numbers.get("case", ""))
