@@ -55,7 +55,7 @@ class RenderSettings:
     sh_per_vertex: bool | None = None  # None: as the DomeLights say
     supersample: int = 1  # k: render k x k samples per pixel and average them
     reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
-    shadow_slope_clamp: bool = True  # distant lights' caster slope offset clamped where the GL can (gl/shadows.py)
+    shadow_slope_clamp: bool = True  # casters' slope offset clamped where the GL can (renderer/gl/shadows.py)
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,

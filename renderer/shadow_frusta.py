@@ -76,15 +76,22 @@ def _perspective(tan_half: float, n: float, f: float) -> np.ndarray:
                      [0, 0, -1, 0]], dtype=np.float64)
 
 
-def _near_far(eye: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float]:
-    """Depth range from a point light to everything it may shadow (far/near <= 1e5)."""
+def _near_far(eye: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]], tan_half: float) -> tuple[float, float]:
+    """Depth range from a point light to everything it may shadow (far/near <= 1e5), for a frustum
+    of half-width ``tan_half`` (in x and y, at unit depth).
+
+    Depth runs along the view axis, not along the ray: a point at distance d inside the frustum
+    lies at depth d / sqrt(1 + 2 tan_half^2) or more, so near is the nearest box's distance scaled
+    by that (and 0.9). Near at the distance itself clipped casters seen off the axis (a cube face's
+    corner sees them at depth d / sqrt(3)), and light leaked through them.
+    """
     if not boxes:
         return 0.01, 1.0
     lo = np.min([b[0] for b in boxes], axis=0)
     hi = np.max([b[1] for b in boxes], axis=0)
     far = float(np.linalg.norm(np.maximum(np.abs(lo - eye), np.abs(hi - eye)))) * 1.01 + 1e-6
     nearest = min(float(np.linalg.norm(np.clip(eye, b[0], b[1]) - eye)) for b in boxes)
-    near = max(nearest * 0.9, far * 1e-5, 1e-6)
+    near = max(0.9 * nearest / math.sqrt(1.0 + 2.0 * tan_half * tan_half), far * 1e-5, 1e-6)
     return near, far
 
 
@@ -129,9 +136,9 @@ def spot_view(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], reso
     half = math.radians(min(max(float(light.cone_angle), 0.5), 85.0))
     tan_half = math.tan(half) * (1.0 + 2.0 * CUBE_MARGIN_TEXELS / resolution)
     view = _look(eye, axis)
-    near, far = _near_far(eye, boxes)
+    near, far = _near_far(eye, boxes, tan_half)
     inside = [b for b in boxes if box_in_frustum(b, _perspective(tan_half, near, far) @ view)]
-    near, far = _near_far(eye, inside)
+    near, far = _near_far(eye, inside, tan_half)
     return ShadowView(view, _perspective(tan_half, near, far), near, far, False,
                       2.0 * tan_half / resolution, 2.0 * tan_half)
 
@@ -139,9 +146,9 @@ def spot_view(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], reso
 def cube_views(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> list[ShadowView]:
     """Six faces around a point-like light, each widened by CUBE_MARGIN_TEXELS."""
     eye = np.asarray(light.transform, dtype=np.float64)[:3, 3]
-    near, far = _near_far(eye, boxes)
     inner = resolution - 2 * CUBE_MARGIN_TEXELS
     tan_half = resolution / inner
+    near, far = _near_far(eye, boxes, tan_half)
     proj = _perspective(tan_half, near, far)
     return [ShadowView(_look(eye, np.array(f, dtype=np.float64), np.array(u, dtype=np.float64)), proj, near, far,
                        False, 2.0 * tan_half / resolution, 2.0 * tan_half)

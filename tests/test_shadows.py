@@ -24,7 +24,9 @@ from renderer.io.usd import load_usd
 from renderer.plan import PlanSettings, make_plan
 from renderer.reference import render as reference
 from renderer.render import Renderer, RenderSettings
+from renderer.scene import SPHERE, Light, Track, evaluate
 from renderer.scene.camera import look_at
+from renderer.shadow_frusta import box_corners, cube_views, spot_view
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # the metric lives with the benchmark that reports it, benchmarks/shadow_quality.py
@@ -497,6 +499,53 @@ def test_a_light_inside_a_closed_object_lights_nothing_outside(tmp_path, gl_ctx,
     assert np.all(np.isfinite(pixels)) and np.all(pixels[..., :3] == 0.0) and np.all(ref.beauty[..., :3] == 0.0)
     reached = floor & ~np.isnan(truth)
     assert reached.sum() > 1000 and np.all(truth[reached] == 0.0) and np.all(vis[reached] == 0.0)
+
+
+def _clipped_by_near(view, box, samples: int = 2000) -> int:
+    """Points of ``box`` inside ``view``'s frustum sideways but nearer than its near plane."""
+    lo, hi = box
+    rng = np.random.default_rng(7)
+    points = np.vstack([box_corners(lo, hi), rng.uniform(lo, hi, (samples, 3))])
+    clip = np.hstack([points, np.ones((len(points), 1))]) @ view.view_projection.T
+    w = clip[:, 3]
+    sideways = (w > 0) & (np.abs(clip[:, 0]) <= w) & (np.abs(clip[:, 1]) <= w)
+    return int(np.count_nonzero(sideways & (clip[:, 2] < -w)))
+
+
+@pytest.mark.parametrize("kind", ["point", "spot 80 deg"])
+def test_shadow_near_planes_clip_no_caster(kind):
+    """Near is set by depth along the view axis, not by distance: a box off a cube face's axis (or
+    off a wide spot's) lies at depth d / sqrt(3) of its distance d. Before the fix, near was
+    0.9 d, which clipped the roof of a closed box diagonally below a point light."""
+    eye = np.array([2.3, 6.7, -1.93])
+    boxes = [(np.array([-0.5, 1.0, -0.5]), np.array([0.5, 2.0, 0.5])), (np.array([-5.0, -0.01, -5.0]),
+                                                                          np.array([5.0, 0.0, 5.0]))]
+    if kind == "point":
+        views = cube_views(evaluate(Light("/Lamp", SPHERE, Track.constant(translate(eye))), 1.0), boxes, 1024)
+    else:
+        lamp = Light("/Spot", SPHERE, Track.constant(look_at(eye, (0.0, 1.5, 0.0))), cone_angle=Track.constant(80.0))
+        views = [spot_view(evaluate(lamp, 1.0), boxes, 1024)]
+    assert sum(_clipped_by_near(view, box) for view in views for box in boxes) == 0
+
+
+def test_a_point_light_outside_a_closed_box_leaves_its_inside_dark(tmp_path, gl_ctx):
+    """A lamp diagonally above a closed double-sided box, the camera inside: the inside is in
+    shadow (the reference's image is 0) and the shadow AOV agrees with it. With the near-plane bug
+    the cube map lost the roof and the whole floor was lit; without the clamp on the casters' slope
+    offset (shadow_slope_clamp=False) the walls steep to the lamp are pushed behind the floor they
+    stand on, and the floor along them is lit (2.5 % of the pixels)."""
+    stage = write_stage(tmp_path, ground(size=12.0),
+                        cube("/Room", (0.0, 1.5, 0.0), 1.0, "uniform bool doubleSided = 1"), material(),
+                        camera(eye=(0.1, 1.5, 0.2), target=(0.4, 0.0, -1.0)),
+                        light("SphereLight", "/Lamp", translate((2.3, 6.7, -1.93)), intensity=2000.0, radius=0.01))
+    scene = load_usd(stage)
+    renderer, frames = shadowed_render(scene, gl_ctx, (96, 96))
+    ref = reference(scene, 1.0, 96, 96)
+    assert np.all(ref.beauty[..., :3] == 0.0)
+    m = visibility_mismatch(aov(renderer, frames[1.0], "/Lamp"), ref.visibility["/Lamp"])
+    assert m.compared > 3000 and m.fraction < MISMATCH_LIMIT, m
+    unclamped, frames = shadowed_render(scene, gl_ctx, (96, 96), shadow_slope_clamp=False)
+    assert visibility_mismatch(aov(unclamped, frames[1.0], "/Lamp"), ref.visibility["/Lamp"]).fraction > 2 * m.fraction
 
 
 @pytest.mark.parametrize("kind", ["point", "spot"])

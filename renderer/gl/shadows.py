@@ -26,22 +26,35 @@ FLOATS_PER_TILE = 32  # mat4 + four vec4
 FILTERS = {"hard": 0, "pcf": 1, "pcss": 2}
 DEFAULT_BUDGET_BYTES = 256 * 1024 * 1024
 BYTES_PER_TEXEL = 4
-# Orthographic maps: the slope-scaled part of the caster offset is clamped to this many texels of
-# depth (glPolygonOffsetClamp), and the receiver's normal offset is this much larger to make up
-# for it (docs/shadows.md, "Bias").
-ORTHO_SLOPE_CLAMP_TEXELS = 0.5
-ORTHO_NORMAL_OFFSET_SCALE = math.sqrt(2.0)
+# The slope-scaled part of the caster offset is clamped to this many texels of depth
+# (glPolygonOffsetClamp; for perspective maps at their near plane), and the receiver's normal
+# offset is this much larger to make up for it (docs/shadows.md, "Bias").
+SLOPE_CLAMP_TEXELS = 0.5
+CLAMPED_NORMAL_OFFSET_SCALE = math.sqrt(2.0)
 
 
 def polygon_offset_clamp(ctx: moderngl.Context) -> Callable[[float, float, float], None] | None:
     """glPolygonOffsetClamp (GL 4.6, ARB/EXT_polygon_offset_clamp), or None where the GL lacks it."""
-    if ctx.version_code < 460 and not {"GL_ARB_polygon_offset_clamp", "GL_EXT_polygon_offset_clamp"} & set(ctx.extensions):
+    extensions = {"GL_ARB_polygon_offset_clamp", "GL_EXT_polygon_offset_clamp"}
+    if ctx.version_code < 460 and not extensions & set(ctx.extensions):
         return None
     for symbol in ("glPolygonOffsetClamp", "glPolygonOffsetClampEXT"):
         function = gl_function(symbol, ctypes.c_float, ctypes.c_float, ctypes.c_float)
         if function is not None:
             return function
     return None
+
+
+def slope_clamp_depth(view: ShadowView) -> float:
+    """SLOPE_CLAMP_TEXELS texels of depth, in the tile's window depth (0..1).
+
+    Orthographic depth is linear, so that is exact everywhere. Perspective depth is not: a metre at
+    depth z spans f n / ((f - n) z^2) of it and a texel is texel_world z wide, so one window-depth
+    clamp is SLOPE_CLAMP_TEXELS texels at the near plane and z / near times that farther out.
+    """
+    if view.orthographic:
+        return SLOPE_CLAMP_TEXELS * view.texel_world / (view.far - view.near)
+    return SLOPE_CLAMP_TEXELS * view.texel_world * view.far / (view.far - view.near)
 
 
 def validate_settings(settings: ShadowSettings, where: str) -> None:
@@ -122,9 +135,9 @@ class ShadowAtlas:
 
     @property
     def normal_offset_scale(self) -> float:
-        """How much farther than ``normalOffset`` texels orthographic lookups move: only where the
-        casters' slope offset is clamped does the receiver carry the margin against acne."""
-        return ORTHO_NORMAL_OFFSET_SCALE if self.offset_clamp is not None else 1.0
+        """How much farther than ``normalOffset`` texels lookups move: where the casters' slope
+        offset is clamped, the receiver carries the margin against acne."""
+        return CLAMPED_NORMAL_OFFSET_SCALE if self.offset_clamp is not None else 1.0
 
     @property
     def bytes(self) -> int:
@@ -136,8 +149,8 @@ class ShadowAtlas:
         rec = self.records[index]
         rec[0:16] = view.view_projection.T.reshape(-1)
         rec[16:20] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
-        normal_offset = float(settings.normal_offset) * (self.normal_offset_scale if view.orthographic else 1.0)
-        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0, normal_offset)
+        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0,
+                      float(settings.normal_offset) * self.normal_offset_scale)
         rec[24:28] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         rec[28:32] = (soft_size, view.extent, 0.0, 0.0)
 
@@ -152,10 +165,10 @@ class ShadowAtlas:
         self.ctx.disable(moderngl.CULL_FACE)  # both faces cast: thin and open geometry shadows too
         factor, units = 1.5 * bias, 2.0 * bias
         self.ctx.polygon_offset = (factor, units)  # also enables GL_POLYGON_OFFSET_FILL
-        if view.orthographic and self.offset_clamp is not None:
+        if self.offset_clamp is not None:
             # A wall steep to the light would otherwise be pushed behind the floor it stands on,
             # which then compares as lit next to it (light leaking in at inside corners).
-            self.offset_clamp(factor, units, ORTHO_SLOPE_CLAMP_TEXELS * view.texel_world / (view.far - view.near))
+            self.offset_clamp(factor, units, slope_clamp_depth(view))
         draw_casters(view.view_projection)
         self.ctx.polygon_offset = (0.0, 0.0)  # glPolygonOffset also resets the clamp
 
