@@ -548,6 +548,22 @@ def test_a_point_light_outside_a_closed_box_leaves_its_inside_dark(tmp_path, gl_
     assert visibility_mismatch(aov(unclamped, frames[1.0], "/Lamp"), ref.visibility["/Lamp"]).fraction > 2 * m.fraction
 
 
+def test_no_shadow_slope_clamp_on_the_command_line(tmp_path):
+    """`luces render --no-shadow-slope-clamp` renders the closed room of the stress suite with the
+    unclamped caster offset: more light leaks along its inside corners than by default (EXRs read back)."""
+    from renderer.io.exr import read_exr
+
+    room = SCENES / "stress" / "camera_inside_room.usda"
+    lit = {}
+    for flags in ([], ["--no-shadow-slope-clamp"]):
+        out = tmp_path / ("unclamped" if flags else "default") / "f.####.exr"
+        assert main(["render", str(room), "-o", str(out), "--frames", "1", "--width", "64", "--height", "64",
+                     "--quiet", *flags]) == 0
+        pixels, _ = read_exr(str(out).replace("####", "0001"))
+        lit[bool(flags)] = int(np.count_nonzero(pixels[..., :3].max(axis=-1) > 0.0))
+    assert 0 < lit[False] and lit[True] > 1.5 * lit[False], lit
+
+
 @pytest.mark.parametrize("kind", ["point", "spot"])
 def test_a_light_coincident_with_a_surface(tmp_path, gl_ctx, kind):
     """A lamp exactly on a wall (x = 0) lighting a floor and a cube: the wall through the light

@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="GPU memory for shadow maps; larger maps are halved to fit (default 256)")
     parser.add_argument("--no-shadow-reuse", action="store_true",
                         help="re-render every shadow map on every frame (for checking the plan)")
+    parser.add_argument("--no-shadow-slope-clamp", action="store_true",
+                        help="leave the casters' slope-scaled depth offset unclamped: shadow edges nearer the "
+                             "exact ones, but light leaks along inside corners (docs/shadows.md, Bias)")
     parser.add_argument("--supersample", type=int, help="k x k samples per pixel (default 1, or the scene's "
                         "luces:supersample layer setting)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -69,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
                               shadow_budget_mib=given(args.shadow_budget,
                                                       int(scene.render_defaults.get("shadow_budget_mib", 256))),
                               shadow_reuse=not args.no_shadow_reuse,
+                              shadow_slope_clamp=not args.no_shadow_slope_clamp,
                               aovs=aovs,
                               supersample=given(args.supersample, int(scene.render_defaults.get("supersample", 1))))
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
