@@ -27,10 +27,9 @@ FILTERS = {"hard": 0, "pcf": 1, "pcss": 2}
 DEFAULT_BUDGET_BYTES = 256 * 1024 * 1024
 BYTES_PER_TEXEL = 4
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
-# (glPolygonOffsetClamp; for perspective maps at their near plane), and the receiver's normal
-# offset is this much larger to make up for it (docs/shadows.md, "Bias").
+# (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
+# makes up for it at steep angles (shaders/include/shadows.glsl, docs/shadows.md "Bias").
 SLOPE_CLAMP_TEXELS = 0.5
-CLAMPED_NORMAL_OFFSET_SCALE = math.sqrt(2.0)
 
 
 def polygon_offset_clamp(ctx: moderngl.Context) -> Callable[[float, float, float], None] | None:
@@ -134,12 +133,6 @@ class ShadowAtlas:
         self.offset_clamp = polygon_offset_clamp(ctx) if slope_clamp else None
 
     @property
-    def normal_offset_scale(self) -> float:
-        """How much farther than ``normalOffset`` texels lookups move: where the casters' slope
-        offset is clamped, the receiver carries the margin against acne."""
-        return CLAMPED_NORMAL_OFFSET_SCALE if self.offset_clamp is not None else 1.0
-
-    @property
     def bytes(self) -> int:
         return self.side * self.side * BYTES_PER_TEXEL
 
@@ -149,10 +142,10 @@ class ShadowAtlas:
         rec = self.records[index]
         rec[0:16] = view.view_projection.T.reshape(-1)
         rec[16:20] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
-        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0,
-                      float(settings.normal_offset) * self.normal_offset_scale)
+        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0, float(settings.normal_offset))
         rec[24:28] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
-        rec[28:32] = (soft_size, view.extent, 0.0, 0.0)
+        clamped = SLOPE_CLAMP_TEXELS if self.offset_clamp is not None else 0.0  # its floor for perspective maps
+        rec[28:32] = (soft_size, view.extent, clamped, 0.0)
 
     def render_tile(self, index: int, view: ShadowView, draw_casters, bias: float) -> None:
         """Depth-only pass of ``draw_casters(view_projection)`` into one tile."""

@@ -3,13 +3,15 @@
 const int FILTER_HARD = 0;
 const int FILTER_PCF = 1;
 const int FILTER_PCSS = 2;
+const float PCF_TAP_DIAGONAL = 1.41421356;  // texels from a hardware PCF tap's point to its farthest texel centre
 
 struct ShadowTile {
     mat4 view_projection;  // world -> clip of this tile's light camera
     vec4 rect;             // atlas uv offset (xy) and scale (zw)
     vec4 filter_params;    // x filter, y PCF taps per axis, z depth bias, w normal offset (texels)
     vec4 projection;       // x near, y far, z 1 = orthographic, w texel world size (ortho) or per metre (persp)
-    vec4 soft;             // x light size for PCSS (m, or tan(angle/2) for distant), y extent, zw unused
+    vec4 soft;             // x light size for PCSS (m, or tan(angle/2) for distant), y extent,
+                           // z texels the casters' slope offset is clamped to (0: unclamped), w unused
 };
 
 layout(std140) uniform ShadowBlock {
@@ -151,7 +153,12 @@ float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     float texel = proj.w;
     if (proj.z < 0.5) texel *= length(p - light_position);
     float sin_l = sqrt(max(1.0 - n_dot_l * n_dot_l, 0.0));
-    vec3 q = p + n * (filter_params.w * texel * sin_l);
+    // Where the casters' slope offset is clamped (to soft.z texels; 0: not clamped) it no longer
+    // covers a steep plane's own depth across a PCF tap's 2 x 2 texels, sqrt(2) tan(angle) texels
+    // of it: the normal offset, a margin of normalOffset tan(angle), grows to give the rest.
+    float clamped = tiles[t].soft.z;
+    float scale = clamped > 0.0 ? max(1.0, PCF_TAP_DIAGONAL - clamped * n_dot_l / max(sin_l, 1e-6)) : 1.0;
+    vec3 q = p + n * (filter_params.w * scale * texel * sin_l);
     vec4 clip = tiles[t].view_projection * vec4(q, 1.0);
     vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
