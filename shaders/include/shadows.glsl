@@ -156,9 +156,10 @@ float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     // Where the casters' slope offset is clamped (to soft.z texels; 0: not clamped) it no longer
     // covers a steep plane's own depth across a PCF tap's 2 x 2 texels, sqrt(2) tan(angle) texels
     // of it: the normal offset, a margin of normalOffset tan(angle), grows to give the rest.
+    // That is normalOffset * max(1, sqrt(2) - clamped / tan) texels times sin, with no division.
     float clamped = tiles[t].soft.z;
-    float scale = clamped > 0.0 ? max(1.0, PCF_TAP_DIAGONAL - clamped * n_dot_l / max(sin_l, 1e-6)) : 1.0;
-    vec3 q = p + n * (filter_params.w * scale * texel * sin_l);
+    float lift = clamped > 0.0 ? max(sin_l, PCF_TAP_DIAGONAL * sin_l - clamped * n_dot_l) : sin_l;
+    vec3 q = p + n * (filter_params.w * texel * lift);
     vec4 clip = tiles[t].view_projection * vec4(q, 1.0);
     vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
