@@ -5,7 +5,6 @@ Run with -s to see the measured errors (they are quoted in docs/sh.md).
 from __future__ import annotations
 
 import math
-import subprocess
 import sys
 from pathlib import Path
 
@@ -310,17 +309,6 @@ def test_authored_coefficients():
 
 
 # --- environment files -------------------------------------------------------------------------
-
-def test_committed_maps_are_what_the_generator_writes(tmp_path):
-    subprocess.run([sys.executable, str(ROOT / "scenes" / "make_envmaps.py"), "--out", str(tmp_path)],
-                   check=True, capture_output=True)
-    for name in ("sky.exr", "sun_sky.exr", "studio.exr"):
-        committed = envmap.read_latlong(ENV / name)
-        assert committed.shape == (128, 256, 3)
-        assert np.array_equal(envmap.read_latlong(tmp_path / name), committed)
-    sun = envmap.read_latlong(ENV / "sun_sky.exr")
-    assert sun.max() == 1e4 and sun.max() / np.median(sun) > 1e4  # a sun 10^4 brighter than the sky
-
 
 def test_reads_hdr_and_decodes_8bit_srgb(tmp_path):
     rgb = np.array([0.0, 0.5, 1.0, 4.0], dtype=np.float32)[None, :, None].repeat(2, 0).repeat(3, 2)

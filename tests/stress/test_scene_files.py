@@ -2,6 +2,7 @@
 states its expectation (the layer doc the stress table quotes)."""
 from __future__ import annotations
 
+from content import content_difference
 from helpers import SCENES, expectation
 from make_stress import CASES, write_all
 
@@ -9,14 +10,16 @@ MAX_BYTES = 50 * 1024
 
 
 def test_committed_scenes_are_the_generators_output(tmp_path, record_property):
-    """Every committed .usda is byte for byte what the generator writes, and under 50 KB."""
+    """Every committed .usda is what the generator writes (by content: structure exact, numbers within
+    1e-9 relative, since another machine may print a float's last digit differently), and under 50 KB."""
     written = write_all(tmp_path)
     record_property("case", "all")
     record_property("largest_kib", max(p.stat().st_size for p in written) / 1024)
     assert sorted(p.name for p in SCENES.glob("*.usda")) == sorted(p.name for p in written)
     for path in written:
         committed = SCENES / path.name
-        assert committed.read_text() == path.read_text(), f"{committed.name} is stale: run scenes/stress/make_stress.py"
+        problem = content_difference(committed.read_text(), path.read_text())
+        assert problem is None, f"{committed.name} is stale ({problem}): run scenes/stress/make_stress.py"
         assert committed.stat().st_size < MAX_BYTES
 
 
