@@ -5,9 +5,9 @@ import re
 from pathlib import Path
 
 from .errors import UsageError
+from .limits import MAX_FRAMES
 
 _HASHES = re.compile(r"#+")
-MAX_FRAMES = 1_000_000  # one spec, so a typo like 1:1e9 is an error rather than an endless list
 _PRINTF = re.compile(r"%0?(\d*)d")
 
 

@@ -36,8 +36,8 @@ from .scene import DOME, Scene, evaluate, in_shadow_link
 from .scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from .scene.radiometry import emission
 from .sh_transfer import compute_transfer
+from .limits import MAX_RESOLUTION
 
-MAX_RESOLUTION = 16384
 
 
 @dataclass

@@ -37,8 +37,9 @@ import numpy as np
 
 from .errors import SceneError
 from .scene.radiometry import _REC709_LUMA as LUMA
+from .limits import MAX_SH_ORDER
 
-MAX_ORDER = 4
+MAX_ORDER = MAX_SH_ORDER
 
 # Ramamoorthi-Hanrahan's quadratic-form constants (their eq. 13), as the original design uses them.
 C1, C2, C3, C4, C5 = 0.429043, 0.511664, 0.743125, 0.886227, 0.247708

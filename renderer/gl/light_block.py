@@ -16,8 +16,8 @@ import numpy as np
 
 from ..scene import DISK, DISTANT, DOME, RECT, Evaluated
 from ..scene.radiometry import emission
+from ..limits import MAX_LIGHTS
 
-MAX_LIGHTS = 128
 UNROLLED_LIGHTS = 4  # at most this many lights of each group get compile-time indices
 FLOATS_PER_LIGHT = 24  # six vec4
 HEADER_BYTES = 16

@@ -18,9 +18,8 @@ from ..errors import RenderError
 from ..scene import ShadowSettings
 from ..shadow_frusta import ShadowView
 from .entry_points import gl_function
+from ..limits import MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
 
-MAX_SHADOW_TILES = 256
-MAX_SHADOW_RESOLUTION = 8192
 MAX_SOFT_TEXELS = 24  # widest PCSS kernel radius; also bounded by the cube-face margin
 FLOATS_PER_TILE = 32  # mat4 + four vec4
 FILTERS = {"hard": 0, "pcf": 1, "pcss": 2}

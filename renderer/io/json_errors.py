@@ -20,9 +20,8 @@ from typing import Any, Iterable
 import jsonschema
 
 from ..errors import SceneError
+from ..limits import MAX_FILE_BYTES, MAX_INLINE_ITEMS
 
-MAX_FILE_BYTES = 64 * 1024 * 1024  # bigger scenes belong in USD files referenced by "file"
-MAX_INLINE_ITEMS = 1_000_000  # items in any one inline array (points, triangles, normals, keyframes)
 MAX_PROBLEMS = 50  # reported per file; the rest are counted
 _MAX_ITEM_ERRORS = 10  # per array, so a huge bad array cannot flood memory
 _FLOAT_MAX = 1.7976931348623157e308
