@@ -70,3 +70,10 @@ def test_committed_maps_are_what_the_generator_writes(tmp_path):
         np.testing.assert_allclose(fresh, committed, rtol=2.0 ** -10, atol=1e-7, err_msg=name)
     sun = envmap.read_latlong(SCENES / "env" / "sun_sky.exr")
     assert sun.max() == pytest.approx(1e4, rel=1e-3) and sun.max() / np.median(sun) > 1e4
+
+
+def test_reliability_limits_table_is_current():
+    """docs/reliability.md's limits table is what docs/make_reliability.py writes from renderer/limits.py."""
+    run = subprocess.run([sys.executable, str(ROOT / "docs" / "make_reliability.py"), "--check"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
