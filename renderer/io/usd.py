@@ -6,7 +6,9 @@ once, and the stage is converted to metres and +Y up.
 """
 from __future__ import annotations
 
+import logging
 import math
+import re
 from pathlib import Path
 from typing import Any, Callable
 
@@ -17,10 +19,10 @@ from ..errors import SceneError
 from ..frames import MAX_FRAMES
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, ShadowSettings, Track)
-from ..scene import shapes
+from ..scene import inputs, shapes
 from ..scene.camera import look_at
 from ..gl.shadows import validate_settings
-from ..scene.meshprep import build_mesh, fits_float32
+from ..scene.meshprep import build_mesh, fits_float32, topology_problem
 from ..scene.track import HELD, LINEAR
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -31,9 +33,15 @@ _IGNORED_TYPES = {"", "Xform", "Scope", "Material", "Shader", "NodeGraph", "Geom
                   "RenderSettings", "RenderProduct", "RenderVar", "LightFilter"}
 
 
-def load_usd(path: str | Path, camera: str | None = None) -> Scene:
-    """Read a USD stage into a Scene; problems that do not stop the render go to ``scene.warnings``."""
-    return _Loader(Path(path), camera).load()
+log = logging.getLogger(__name__)
+
+
+def load_usd(path: str | Path, camera: str | None = None, strict: bool = False) -> Scene:
+    """Read a USD stage into a Scene; problems that do not stop the render go to ``scene.warnings``.
+
+    ``strict`` turns composition errors (missing sublayers, references, payloads; cycles), which
+    USD itself only warns about, into a SceneError."""
+    return _Loader(Path(path), camera, strict).load()
 
 
 def _matrix(m: Gf.Matrix4d) -> np.ndarray:
@@ -42,8 +50,8 @@ def _matrix(m: Gf.Matrix4d) -> np.ndarray:
 
 
 class _Loader:
-    def __init__(self, path: Path, camera: str | None) -> None:
-        self.path, self.camera_path = path, camera
+    def __init__(self, path: Path, camera: str | None, strict: bool = False) -> None:
+        self.path, self.camera_path, self.strict = path, camera, strict
         self.file = str(path)
         self.warnings: list[str] = []
         self.unsupported: set[str] = set()
@@ -55,14 +63,39 @@ class _Loader:
         if self.path.suffix.lower() not in USD_SUFFIXES:
             raise SceneError(f"not a USD file (suffix {self.path.suffix!r})", file=self.file,
                              hint=f"use one of {', '.join(USD_SUFFIXES)} or a .json scene")
-        try:
-            stage = Usd.Stage.Open(str(self.path))
-        except Tf.ErrorException as exc:
-            raise SceneError(f"cannot read USD: {_usd_reason(str(exc), self.path.name)}", file=self.file,
-                             hint="fix the file (usdcat or usdchecker show the problem)") from exc
+        # USD reports problems on stderr through Tf; the trap keeps them for one line each here
+        # (and for --debug through logging) instead.
+        with Tf.DiagnosticTrap() as trap:
+            try:
+                stage = Usd.Stage.Open(str(self.path))
+            except Tf.ErrorException as exc:
+                raise SceneError(f"cannot read USD: {_usd_reason(str(exc), self.path.name)}", file=self.file,
+                                 hint="fix the file (usdcat or usdchecker show the problem)") from exc
+            finally:
+                for diagnostic in list(trap.GetErrors()) + list(trap.GetWarnings()):
+                    log.debug("USD: %s", diagnostic.commentary)
+                trap.Clear()
         if stage is None:
             raise SceneError("cannot open USD stage", file=self.file, hint="is it a valid USD file?")
+        self.composition_errors(stage)
         return stage
+
+    def composition_errors(self, stage: Usd.Stage) -> None:
+        """One located line per composition error: a warning, or a SceneError when ``strict``."""
+        seen: set[str] = set()
+        for error in stage.GetCompositionErrors():
+            text = _composition_text(str(error))
+            where = str(error.rootSite.path)
+            layer = error.rootSite.layerStack.rootLayer
+            line = f"{layer.realPath or layer.identifier}:{where}: {text}"
+            if line in seen:
+                continue
+            seen.add(line)
+            log.debug("USD composition error: %s", error)
+            if self.strict:
+                raise SceneError(f"composition error: {text}", file=layer.realPath or layer.identifier,
+                                 where=where, hint="fix the asset path or the arc, or load without --strict")
+            self.warnings.append(f"{line} (composed without it)")
 
     def load(self) -> Scene:
         stage = self.open()
@@ -126,9 +159,19 @@ class _Loader:
         scene.specular_model = model
         for key, name in (("luces:supersample", "supersample"), ("luces:shadowBudget", "shadow_budget_mib")):
             if key in data:
-                scene.render_defaults[name] = int(data[key])
+                value = data[key]
+                if not inputs.is_number(value) or not math.isfinite(value) or not float(value).is_integer():
+                    raise SceneError(f"customLayerData {key} is {_short(value)}, not an integer", file=self.file,
+                                     where="customLayerData", hint="author an int, e.g. 2")
+                scene.render_defaults[name] = int(value)
         if "luces:ambient" in data:
-            scene.ambient = Track.constant(self._finite(np.array(data["luces:ambient"], dtype=np.float64),
+            value = data["luces:ambient"]
+            try:
+                ambient = inputs.as_color(value)
+            except TypeError:
+                raise SceneError(f"customLayerData luces:ambient is {_short(value)}, not three numbers",
+                                 file=self.file, where="customLayerData", hint="author a double3") from None
+            scene.ambient = Track.constant(self._finite(np.array(ambient, dtype=np.float64),
                                                         "customLayerData", "luces:ambient"))
 
     def warn_unsupported(self, prim: Usd.Prim, type_name: str) -> None:
@@ -164,6 +207,29 @@ class _Loader:
             value = attr.Get(times[0])
         value = default if value is None else convert(value)
         return Track.constant(self._finite(np.asarray(value), where, name))
+
+    def read_inputs(self, prim: Usd.Prim, applies: str, target: Any, shadow: Any = None,
+                    attribute: Callable[[Usd.Prim, str], Usd.Attribute | None] | None = None) -> None:
+        """Set ``target``'s (and ``shadow``'s) fields from the input table rows of ``applies``, each
+        converted, checked over all its time samples and clamped or refused as its row says.
+        Inputs the prim does not have keep the Scene's defaults."""
+        where = str(prim.GetPath())
+        for row in inputs.rows_for(applies):
+            attr = attribute(prim, row.usd) if attribute else prim.GetAttribute(row.usd)
+            if not attr:
+                continue
+
+            def convert(value: Any, row: inputs.Input = row) -> Any:
+                try:
+                    return inputs.convert(row, value, self.mpu)
+                except TypeError as exc:
+                    raise SceneError(f"attribute {row.usd} is {_short(value)}, {exc}", file=self.file, where=where,
+                                     hint=f"author a {row.type} value") from None
+
+            track = self.attr_track(attr, inputs.convert(row, row.default, self.mpu), convert)
+            track = inputs.check(row, track, file=self.file, where=where, animated=attr.GetNumTimeSamples() > 0,
+                                 warnings=self.warnings)
+            setattr(shadow if row.field.startswith("shadow.") else target, row.scene_name, track)
 
     def world_track(self, prim: Usd.Prim, rigid: bool = False) -> Track:
         """Object-to-world matrices, sampled at every frame when anything above the prim moves.
@@ -223,6 +289,10 @@ class _Loader:
     def add_gprim(self, prim: Usd.Prim, type_name: str) -> None:
         where = str(prim.GetPath())
         gprim = UsdGeom.Gprim(prim)
+        transform = self.world_track(prim)
+        if not np.any(np.linalg.det(transform.values[..., :3, :3])):
+            self.warnings.append(f"{where}: scaled to 0 on an axis at every time: nothing to draw, skipped")
+            return
         key: tuple
         if prim.IsA(UsdGeom.Mesh):
             key = ("mesh", where)
@@ -232,13 +302,9 @@ class _Loader:
             if builder is None:
                 self.warn_unsupported(prim, type_name)
                 return
-            params = {name: prim.GetAttribute(name).Get() for name in ("size", "radius", "height", "axis",
-                                                                       "width", "length")
-                      if prim.GetAttribute(name)}
-            for name, value in params.items():
-                if isinstance(value, float) and not math.isfinite(value):
-                    raise SceneError(f"attribute {name} holds NaN or inf", file=self.file, where=where,
-                                     hint="author finite values")
+            params = self.shape_params(prim)
+            if params is None:
+                return
             key = (type_name, tuple(sorted((k, str(v)) for k, v in params.items())))
             make = lambda: builder(where, params)
         if key not in self.mesh_index:
@@ -258,8 +324,34 @@ class _Loader:
         double_sided = bool(gprim.GetDoubleSidedAttr().Get())
         self.scene.instances.append(Instance(
             path=where, mesh=self.mesh_index[key], material=self.material_for(prim),
-            transform=self.world_track(prim), visible=self.visibility_track(prim),
+            transform=transform, visible=self.visibility_track(prim),
             double_sided=double_sided, cast_shadows=cast))
+
+    def shape_params(self, prim: Usd.Prim) -> dict[str, Any] | None:
+        """An implicit prim's size, radius, height, width, length (finite numbers) and axis; None,
+        with a warning, when a size is zero or negative (nothing to draw)."""
+        where = str(prim.GetPath())
+        params: dict[str, Any] = {}
+        for name in ("size", "radius", "height", "width", "length", "axis"):
+            attr = prim.GetAttribute(name)
+            value = attr.Get() if attr else None
+            if value is None:
+                continue
+            if name == "axis":
+                if str(value) not in shapes.AXES:
+                    raise SceneError(f"attribute axis is {_short(value)}, not X, Y or Z", file=self.file,
+                                     where=where, hint="author axis = \"X\", \"Y\" or \"Z\"")
+            elif not inputs.is_number(value):
+                raise SceneError(f"attribute {name} is {_short(value)}, not a number", file=self.file, where=where,
+                                 hint="author a double")
+            elif not math.isfinite(value):
+                raise SceneError(f"attribute {name} holds NaN or inf", file=self.file, where=where,
+                                 hint="author finite values")
+            elif value <= 0:
+                self.warnings.append(f"{where}: {name} is {value:g}, not above 0: nothing to draw, skipped")
+                return None
+            params[name] = value
+        return params
 
     def read_mesh(self, prim: Usd.Prim) -> Mesh | None:
         where = str(prim.GetPath())
@@ -273,19 +365,11 @@ class _Loader:
         if len(points) == 0 or len(counts) == 0:
             self.warnings.append(f"{where}: mesh has no points or faces, skipped")
             return None
-        if counts.sum() != len(indices) or (len(indices) and (indices.max() >= len(points) or indices.min() < 0)):
-            raise SceneError("faceVertexCounts/faceVertexIndices do not match the points", file=self.file,
-                             where=where, hint="fix the mesh topology")
-        normals, interpolation = None, "vertex"
-        primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals")
-        if primvar and primvar.HasAuthoredValue():
-            normals = np.asarray(primvar.ComputeFlattened(Usd.TimeCode.EarliestTime()), dtype=np.float64)
-            interpolation = primvar.GetInterpolation()
-        elif mesh.GetNormalsAttr().HasAuthoredValue():
-            normals = np.asarray(mesh.GetNormalsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
-            interpolation = mesh.GetNormalsInterpolation()
-        if normals is not None:
-            self._finite(normals, where, "normals")
+        problem = topology_problem(len(points), counts, indices)
+        if problem is not None:
+            self.warnings.append(f"{where}: {problem}; mesh skipped")
+            return None
+        normals, interpolation = self.read_normals(prim, mesh)
         left = mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded
         smooth = mesh.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
         result, notes = build_mesh(where, points, counts, indices, normals=normals,
@@ -296,10 +380,44 @@ class _Loader:
             return None
         return result
 
+    def read_normals(self, prim: Usd.Prim, mesh: UsdGeom.Mesh) -> tuple[np.ndarray | None, str]:
+        """(normals, interpolation) of the primvar or the attribute; None (computed normals, with a
+        warning) where they cannot be used."""
+        where = str(prim.GetPath())
+        primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals")
+        if primvar and primvar.HasAuthoredValue():
+            if primvar.GetElementSize() != 1:
+                self.warnings.append(f"{where}: primvars:normals has elementSize {primvar.GetElementSize()}, "
+                                     "not 1; computing normals instead")
+                return None, "vertex"
+            values = primvar.Get(Usd.TimeCode.EarliestTime())
+            values = np.asarray(values if values is not None else [], dtype=np.float64).reshape(-1, 3)
+            if primvar.IsIndexed():
+                index = np.asarray(primvar.GetIndices(Usd.TimeCode.EarliestTime()), dtype=np.int64)
+                bad = (index < 0) | (index >= len(values))
+                if np.any(bad):
+                    self.warnings.append(f"{where}: primvars:normals:indices: index {int(index[np.argmax(bad)])} is "
+                                         f"outside the {len(values)} normals; computing normals instead")
+                    return None, "vertex"
+                values = values[index]
+            normals, interpolation = values, primvar.GetInterpolation()
+        elif mesh.GetNormalsAttr().HasAuthoredValue():
+            normals = np.asarray(mesh.GetNormalsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
+            interpolation = mesh.GetNormalsInterpolation()
+        else:
+            return None, "vertex"
+        self._finite(normals, where, "normals")
+        return normals, interpolation
+
     # -- materials -----------------------------------------------------------------------------
     def material_for(self, prim: Usd.Prim) -> int:
-        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        binding = UsdShade.MaterialBindingAPI(prim)
+        material, _ = binding.ComputeBoundMaterial()
         if not material:
+            targets = binding.GetDirectBindingRel().GetTargets() if binding.GetDirectBindingRel() else []
+            if targets:
+                self.warnings.append(f"{prim.GetPath()}: material:binding targets {targets[0]}, which is not a "
+                                     "Material prim on the stage; using the default material")
             return 0
         key = str(material.GetPath())
         if key not in self.material_index:
@@ -313,33 +431,34 @@ class _Loader:
         if not shader or shader.GetIdAttr().Get() != "UsdPreviewSurface":
             self.warnings.append(f"{material.GetPath()}: no UsdPreviewSurface surface, using the default material")
             return out
-        fields = {"diffuseColor": ("diffuse_color", tuple), "specularColor": ("specular_color", tuple),
-                  "metallic": ("metallic", float), "roughness": ("roughness", float),
-                  "emissiveColor": ("emissive_color", tuple), "opacity": ("opacity", float)}
-        for usd_name, (field_name, convert) in fields.items():
-            inp = shader.GetInput(usd_name)
+
+        def unconnected(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
+            inp = shader.GetInput(name.removeprefix("inputs:"))
             if not inp:
-                continue
+                return None
             if inp.HasConnectedSource():
-                self.warnings.append(f"{shader.GetPath()}: inputs:{usd_name} is connected (texture); "
-                                     "using its default value")
-                continue
-            default = np.asarray(getattr(out, field_name).at(0))
-            setattr(out, field_name, self.attr_track(inp.GetAttr(), default, convert))
+                self.warnings.append(f"{shader.GetPath()}: {name} is connected (texture); using its default value")
+                return None
+            return inp.GetAttr()
+
+        self.read_inputs(shader.GetPrim(), "material", out, attribute=unconnected)
         wf = shader.GetInput("useSpecularWorkflow")
         out.use_specular_workflow = bool(wf.Get()) if wf and wf.Get() is not None else False
         return out
 
     # -- cameras -------------------------------------------------------------------------------
     def add_camera(self, prim: Usd.Prim) -> None:
-        cam = UsdGeom.Camera(prim)
-        near, far = cam.GetClippingRangeAttr().Get() or Gf.Vec2f(1.0, 1e6)
-        self.scene.cameras.append(Camera(
-            path=str(prim.GetPath()), transform=self.world_track(prim, rigid=True),
-            focal_length=self.attr_track(cam.GetFocalLengthAttr(), 50.0, float),
-            horizontal_aperture=self.attr_track(cam.GetHorizontalApertureAttr(), 20.955, float),
-            vertical_aperture=self.attr_track(cam.GetVerticalApertureAttr(), 15.2908, float),
-            near=float(near) * self.mpu, far=float(far) * self.mpu))
+        where = str(prim.GetPath())
+        clip = UsdGeom.Camera(prim).GetClippingRangeAttr().Get()
+        clip = (1.0, 1e6) if clip is None else clip
+        if not (len(clip) == 2 and all(inputs.is_number(c) and math.isfinite(c) for c in clip)
+                and 0.0 < clip[0] < clip[1]):
+            raise SceneError(f"attribute clippingRange is {_short(clip)}, not 0 < near < far", file=self.file,
+                             where=where, hint="author a positive near distance below the far one, e.g. (0.1, 10000)")
+        cam = Camera(path=where, transform=self.world_track(prim, rigid=True),
+                     near=float(clip[0]) * self.mpu, far=float(clip[1]) * self.mpu)
+        self.read_inputs(prim, "camera", cam)
+        self.scene.cameras.append(cam)
 
     def choose_camera(self, scene: Scene) -> None:
         if self.camera_path is not None:
@@ -375,33 +494,12 @@ class _Loader:
             self.warn_unsupported(prim, type_name or "light")
             return
         api = UsdLux.LightAPI(prim)
-        f, v3, b = float, lambda v: tuple(float(x) for x in v), bool
-        light = Light(
-            path=where, kind=kind, transform=self.world_track(prim, rigid=True),
-            intensity=self.attr_track(api.GetIntensityAttr(), 1.0, f),
-            exposure=self.attr_track(api.GetExposureAttr(), 0.0, f),
-            color=self.attr_track(api.GetColorAttr(), (1.0, 1.0, 1.0), v3),
-            enable_color_temperature=self.attr_track(api.GetEnableColorTemperatureAttr(), False, b),
-            color_temperature=self.attr_track(api.GetColorTemperatureAttr(), 6500.0, f),
-            normalize=bool(api.GetNormalizeAttr().Get() or False),
-            diffuse=self.attr_track(api.GetDiffuseAttr(), 1.0, f),
-            specular=self.attr_track(api.GetSpecularAttr(), 1.0, f),
-            visible=self.visibility_track(prim))
-        length_attrs = {"radius": 0.5, "width": 1.0, "height": 1.0}
-        for name, default in length_attrs.items():
-            attr = prim.GetAttribute(f"inputs:{name}")
-            if attr:
-                setattr(light, name, self.attr_track(attr, default, lambda v: float(v) * self.mpu))
-        if kind == DISTANT:
-            light.angle = self.attr_track(prim.GetAttribute("inputs:angle"), 0.53, f)
+        light = Light(path=where, kind=kind, transform=self.world_track(prim, rigid=True),
+                      normalize=bool(api.GetNormalizeAttr().Get() or False), visible=self.visibility_track(prim))
+        self.read_inputs(prim, kind, light, light.shadow)
         if kind == SPHERE:
             light.treat_as_point = bool(prim.GetAttribute("treatAsPoint").Get() or False)
-        shaping = UsdLux.ShapingAPI(prim)
-        if prim.HasAPI(UsdLux.ShapingAPI) or shaping.GetShapingConeAngleAttr().HasAuthoredValue():
-            light.cone_angle = self.attr_track(shaping.GetShapingConeAngleAttr(), 90.0, f)
-            light.cone_softness = self.attr_track(shaping.GetShapingConeSoftnessAttr(), 0.0, f)
-            light.focus = self.attr_track(shaping.GetShapingFocusAttr(), 0.0, f)
-        light.shadow = self.read_shadow(prim)
+        self.read_shadow_settings(prim, light.shadow)
         light.shadow_link = self.read_shadow_link(api)
         if kind == DOME:
             light.dome = self.read_dome(prim)
@@ -456,16 +554,8 @@ class _Loader:
             return None
         return includes, excludes, include_root
 
-    def read_shadow(self, prim: Usd.Prim) -> ShadowSettings:
-        s = ShadowSettings()
-        shadow = UsdLux.ShadowAPI(prim)
-        f = float
-        s.enable = self.attr_track(shadow.GetShadowEnableAttr(), True, bool)
-        s.color = self.attr_track(shadow.GetShadowColorAttr(), (0.0, 0.0, 0.0), lambda v: tuple(map(float, v)))
-        metres = lambda v: float(v) * self.mpu if float(v) > 0 else float(v)  # noqa: E731 (-1: no limit)
-        s.distance = self.attr_track(shadow.GetShadowDistanceAttr(), -1.0, metres)
-        s.falloff = self.attr_track(shadow.GetShadowFalloffAttr(), -1.0, metres)
-        s.falloff_gamma = self.attr_track(shadow.GetShadowFalloffGammaAttr(), 1.0, f)
+    def read_shadow_settings(self, prim: Usd.Prim, s: ShadowSettings) -> None:
+        """The ``luces:shadow:*`` settings (``read_inputs`` has read the ShadowAPI inputs)."""
         for name in ("resolution", "bias", "normal_offset", "filter", "kernel"):
             attr = prim.GetAttribute(f"luces:shadow:{_camel(name)}")
             if attr and attr.HasValue():
@@ -475,7 +565,6 @@ class _Loader:
         except SceneError as err:
             err.file = self.file
             raise
-        return s
 
     def _shadow_value(self, attr: Usd.Attribute, wanted: type) -> Any:
         """A ``luces:shadow:*`` value of the type its setting needs, or a SceneError saying why not."""
@@ -497,17 +586,35 @@ class _Loader:
                          file=self.file, where=where, hint="see docs/shadows.md for each setting's type")
 
 
+_TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")
+_NAMESPACE = re.compile(r"pxrInternal\w*::")
+_ANON_LAYER = re.compile(r",?@anon:[^@]*@")
+
+
 def _usd_reason(text: str, filename: str) -> str:
-    """The part of a USD error that points into the user's file (not USD's own C++ sources)."""
-    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    for ln in lines:
-        at = ln.find(filename + ":")
+    """The part of a USD error that points into the user's file, without USD's C++ locations and
+    namespaces: one line."""
+    messages = []
+    for ln in (ln.strip() for ln in text.splitlines()):
+        match = _TF_ERROR.match(ln)
+        if match or ln:
+            messages.append(_NAMESPACE.sub("", match.group(1) if match else ln))
+    for message in messages:
+        at = message.find(filename + ":")
         if at >= 0:
-            return ln[at:]
-    for ln in lines:
-        if "pxrInternal" not in ln and not ln.startswith("Error in"):
-            return ln
-    return lines[-1] if lines else "unknown error"
+            return message[at:]
+    return messages[0] if messages else "unknown error"
+
+
+def _composition_text(text: str) -> str:
+    """A Pcp composition error as one line, without the stage's anonymous session layer."""
+    return " ".join(_ANON_LAYER.sub("", text).split())
+
+
+def _short(value: Any) -> str:
+    """A value as a message shows it: repr, cut to one short line."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _camel(name: str) -> str:

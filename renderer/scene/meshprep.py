@@ -21,6 +21,25 @@ def fits_float32(points: np.ndarray) -> bool:
     return bool(np.all(np.abs(points) <= FLOAT32_MAX))
 
 
+def topology_problem(n_points: int, counts: np.ndarray, indices: np.ndarray) -> str | None:
+    """Why faceVertexCounts / faceVertexIndices cannot describe faces of ``n_points`` points, or
+    None: the caller skips such a mesh with a warning."""
+    if np.any(counts < 0):
+        return f"faceVertexCounts holds a negative count ({int(counts.min())})"
+    if int(counts.sum()) != len(indices):
+        return f"faceVertexCounts add up to {int(counts.sum())}, but there are {len(indices)} faceVertexIndices"
+    bad = (indices < 0) | (indices >= n_points)
+    if np.any(bad):
+        return f"faceVertexIndices: index {int(indices[np.argmax(bad)])} is outside the {n_points} points"
+    return None
+
+
+def expected_normals(interpolation: str, n_points: int, counts: np.ndarray) -> int:
+    """How many normals an interpolation needs for these faces."""
+    return {"vertex": n_points, "varying": n_points, "faceVarying": int(np.sum(counts)),
+            "uniform": len(counts)}.get(interpolation, 1)
+
+
 def fan_triangulate(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(triangles as corner numbers into ``indices``, face number of each triangle)."""
     counts = np.asarray(counts, dtype=np.int64)
@@ -56,7 +75,14 @@ def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.nd
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     indices = np.asarray(indices, dtype=np.int64)
+    counts = np.asarray(counts, dtype=np.int64)
     notes: list[str] = []
+    if np.any(counts < 3):
+        notes.append(f"skipped {int(np.sum(counts < 3))} faces with fewer than 3 vertices")
+    if normals is not None and len(normals) < expected_normals(interpolation, len(points), counts):
+        notes.append(f"{len(normals)} normals are fewer than the {expected_normals(interpolation, len(points), counts)} "
+                     f"that {interpolation!r} interpolation needs; computing {'smooth' if smooth else 'flat'} normals")
+        normals = None
     corners, face = fan_triangulate(counts, indices)
     if left_handed:
         corners = corners[:, [0, 2, 1]]
