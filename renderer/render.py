@@ -21,12 +21,14 @@ import numpy as np
 
 from . import __version__
 from .errors import RenderError, UsageError
-from .frames import expand_pattern
+from .frames import output_paths
 from .gl import light_block
 from .gl.context import create_context, renderer_string
 from .gl.depth import MainDepth
 from .gl.registry import ShaderRegistry
-from .io.exr import BackgroundWriter, check_writable
+from .io.exr import BackgroundWriter, check_frame_path, check_writable
+from .io.sequence import FrameKind, check_existing, remove_dead_temps, remove_own_temps
+from .io.sequence_lock import SequenceLock, lock_path
 from .progress import progress
 from .gl.shadows import DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas
 from . import sh
@@ -36,7 +38,7 @@ from .scene import DOME, Scene, evaluate, in_shadow_link
 from .scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from .scene.radiometry import emission
 from .sh_transfer import compute_transfer
-from .limits import MAX_RESOLUTION
+from .limits import FLOAT32_MAX, MAX_RESOLUTION
 
 
 
@@ -490,7 +492,7 @@ class Renderer:
             "luces:frame": float(t),
             "luces:scene": self.scene.source,
             "luces:sceneHash": scene_hash(self.scene.source),
-            "luces:settings": json.dumps(asdict(self.settings), sort_keys=True),
+            "luces:settings": self.settings_json(),
             "luces:version": __version__,
             "luces:glRenderer": self.gl_renderer,
             "luces:depth": self.depth.description,
@@ -500,6 +502,10 @@ class Renderer:
                                           "sh_cache_hits": self.counters.sh_cache_hits}, sort_keys=True),
             **(extra or {}),
         }
+
+    def settings_json(self) -> str:
+        """The settings as the EXR metadata ``luces:settings`` holds them."""
+        return json.dumps(asdict(self.settings), sort_keys=True)
 
     def release(self) -> None:
         for mesh in self.meshes:
@@ -569,43 +575,98 @@ class RenderResult:
 def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
                     show_progress: bool = True, ctx: moderngl.Context | None = None,
                     on_frame: Callable[[float, np.ndarray], None] | None = None,
-                    on_plan: Callable[[Plan], None] | None = None) -> RenderResult:
+                    on_plan: Callable[[Plan], None] | None = None, overwrite: bool = False) -> RenderResult:
     """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory).
 
+    Into a file sequence, the render holds the sequence's lock (renderer/io/sequence_lock.py),
+    clears dead renders' temporary files and refuses to mix its frames with another render's
+    unless ``overwrite`` (renderer/io/sequence.py); on every way out its own temporary files go.
     ``on_frame`` sees each frame's pixels as written: float16 for a half EXR, else float32.
     """
+    if not frames:
+        raise UsageError("no frames to render", hint="name frames with --frames, or give the scene a time range "
+                                                     "whose end is not before its start")
+    if output is None:
+        return _render_frames(scene, frames, None, settings, show_progress, ctx, on_frame, on_plan, overwrite)
+    paths = output_paths(output, frames)
+    for path in paths:
+        check_frame_path(path)
+    folder = Path(output).parent
+    check_writable(folder)
+    with SequenceLock(lock_path(output)):
+        try:
+            remove_dead_temps(folder)
+            return _render_frames(scene, frames, (output, paths), settings, show_progress, ctx, on_frame, on_plan,
+                                  overwrite)
+        finally:
+            remove_own_temps(folder)
+
+
+def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Path]] | None,
+                   settings: RenderSettings, show_progress: bool, ctx: moderngl.Context | None,
+                   on_frame: Callable[[float, np.ndarray], None] | None, on_plan: Callable[[Plan], None] | None,
+                   overwrite: bool) -> RenderResult:
+    """The frame loop of ``render_sequence``; ``output`` is (pattern, one path per frame) or None."""
     start = time.perf_counter()
     renderer = Renderer(scene, settings, ctx, frames)
     result = RenderResult(gl_renderer=renderer.gl_renderer, setup_seconds=time.perf_counter() - start)
-    if on_plan is not None:
-        on_plan(renderer.plan)
     writer = None
-    if output is not None:
-        paths = [expand_pattern(output, f) for f in frames]
-        for folder in {p.parent for p in paths}:
-            check_writable(folder)
-        writer = BackgroundWriter()
     try:
+        if on_plan is not None:
+            on_plan(renderer.plan)
+        if output is not None:
+            kind = FrameKind(settings.width, settings.height, frozenset(renderer.channel_names()),
+                             json.loads(renderer.settings_json()))
+            check_existing(output[0], output[1], kind, overwrite)
+            writer = BackgroundWriter()
         with progress("render", len(frames), enabled=show_progress) as bar:
             for i, t in enumerate(frames):
                 t0 = time.perf_counter()
                 pixels = renderer.frame(t, half=settings.half and writer is not None)
+                if pixels.dtype != np.float16 and not np.isfinite(pixels[..., :4]).all():
+                    raise _non_finite_frame(renderer, t, pixels)
                 result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
                 if writer is not None:
                     half = settings.half and (pixels.dtype == np.float16 or not _overflows_half(pixels))
                     if settings.half and not half:
                         result.float_frames.append(t)
-                    writer.submit(paths[i], pixels, renderer.channel_names(), renderer.metadata(t), half)
-                    result.files.append(paths[i])
+                    writer.submit(output[1][i], pixels, renderer.channel_names(), renderer.metadata(t), half)
+                    result.files.append(output[1][i])
                 else:
                     result.frames[t] = pixels
                 if on_frame is not None:
                     on_frame(t, pixels)
                 bar.advance(f"frame {t:g}")
-    finally:
         if writer is not None:
             writer.close()
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    finally:
         renderer.release()
     result.counters = renderer.counters
     result.wall_seconds = time.perf_counter() - start
     return result
+
+
+def _emission_fits(light: Any) -> bool:
+    """Whether a light's evaluated emission is finite in float32, as the shaders get it."""
+    try:
+        rgb = emission(light).rgb
+    except (OverflowError, ValueError):
+        return False
+    return bool(np.all(np.abs(rgb) <= FLOAT32_MAX))  # NaN fails too
+
+
+def _non_finite_frame(renderer: Renderer, t: float, pixels: np.ndarray) -> RenderError:
+    """The error for a frame whose beauty holds NaN or inf, naming the lights that cause it."""
+    bad = int(np.count_nonzero(~np.isfinite(pixels[..., :4]).all(axis=-1)))
+    lights = [s.values.path for _, s in renderer.registry.enabled_lights() if not _emission_fits(s.values)]
+    message = f"frame {t:g} holds NaN or inf in {bad} pixels, so it was not written; "
+    if lights:
+        return RenderError(message + f"the emission of {', '.join(lights)} at that time is beyond float32's range",
+                           file=renderer.scene.source, where=lights[0],
+                           hint="lower their intensity or exposure")
+    return RenderError(message + "every light's emission is finite, so the shading overflows",
+                       file=renderer.scene.source, hint="lower the brightest lights' intensity or exposure")

@@ -245,6 +245,9 @@ def test_interrupted_render_leaves_only_complete_frames(tmp_path, sig):
         assert data is not None and not error, f"{path.name} is incomplete: {error}"
         assert data.shape == (64, 64, 4) and np.all(np.isfinite(data)) and np.all(data[..., 3] == 1.0), path.name
         assert spec.getattribute("luces:frame") == float(named.match(path.name).group(1))
-    # Anything else is a temporary file, which must not look like a frame of the pattern.
+    # SIGINT cleans up; after kill -9 anything else is a temporary file (which must not look like a
+    # frame of the pattern) or the sequence lock, both cleared by the next render.
     others = [p.name for p in out.iterdir() if not named.match(p.name)]
-    assert all(name.startswith(".") and "tmp" in name for name in others), others
+    if sig == signal.SIGINT:
+        assert others == [], others
+    assert all(name.startswith(".") and ("tmp" in name or name.endswith(".luces.lock")) for name in others), others

@@ -9,6 +9,7 @@ import logging
 import statistics
 from pathlib import Path
 
+from ..errors import SceneError
 from ..frames import outside_range_warning, parse_frames
 from ..progress import console
 
@@ -36,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "exact ones, but light leaks along inside corners (docs/shadows.md, Bias)")
     parser.add_argument("--supersample", type=int, help="k x k samples per pixel (default 1, or the scene's "
                         "luces:supersample layer setting)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace existing frames of the output pattern that another render made (other "
+                             "resolution, channels or settings); without it such frames stop the render")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -48,12 +52,15 @@ def run(args: argparse.Namespace) -> int:
     from_file = from_file or {}  # a JSON scene's or job's render settings; the command line wins
     for warning in scene.warnings:
         console.print(f"[yellow]warning:[/] {warning}", highlight=False, soft_wrap=True)
-    if args.frames:
+    if args.frames is not None:
         frames = parse_frames(args.frames)
     elif from_file.get("frames"):
         frames = [float(f) for f in from_file["frames"]]
     else:
         frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
+        if not frames:
+            raise SceneError(f"the scene's time range {scene.start:g}..{scene.end:g} holds no frames",
+                             file=args.scene, hint="set an end time code not before the start, or pass --frames")
     note = outside_range_warning(frames, scene.start, scene.end)
     if note:
         console.print(f"[yellow]warning:[/] {note}", highlight=False, soft_wrap=True)
@@ -75,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
                               shadow_slope_clamp=not args.no_shadow_slope_clamp,
                               aovs=aovs,
                               supersample=given(args.supersample, int(scene.render_defaults.get("supersample", 1))))
-    result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet,
+    result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet, overwrite=args.overwrite,
                              on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
                                                    for w in plan.warnings])
     if result.float_frames:

@@ -5,8 +5,11 @@ so a crash or Ctrl-C never leaves a half-written frame under the real name.
 """
 from __future__ import annotations
 
+import errno
 import os
 import queue
+import re
+import socket
 import threading
 from pathlib import Path
 from typing import Any
@@ -17,6 +20,26 @@ import OpenImageIO as oiio
 from ..errors import RenderError
 
 
+_TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)@(?P<host>[A-Za-z0-9-]*)\.tmp\.exr$")
+_EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+
+def this_host() -> str:
+    """The host name as temporary files and lock files record it."""
+    return re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname().split(".")[0])
+
+
+def temp_path(path: Path) -> Path:
+    """Hidden name a frame is written under before the rename: ``.<name>.<pid>@<host>.tmp.exr``."""
+    return path.with_name(f".{path.name}.{os.getpid()}@{this_host()}.tmp.exr")
+
+
+def temp_owner(name: str) -> tuple[str, int] | None:
+    """(host, pid) of the process that wrote the temporary file ``name``; None for other names."""
+    m = _TEMP.match(name)
+    return (m.group("host"), int(m.group("pid"))) if m else None
+
+
 def check_writable(folder: Path) -> None:
     """Fail before rendering, not after the first frame, when ``folder`` cannot take files."""
     try:
@@ -25,22 +48,44 @@ def check_writable(folder: Path) -> None:
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise RenderError(f"cannot write to output folder: {exc.strerror or exc}", file=str(folder),
+        raise RenderError(f"cannot write to output folder: {os_reason(exc)}", file=str(folder),
                           hint="choose another -o folder or fix its permissions") from exc
 
 
-def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dict[str, Any],
-              half: bool = True) -> None:
-    """Write one EXR atomically (temporary name in the same folder, then rename).
+def check_frame_path(path: Path) -> None:
+    """Refuse a frame name that is taken by a folder (the rename would fail after the render)."""
+    if path.is_dir():
+        raise RenderError("the output frame's name is an existing folder", file=str(path),
+                          hint="choose another -o pattern or move the folder away")
 
-    ``pixels`` may be float16 (written as is into a half file: no conversion on this thread) or
-    anything numpy can turn into float32.
-    """
-    height, width, n = pixels.shape
-    spec = oiio.ImageSpec(width, height, n, oiio.HALF if half else oiio.FLOAT)
+
+def os_reason(exc: OSError) -> str:
+    """An OSError as text that is never empty: its message and errno name."""
+    name = errno.errorcode.get(exc.errno or 0)
+    text = exc.strerror or str(exc) or "unknown operating-system error"
+    return f"{text} ({name})" if name else text
+
+
+def folder_reason(folder: Path) -> str:
+    """Why a folder would not take a file, as far as the OS tells (for writers that give no reason)."""
+    if not folder.exists():
+        return "the folder does not exist (ENOENT)"
+    if not folder.is_dir():
+        return f"{folder} is not a folder (ENOTDIR)"
+    if not os.access(folder, os.W_OK):
+        return "permission denied (EACCES)"
+    try:
+        if os.statvfs(folder).f_bavail == 0:
+            return "no space left on device (ENOSPC)"
+    except OSError as exc:
+        return os_reason(exc)
+    return "the file came out empty or truncated (disk full or quota exceeded?)"
+
+
+def _image_spec(width: int, height: int, channels: list[str], metadata: dict[str, Any], half: bool) -> oiio.ImageSpec:
+    spec = oiio.ImageSpec(width, height, len(channels), oiio.HALF if half else oiio.FLOAT)
     spec.channelnames = tuple(channels)
-    alpha = channels.index("A") if "A" in channels else -1
-    spec.alpha_channel = alpha
+    spec.alpha_channel = channels.index("A") if "A" in channels else -1
     spec.attribute("compression", "zip")
     spec.attribute("DateTime", "")  # no wall-clock stamp: the same frame gives the same bytes
     for key, value in metadata.items():
@@ -52,21 +97,73 @@ def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dic
             spec.attribute(key, float(value))
         else:
             spec.attribute(key, str(value))
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.exr")
-    out = oiio.ImageOutput.create(str(tmp))
-    if out is None or not out.open(str(tmp), spec):
-        raise RenderError(f"cannot open EXR for writing: {oiio.geterror()}", file=str(path),
-                          hint="check the output folder")
+    return spec
+
+
+def _is_complete(path: Path, height: int) -> bool:
+    """Whether ``path`` is a whole EXR: its magic number, and its last scanline decodes (a file cut
+    short by a full disk has a header but not its last chunk or offset table)."""
     try:
-        data = pixels if pixels.dtype == np.float16 else pixels.astype(np.float32, copy=False)
-        ok = out.write_image(np.ascontiguousarray(data))
-        err = out.geterror()
+        with open(path, "rb") as f:
+            if f.read(4) != _EXR_MAGIC:
+                return False
+    except OSError:
+        return False
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        oiio.geterror()  # clear it: the caller explains the failure
+        return False
+    try:
+        line = inp.read_scanline(height - 1, 0, oiio.FLOAT)
+        return line is not None and not inp.geterror()
     finally:
-        out.close()
-    if not ok:
-        tmp.unlink(missing_ok=True)
-        raise RenderError(f"writing EXR failed: {err}", file=str(path), hint="is the disk full?")
-    os.replace(tmp, path)
+        inp.close()
+
+
+def write_exr(path: Path, pixels: np.ndarray, channels: list[str], metadata: dict[str, Any],
+              half: bool = True) -> None:
+    """Write one EXR atomically (temporary name in the same folder, then rename).
+
+    The temporary file is renamed only when OpenImageIO reports success for every step AND the file
+    is there, non-empty and complete: a full disk makes OpenEXR write empty files and still report
+    success. On any failure (or interrupt) the temporary file is removed and RenderError names the
+    frame and the reason. ``pixels`` may be float16 (written as is into a half file: no conversion
+    on this thread) or anything numpy can turn into float32.
+    """
+    check_frame_path(path)
+    height, width, _ = pixels.shape
+    spec = _image_spec(width, height, channels, metadata, half)
+    tmp = temp_path(path)
+    try:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec):
+            reason = (out.geterror() if out is not None else "") or oiio.geterror() or folder_reason(path.parent)
+            raise RenderError(f"cannot open EXR for writing: {reason}", file=str(path),
+                              hint="check that the output folder exists and can be written")
+        data = pixels if pixels.dtype == np.float16 else pixels.astype(np.float32, copy=False)
+        written = out.write_image(np.ascontiguousarray(data))
+        write_error = out.geterror()
+        closed = out.close()
+        reason = write_error or out.geterror()
+        if not (written and closed and tmp.is_file() and tmp.stat().st_size > 0 and _is_complete(tmp, height)):
+            raise RenderError(f"writing EXR failed: {reason or folder_reason(path.parent)}", file=str(path),
+                              hint="free space on the output disk (or choose another -o folder) and render again")
+        os.replace(tmp, path)
+    except OSError as exc:
+        _discard(tmp)
+        raise RenderError(f"cannot write EXR: {os_reason(exc)}", file=str(path),
+                          hint="check the output folder and free space") from exc
+    except BaseException:
+        _discard(tmp)
+        raise
+
+
+def _discard(path: Path) -> None:
+    """Remove a temporary file if it is there (its folder may be gone or not be a folder)."""
+    try:
+        path.unlink()
+    except OSError:
+        pass
 
 
 def read_exr(path: str | Path) -> tuple[np.ndarray, oiio.ImageSpec]:
@@ -88,12 +185,14 @@ class BackgroundWriter:
     """Writes frames on one worker thread through a bounded queue, so encoding overlaps rendering.
 
     The first write error is re-raised in the rendering thread on the next ``submit`` or at
-    ``close``.
+    ``close``. ``abort`` (on errors and interrupts) drops the queued frames and waits only for the
+    one being written, which then either has its real name complete or no file at all.
     """
 
     def __init__(self, max_pending: int = 3) -> None:
         self._queue: queue.Queue = queue.Queue(maxsize=max_pending)
         self._error: BaseException | None = None
+        self._aborted = False
         self._thread = threading.Thread(target=self._work, name="luces-exr-writer", daemon=True)
         self._thread.start()
 
@@ -102,7 +201,7 @@ class BackgroundWriter:
             job = self._queue.get()
             if job is None:
                 return
-            if self._error is None:
+            if self._error is None and not self._aborted:
                 try:
                     write_exr(*job)
                 except BaseException as exc:  # handed to the render thread
@@ -122,3 +221,9 @@ class BackgroundWriter:
         self._queue.put(None)
         self._thread.join()
         self._raise()
+
+    def abort(self) -> None:
+        """Drop the queued frames, finish the one being written, and stop (errors are not raised)."""
+        self._aborted = True
+        self._queue.put(None)
+        self._thread.join()
