@@ -17,15 +17,18 @@ from .errors import LucesError, RenderError, SceneError, ShaderError, UsageError
 from . import render as _frame_loop  # noqa: E402,F401
 
 
-def load(path: str | Path, camera: str | None = None):
+def load(path: str | Path, camera: str | None = None, strict: bool = False):
     """Load a USD stage, JSON scene or JSON render job into a Scene, environments reduced to SH."""
-    return load_with_settings(path, camera)[0]
+    return load_with_settings(path, camera, strict)[0]
 
 
-def load_with_settings(path: str | Path, camera: str | None = None) -> tuple[Any, dict[str, Any] | None]:
+def load_with_settings(path: str | Path, camera: str | None = None,
+                       strict: bool = False) -> tuple[Any, dict[str, Any] | None]:
     """(Scene, the file's render settings) — settings from a JSON scene's ``render`` object or a
-    render job; None for USD stages, whose settings are the CLI's."""
+    render job; None for USD stages, whose settings are the CLI's. Either way the Scene has passed
+    renderer/scene/checks.py. ``strict``: USD composition errors are SceneErrors, not warnings."""
     from .environment import prepare_environment
+    from .scene.checks import check_scene
 
     path = Path(path)
     settings = None
@@ -38,7 +41,8 @@ def load_with_settings(path: str | Path, camera: str | None = None) -> tuple[Any
     else:
         from .io.usd import load_usd
 
-        scene = load_usd(path, camera)
+        scene = load_usd(path, camera, strict)
+    check_scene(scene)
     prepare_environment(scene, scene.up_axis)
     return scene, settings
 

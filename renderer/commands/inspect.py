@@ -22,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=int, default=720)
     parser.add_argument("--aov", action="append", default=[], choices=["shadow"])
     parser.add_argument("--json", action="store_true", help="stable JSON for pipelines")
+    parser.add_argument("--strict", action="store_true",
+                        help="USD composition errors (missing sublayers, references, payloads; cycles) are errors")
 
 
 def _mib(n: int) -> str:
@@ -33,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from ..plan import make_plan, plan_report
     from ..render import RenderSettings
 
-    scene = renderer.load(args.scene, camera=args.camera)
+    scene = renderer.load(args.scene, camera=args.camera, strict=args.strict)
     frames = parse_frames(args.frames) if args.frames else \
         [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
     settings = RenderSettings(width=args.width, height=args.height, camera=args.camera, aovs=tuple(args.aov))

@@ -2,6 +2,8 @@
 
 For each FILE: what Luces would use, what it ignores and why, and every problem with where it is
 (JSON pointer, line and column; USD prim path). Exit code 0 when every file is usable, else 1.
+"Usable" means what ``luces render`` checks before its first frame passed: the load with its
+post-load checks and the render plan (shadow budget and atlas), at the file's own settings.
 """
 from __future__ import annotations
 
@@ -17,6 +19,8 @@ from ..scene import Scene
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="FILE", help="JSON scene or job, or USD stage")
     parser.add_argument("-q", "--quiet", action="store_true", help="print only problems")
+    parser.add_argument("--strict", action="store_true",
+                        help="USD composition errors (missing sublayers, references, payloads; cycles) are errors")
 
 
 def _is_job(path: Path) -> bool:
@@ -28,17 +32,31 @@ def _is_job(path: Path) -> bool:
     return isinstance(doc, dict) and "scene" in doc
 
 
-def load_any(path: Path) -> tuple[str, Scene, dict | None]:
-    """(what it is, Scene, render settings or None) of a JSON scene, JSON job or USD stage."""
-    if path.suffix.lower() == ".json":
-        from ..io.json_scene import load_job, load_json
+def load_any(path: Path, strict: bool = False) -> tuple[str, Scene, dict | None]:
+    """(what it is, Scene, render settings or None) of a JSON scene, JSON job or USD stage, loaded
+    and checked as ``luces render`` loads it."""
+    import renderer
 
-        if _is_job(path):
-            return ("job", *load_job(path))
-        return ("scene", *load_json(path))
-    from ..io.usd import load_usd
+    kind = ("job" if _is_job(path) else "scene") if path.suffix.lower() == ".json" else "USD stage"
+    return (kind, *renderer.load_with_settings(path, strict=strict))
 
-    return "USD stage", load_usd(path), None
+
+def plan_warnings(scene: Scene, settings: dict | None) -> list[str]:
+    """Plan the render as ``luces render`` would with the file's own settings; what the plan
+    refuses raises here (a LucesError), what it changes comes back as warnings."""
+    from ..plan import make_plan
+    from ..render import RenderSettings
+
+    settings = settings or {}
+    frames = [float(f) for f in settings.get("frames") or range(int(scene.start), int(scene.end) + 1)]
+    width, height = settings.get("resolution") or (1280, 720)
+    opts = RenderSettings(width=int(width), height=int(height), camera=settings.get("camera"),
+                          shadow_resolution=settings.get("shadow_resolution"),
+                          shadow_budget_mib=int(scene.render_defaults.get("shadow_budget_mib", 256)),
+                          supersample=int(scene.render_defaults.get("supersample", 1)),
+                          aovs=tuple(sorted({a.split(".")[0] for a in settings.get("aovs", [])})))
+    opts.validate()
+    return make_plan(scene, frames, opts.plan_settings(), scene.camera(opts.camera)).warnings
 
 
 def summary(scene: Scene) -> str:
@@ -56,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     for name in args.files:
         path = Path(name)
         try:
-            kind, scene, settings = load_any(path)
+            kind, scene, settings = load_any(path, args.strict)
+            planned = plan_warnings(scene, settings)
         except LucesError as err:
             failed += 1
             print(f"{name}: not usable")
@@ -70,4 +89,6 @@ def run(args: argparse.Namespace) -> int:
                       f"{settings['format']}, output {settings['output']}")
         for warning in scene.warnings:
             print(f"  ignored: {warning}")
+        for warning in planned:
+            print(f"  warning: {warning}")
     return 1 if failed else 0

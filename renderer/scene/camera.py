@@ -9,11 +9,39 @@ import math
 
 import numpy as np
 
+from ..errors import SceneError
 from .model import Evaluated
+
+
+def camera_problem(camera: Evaluated) -> str | None:
+    """Why no image can be made through this camera state, or None: the matrices below divide by
+    the focal length, the apertures and far - near, and invert the transform."""
+    for name in ("focal_length", "horizontal_aperture", "vertical_aperture"):
+        value = float(camera[name])
+        if not (math.isfinite(value) and value > 0.0):
+            return f"{name.replace('_', ' ')} is {value:g}, not above 0"
+    near, far = float(camera.near), float(camera.far)
+    if not (math.isfinite(near) and math.isfinite(far) and 0.0 < near < far):
+        return f"clipping range is ({near:g}, {far:g}), not 0 < near < far"
+    m = np.asarray(camera.transform, dtype=np.float64)
+    if not np.all(np.isfinite(m)):
+        return "transform holds NaN or inf"
+    scale = float(np.max(np.abs(m[:3, :3])))
+    if scale == 0.0 or abs(float(np.linalg.det(m[:3, :3]))) <= 1e-12 * scale ** 3:
+        return "transform is singular (scaled to 0 on an axis): it has no view direction"
+    return None
+
+
+def _require(camera: Evaluated) -> None:
+    problem = camera_problem(camera)
+    if problem is not None:
+        raise SceneError(f"camera {problem}", where=str(camera.get("path", "")) or None,
+                         hint="author a positive focal length and apertures, 0 < near < far, an invertible transform")
 
 
 def fitted_apertures(camera: Evaluated, aspect: float) -> tuple[float, float]:
     """(horizontal, vertical) aperture after conforming to ``aspect`` = width / height."""
+    _require(camera)
     h, v = float(camera.horizontal_aperture), float(camera.vertical_aperture)
     if h / v > aspect:
         return h, h / aspect
@@ -28,6 +56,7 @@ def vertical_fov(camera: Evaluated, aspect: float) -> float:
 
 def view_matrix(camera: Evaluated) -> np.ndarray:
     """World-to-camera (inverse of the camera's transform)."""
+    _require(camera)
     return np.linalg.inv(np.asarray(camera.transform, dtype=np.float64))
 
 
@@ -38,6 +67,9 @@ def projection_matrix(camera: Evaluated, aspect: float, near: float | None = Non
     f = 1.0 / math.tan(vertical_fov(camera, aspect) / 2.0)
     n = float(camera.near) if near is None else near
     fa = float(camera.far) if far is None else far
+    if not 0.0 < n < fa:
+        raise SceneError(f"clipping range ({n:g}, {fa:g}) is not 0 < near < far", where=str(camera.get("path", "")),
+                         hint="author a positive near distance below the far one")
     return np.array([[f / aspect, 0, 0, 0],
                      [0, f, 0, 0],
                      [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],

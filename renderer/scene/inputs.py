@@ -99,7 +99,7 @@ INPUTS: tuple[Input, ...] = (
     Input("inputs:angle", "angle", FLOAT, 0.53, "deg", frozenset({DISTANT}), DISTANT_ANGLE, ERROR,
           "an apparent diameter outside 0..180 degrees is no cone of directions"),
     Input("inputs:shaping:cone:angle", "cone_angle", FLOAT, 90.0, "deg", SHAPED, CONE_ANGLE, CLAMP,
-          "UsdLux allows up to 180 degrees; Luces' lights emit into one hemisphere, so wider is 90 (no cone)",
+          "UsdLux allows up to 180 degrees; Luces' cone ends at 90 (a hemisphere), so wider is 90: no cone",
           usd_min=0.0, usd_max=180.0),
     Input("inputs:shaping:cone:softness", "cone_softness", FLOAT, 0.0, "", SHAPED, UNIT, CLAMP,
           "UsdLux gives no upper bound; renderers clamp softness to 0..1, and so does Luces", usd_min=0.0),
@@ -185,10 +185,16 @@ def check(row: Input, track: Track, *, file: str, where: str, animated: bool,
             continue
         at = f" at time {time:g}" if animated else ""
         text = f"attribute {row.usd} is {_show(value)}{at}, {reason}"
-        if row.beyond == CLAMP and row.usd_min <= low and high <= row.usd_max:
-            warnings.append(f"{where}: {text}; {row.why}")
-            lo = -math.inf if row.range.min is None else row.range.min
-            hi = math.inf if row.range.max is None else row.range.max
-            return Track(track.times, np.clip(values, lo, hi), track.interpolation)
+        if row.beyond == CLAMP:
+            usd = Range(row.usd_min if math.isfinite(row.usd_min) else None,
+                        row.usd_max if math.isfinite(row.usd_max) else None)
+            beyond_usd = usd.problem(low) or usd.problem(high)
+            if beyond_usd is None:
+                warnings.append(f"{where}: {text}; {row.why}")
+                lo = -math.inf if row.range.min is None else row.range.min
+                hi = math.inf if row.range.max is None else row.range.max
+                return Track(track.times, np.clip(values, lo, hi), track.interpolation)
+            text = f"attribute {row.usd} is {_show(value)}{at}, {beyond_usd}"
+            raise SceneError(text, file=file, where=where, hint=f"author a value {usd.text()}")
         raise SceneError(text, file=file, where=where, hint=f"{row.why}; author a value {row.range.text()}")
     return track

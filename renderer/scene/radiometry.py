@@ -12,7 +12,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from .model import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated
+from ..errors import SceneError
+from ..limits import FLOAT32_MAX
+from .model import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated, Light, evaluate
 
 # Linear Rec.709/sRGB from CIE XYZ.
 _XYZ_TO_RGB = np.array([[3.2404542, -1.5371385, -0.4985314],
@@ -48,10 +50,12 @@ def color_temperature_rgb(kelvin: float) -> tuple[float, float, float]:
 
 
 def emitted_radiance(light: Evaluated) -> np.ndarray:
-    """L = intensity * 2^exposure * color (* colour temperature), before ``normalize``."""
-    rgb = float(light.intensity) * 2.0 ** float(light.exposure) * np.asarray(light.color, dtype=np.float64)
-    if light.enable_color_temperature:
-        rgb = rgb * np.asarray(color_temperature_rgb(float(light.color_temperature)))
+    """L = intensity * 2^exposure * color (* colour temperature), before ``normalize``; inf (never an
+    OverflowError or a numpy warning) where that leaves float64: ``check_emission`` refuses it."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        rgb = float(light.intensity) * np.exp2(float(light.exposure)) * np.asarray(light.color, dtype=np.float64)
+        if light.enable_color_temperature:
+            rgb = rgb * np.asarray(color_temperature_rgb(float(light.color_temperature)))
     return rgb
 
 
@@ -86,6 +90,11 @@ class Emission:
 
 
 def emission(light: Evaluated) -> Emission:
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _emission(light)
+
+
+def _emission(light: Evaluated) -> Emission:
     L = emitted_radiance(light)
     kind = light.kind
     if kind == DOME:
@@ -106,3 +115,20 @@ def emission(light: Evaluated) -> Emission:
         J = L if light.normalize else L * area
         return Emission(J, math.sqrt(area / math.pi))
     raise ValueError(f"unknown light kind {kind!r}")
+
+
+def check_emission(light: Light, times: list[float], file: str | None = None) -> None:
+    """SceneError naming the light and the first of ``times`` where its emission, or the square of
+    its emitter size (the shaders square it), is not finite in 32-bit float: such a light would
+    turn whole frames inf or NaN on the GPU."""
+    for t in times:
+        state = evaluate(light, t)
+        out = emission(state)
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = {"emission": np.abs(out.rgb), "emitter size squared": np.float64(out.shadow_radius) ** 2}
+        for what, value in values.items():
+            if not np.all(np.isfinite(value) & (value <= FLOAT32_MAX)):
+                shown = ", ".join(f"{float(v):.3g}" for v in np.atleast_1d(value))
+                raise SceneError(f"{what} is {shown} at time {t:g}, past 32-bit float range (3.4e38)",
+                                 file=file, where=light.path,
+                                 hint="lower inputs:intensity, inputs:exposure or the light's size")

@@ -1,0 +1,50 @@
+"""The checks every Scene passes after loading, whichever format it came from.
+
+The loaders check what only they can see (a USD attribute's type, a JSON pointer); what follows
+from the Scene itself is checked here once, so that a scene ``luces validate`` accepts is not
+refused at the first frame: the light count, each camera at every sampled time, and each light's
+emission after radiometry.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import SceneError
+from ..limits import MAX_LIGHTS
+from .camera import camera_problem
+from .model import Scene, evaluate
+from .radiometry import check_emission
+from .track import Track
+
+
+def check_scene(scene: Scene) -> None:
+    """SceneError, with the file and the prim (or JSON name), for the first problem found."""
+    if len(scene.lights) > MAX_LIGHTS:
+        raise SceneError(f"the scene has {len(scene.lights)} lights, more than the limit of {MAX_LIGHTS}",
+                         file=scene.source, hint=f"keep at most {MAX_LIGHTS} lights (dome lights included)")
+    for camera in scene.cameras:
+        for t in sample_times(scene, camera):
+            problem = camera_problem(evaluate(camera, t))
+            if problem is not None:
+                raise SceneError(f"camera {problem} at time {t:g}", file=scene.source, where=camera.path,
+                                 hint="author a positive focal length and apertures, 0 < near < far and an "
+                                      "invertible transform")
+    for light in scene.lights:
+        check_emission(light, sample_times(scene, light), scene.source)
+
+
+def sample_times(scene: Scene, obj: object) -> list[float]:
+    """The scene's start and end and every time sample of ``obj``'s tracks inside that range:
+    between samples a track interpolates, so these are where each track reaches its extremes."""
+    times = {float(scene.start), float(scene.end)}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        tracks = [value] if isinstance(value, Track) else \
+            [getattr(value, g.name) for g in dataclasses.fields(value)] if dataclasses.is_dataclass(value) else []
+        for track in tracks:
+            if isinstance(track, Track) and len(track.times) > 1:
+                inside = track.times[(track.times >= scene.start) & (track.times <= scene.end)]
+                times.update(float(t) for t in np.asarray(inside))
+    return sorted(times)
