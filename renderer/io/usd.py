@@ -129,18 +129,13 @@ class _Loader:
             if imageable and imageable.ComputePurpose() not in _RENDERED_PURPOSES:
                 it.PruneChildren()
                 continue
-            type_name = prim.GetTypeName()
-            if prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
-                self.add_light(prim, type_name)
-            elif prim.IsA(UsdGeom.Camera):
-                self.add_camera(prim)
-            elif prim.IsA(UsdGeom.Gprim):
-                self.add_gprim(prim, type_name)
-            elif type_name not in _IGNORED_TYPES and not prim.IsA(UsdGeom.Xformable) and type_name:
-                self.warn_unsupported(prim, type_name)
-            elif type_name in ("PointInstancer",):
-                self.warn_unsupported(prim, type_name)
-                it.PruneChildren()
+            try:
+                if not self.add_prim(prim, prim.GetTypeName()):
+                    it.PruneChildren()
+            except Tf.ErrorException as exc:  # USD refusing a value, e.g. a string xformOp:scale
+                raise SceneError(f"USD cannot evaluate the prim: {_usd_reason(str(exc), self.path.name)}",
+                                 file=self.file, where=str(prim.GetPath()),
+                                 hint="author values of the types the schema gives") from exc
 
         if not scene.instances:
             raise SceneError("the stage has no renderable geometry", file=self.file,
@@ -149,6 +144,21 @@ class _Loader:
         scene.warnings = self.warnings
         scene.up_axis = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
         return scene
+
+    def add_prim(self, prim: Usd.Prim, type_name: str) -> bool:
+        """Read one prim into the Scene; False when its children are to be skipped."""
+        if prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
+            self.add_light(prim, type_name)
+        elif prim.IsA(UsdGeom.Camera):
+            self.add_camera(prim)
+        elif prim.IsA(UsdGeom.Gprim):
+            self.add_gprim(prim, type_name)
+        elif type_name not in _IGNORED_TYPES and not prim.IsA(UsdGeom.Xformable) and type_name:
+            self.warn_unsupported(prim, type_name)
+        elif type_name in ("PointInstancer",):
+            self.warn_unsupported(prim, type_name)
+            return False
+        return True
 
     def _layer_settings(self, stage: Usd.Stage, scene: Scene) -> None:
         data = stage.GetRootLayer().customLayerData or {}
@@ -193,14 +203,12 @@ class _Loader:
         name = attr.GetName() if attr else ""
         times = attr.GetTimeSamples() if attr and attr.HasAuthoredValue() else []
         if len(times) > 1:
-            try:
-                values = [np.asarray(convert(attr.Get(t)), dtype=None) for t in times]
-            except (TypeError, ValueError):  # e.g. a float that value clips turn into a color3f
-                values = None
-            if values is None or len({np.shape(v) for v in values}) > 1:
+            raw = [attr.Get(t) for t in times]
+            # e.g. a float that value clips turn into a color3f, or an array whose length changes
+            if len({(type(v), len(v) if hasattr(v, "__len__") else None) for v in raw}) > 1:
                 raise SceneError(f"attribute {name} changes type between time samples", file=self.file,
                                  where=where, hint="author every sample with the same type")
-            arr = self._finite(np.asarray(values), where, name)
+            arr = self._finite(np.asarray([np.asarray(convert(v)) for v in raw]), where, name)
             return Track.sampled(times, arr, self.interpolation if arr.dtype.kind != "b" else HELD)
         value = attr.Get() if attr and attr.HasValue() else None
         if value is None and len(times) == 1:
