@@ -15,7 +15,9 @@ import signal
 import sys
 import threading
 import traceback
+from contextlib import contextmanager
 from types import FrameType
+from typing import Any, Iterator
 
 from .errors import LucesError
 
@@ -32,6 +34,12 @@ COMMANDS = {
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+class _State:
+    received: int | None = None  # the signal that interrupted this run, once one has
+    holding = 0  # depth of deferred_signals() sections
+    pending: int | None = None  # a signal that came while held
+
+
 class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived; ``signum`` says which."""
 
@@ -41,6 +49,10 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _interrupt(signum: int, frame: FrameType | None) -> None:
+    if _State.holding:
+        _State.pending = _State.pending or signum
+        return
+    _State.received = signum
     for sig in _SIGNALS:  # from now on a signal means "stop now"
         signal.signal(sig, _exit_now)
     raise Interrupted(signum)
@@ -49,6 +61,28 @@ def _interrupt(signum: int, frame: FrameType | None) -> None:
 def _exit_now(signum: int, frame: FrameType | None) -> None:
     os.write(2, b"luces: interrupted again: exiting without cleanup\n")
     os._exit(128 + signum)
+
+
+@contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while the body runs, then act on one that came. For imports of
+    libraries that catch an interrupt in their own module loading and print it (USD's Tf does),
+    leaving half-initialised modules behind; a Ctrl-C then waits for the imports, well under a
+    second."""
+    _State.holding += 1
+    try:
+        yield
+    finally:
+        _State.holding -= 1
+    if not _State.holding and _State.pending is not None and _State.received is None:
+        _interrupt(_State.pending, None)
+
+
+def _install_handlers() -> dict[int, Any]:
+    """Our handler for SIGINT and SIGTERM (where not ignored, as in background jobs); the old ones."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.signal(sig, _interrupt) for sig in _SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -68,33 +102,49 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one ``luces`` command: its exit code, or 1/2 for errors and 130/143 for interrupts."""
-    handlers = {}
-    if threading.current_thread() is threading.main_thread():
-        handlers = {sig: signal.signal(sig, _interrupt) for sig in _SIGNALS}
-    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    """Run one ``luces`` command: its exit code, or 1/2 for errors and 130/143 for interrupts.
+
+    Called with ``argv`` (scripts, tests) it puts the old signal handlers back; as the program
+    (no ``argv``) it then ignores signals: the work is done and the process is exiting."""
+    _State.received, _State.holding, _State.pending = None, 0, None
+    handlers = _install_handlers()  # first: every import after this is interruptible
+    try:
+        return _run(sys.argv[1:] if argv is None else [str(a) for a in argv])
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler if argv is not None else signal.SIG_IGN)
+
+
+def _run(argv: list[str]) -> int:
+    """Parse and run; errors and interrupts as one line. Once a signal has arrived, whatever ends
+    the run is reported as the interrupt: an interrupt inside a library (USD's Python bindings turn
+    one into a TypeError) must not read as a bug."""
     name = next((a for a in argv if a in COMMANDS), None)
     prefix = f"luces {name}" if name else "luces"
     debug = "--debug" in argv
     try:
-        args = build_parser().parse_args(argv)
+        with deferred_signals():
+            parser = build_parser()
+        args = parser.parse_args(argv)
         debug = args.debug
-        return int(args.run(args) or 0)
-    except LucesError as err:
+        code = int(args.run(args) or 0)
+        if _State.received is None:
+            return code
+    except BaseException as exc:
+        interrupted = _State.received is not None or isinstance(exc, KeyboardInterrupt)
+        if not interrupted and not isinstance(exc, LucesError):
+            raise
         if debug:
             traceback.print_exc()
-        print(f"{prefix}: error: {err}", file=sys.stderr)
-        return err.exit_code
-    except KeyboardInterrupt as exc:
-        if debug:
-            traceback.print_exc()
-        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
-        print(f"{prefix}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
-        return 128 + signum
-    finally:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
+        if not interrupted:
+            print(f"{prefix}: error: {exc}", file=sys.stderr)
+            return exc.exit_code
+    signum = _State.received or signal.SIGINT
+    print(f"{prefix}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+    return 128 + signum
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run the importable module's main, not this __main__ copy's: commands reach the signal state
+    # through ``renderer.cli``, and there must be one.
+    sys.exit(importlib.import_module("renderer.cli").main())

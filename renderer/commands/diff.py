@@ -13,6 +13,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
+from ..errors import UsageError
+from ..io.exr import check_writable
 from ..diff import STATUS, SequenceDiff, Thresholds, diff_sequences, metadata_summary
 
 _STYLE = {"ok": "green", "warn": "yellow", "fail": "red", "size": "magenta", "missing": "magenta"}
@@ -42,7 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-flip", action="store_true", help="skip HDR-FLIP (the slowest measure)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the table")
     parser.add_argument("--report", type=Path, metavar="DIR",
-                        help="write an HTML report with thumbnails, plots and difference EXRs to DIR")
+                        help="write an HTML report (DIR/index.html, with DIR/img/ and DIR/exr/ beside it) with "
+                             "thumbnails, plots and difference EXRs; DIR is made if missing. An existing file or a "
+                             "folder that cannot be written is refused before comparing (exit code 2, as for other "
+                             "bad arguments: 1 would read as 'warn')")
     parser.add_argument("--top", type=int, default=20, metavar="N", help="rows in the table (worst first)")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress, no table; only the exit code")
 
@@ -55,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
     if args.report is not None:
         from ..diff_report import Report
 
+        check_writable(args.report, UsageError, hint="--report takes a folder name, e.g. --report diff-report")
         report = Report(args.report)
     result = diff_sequences(args.ref, args.test, thresholds, flip=not args.no_flip,
                             on_frame=report.add if report else None, show_progress=not args.quiet)

@@ -37,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "exact ones, but light leaks along inside corners (docs/shadows.md, Bias)")
     parser.add_argument("--supersample", type=int, help="k x k samples per pixel (default 1, or the scene's "
                         "luces:supersample layer setting)")
+    parser.add_argument("--strict", action="store_true",
+                        help="treat USD composition problems (missing layers, references, payloads) as errors")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace existing frames of the output pattern that another render made (other "
                              "resolution, channels or settings); without it such frames stop the render")
@@ -45,10 +47,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import renderer
+    from ..cli import deferred_signals
     from ..render import RenderSettings, render_sequence
 
+    if Path(args.scene).suffix.lower() != ".json":
+        with deferred_signals():  # USD's module loader prints an interrupt and leaves broken modules
+            from ..io import usd  # noqa: F401
+
     logging.basicConfig(level=logging.WARNING, format="luces: %(message)s")
-    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera)
+    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict)
     from_file = from_file or {}  # a JSON scene's or job's render settings; the command line wins
     for warning in scene.warnings:
         console.print(f"[yellow]warning:[/] {warning}", highlight=False, soft_wrap=True)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import OpenImageIO as oiio
 
-from ..errors import RenderError
+from ..errors import LucesError, RenderError
 
 
 _TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)@(?P<host>[A-Za-z0-9-]*)\.tmp\.exr$")
@@ -40,16 +40,19 @@ def temp_owner(name: str) -> tuple[str, int] | None:
     return (m.group("host"), int(m.group("pid"))) if m else None
 
 
-def check_writable(folder: Path) -> None:
-    """Fail before rendering, not after the first frame, when ``folder`` cannot take files."""
+def check_writable(folder: Path, error: type[LucesError] = RenderError,
+                   hint: str = "choose another -o folder or fix its permissions") -> None:
+    """Fail before the work, not after it, when ``folder`` cannot take files (made if missing)."""
+    if folder.exists() and not folder.is_dir():
+        raise error("cannot write to output folder: it is an existing file (ENOTDIR)", file=str(folder),
+                    hint=hint)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         probe = folder / f".luces-write-test-{os.getpid()}"
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise RenderError(f"cannot write to output folder: {os_reason(exc)}", file=str(folder),
-                          hint="choose another -o folder or fix its permissions") from exc
+        raise error(f"cannot write to output folder: {os_reason(exc)}", file=str(folder), hint=hint) from exc
 
 
 def check_frame_path(path: Path) -> None:

@@ -19,7 +19,7 @@ from types import TracebackType
 
 from ..errors import RenderError
 from ..frames import sequence_stem
-from .exr import this_host
+from .exr import os_reason, this_host
 
 log = logging.getLogger("luces")
 _HINT = "wait for it to finish or render to another -o pattern; if no such render is running, delete the lock file"
@@ -50,7 +50,7 @@ def _holder(path: Path) -> dict | None:
     except FileNotFoundError:
         return None
     except OSError as exc:
-        raise RenderError(f"cannot read the sequence lock: {exc.strerror or exc}", file=str(path), hint=_HINT) from exc
+        raise RenderError(f"cannot read the sequence lock: {os_reason(exc)}", file=str(path), hint=_HINT) from exc
     try:
         record = json.loads(text)
         int(record["pid"]), str(record["host"])
@@ -83,8 +83,8 @@ class SequenceLock:
     def acquire(self) -> None:
         """Create the lock, take over a dead process's, or raise RenderError naming the holder."""
         staging = self.path.with_name(f"{self.path.name}.{os.getpid()}.new")
-        staging.write_text(json.dumps(self.record))
         try:
+            staging.write_text(json.dumps(self.record))
             for _ in range(3):  # a race with another render taking over a stale lock: look again
                 try:
                     os.link(staging, self.path)
@@ -101,6 +101,9 @@ class SequenceLock:
                 self._take_over(holder)
             raise RenderError("could not take the sequence lock: other renders keep replacing it",
                               file=str(self.path), hint=_HINT)
+        except OSError as exc:  # no hard links on this file system, no space, ...
+            raise RenderError(f"cannot create the sequence lock: {os_reason(exc)}", file=str(self.path),
+                              hint="check the output folder: free space and permissions") from exc
         finally:
             staging.unlink(missing_ok=True)
 
