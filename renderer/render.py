@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -575,29 +576,32 @@ class RenderResult:
 def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
                     show_progress: bool = True, ctx: moderngl.Context | None = None,
                     on_frame: Callable[[float, np.ndarray], None] | None = None,
-                    on_plan: Callable[[Plan], None] | None = None, overwrite: bool = False) -> RenderResult:
+                    on_plan: Callable[[Plan], None] | None = None, overwrite: bool = False,
+                    warn: Callable[[str], None] | None = None) -> RenderResult:
     """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory).
 
     Into a file sequence, the render holds the sequence's lock (renderer/io/sequence_lock.py),
     clears dead renders' temporary files and refuses to mix its frames with another render's
     unless ``overwrite`` (renderer/io/sequence.py); on every way out its own temporary files go.
     ``on_frame`` sees each frame's pixels as written: float16 for a half EXR, else float32.
+    ``warn`` gets those one-line notes (default: the ``luces`` logger).
     """
+    warn = warn or logging.getLogger("luces").warning
     if not frames:
         raise UsageError("no frames to render", hint="name frames with --frames, or give the scene a time range "
                                                      "whose end is not before its start")
     if output is None:
-        return _render_frames(scene, frames, None, settings, show_progress, ctx, on_frame, on_plan, overwrite)
+        return _render_frames(scene, frames, None, settings, show_progress, ctx, on_frame, on_plan, overwrite, warn)
     paths = output_paths(output, frames)
     for path in paths:
         check_frame_path(path)
     folder = Path(output).parent
     check_writable(folder)
-    with SequenceLock(lock_path(output)):
+    with SequenceLock(lock_path(output), warn):
         try:
-            remove_dead_temps(folder)
+            remove_dead_temps(folder, warn)
             return _render_frames(scene, frames, (output, paths), settings, show_progress, ctx, on_frame, on_plan,
-                                  overwrite)
+                                  overwrite, warn)
         finally:
             remove_own_temps(folder)
 
@@ -605,7 +609,7 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
 def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Path]] | None,
                    settings: RenderSettings, show_progress: bool, ctx: moderngl.Context | None,
                    on_frame: Callable[[float, np.ndarray], None] | None, on_plan: Callable[[Plan], None] | None,
-                   overwrite: bool) -> RenderResult:
+                   overwrite: bool, warn: Callable[[str], None]) -> RenderResult:
     """The frame loop of ``render_sequence``; ``output`` is (pattern, one path per frame) or None."""
     start = time.perf_counter()
     renderer = Renderer(scene, settings, ctx, frames)
@@ -617,7 +621,7 @@ def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Pa
         if output is not None:
             kind = FrameKind(settings.width, settings.height, frozenset(renderer.channel_names()),
                              json.loads(renderer.settings_json()))
-            check_existing(output[0], output[1], kind, overwrite)
+            check_existing(output[0], output[1], kind, overwrite, warn)
             writer = BackgroundWriter()
         with progress("render", len(frames), enabled=show_progress) as bar:
             for i, t in enumerate(frames):
@@ -639,9 +643,9 @@ def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Pa
                 bar.advance(f"frame {t:g}")
         if writer is not None:
             writer.close()
-    except BaseException:
-        if writer is not None:
-            writer.abort()
+    except BaseException as exc:
+        if writer is not None:  # frames already rendered are still written, unless interrupted
+            writer.stop(keep_queued=not isinstance(exc, KeyboardInterrupt))
         raise
     finally:
         renderer.release()

@@ -45,6 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def warn(text: str) -> None:
+    console.print(f"[yellow]warning:[/] {text}", highlight=False, soft_wrap=True)
+
+
 def run(args: argparse.Namespace) -> int:
     import renderer
     from ..cli import deferred_signals
@@ -58,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict)
     from_file = from_file or {}  # a JSON scene's or job's render settings; the command line wins
     for warning in scene.warnings:
-        console.print(f"[yellow]warning:[/] {warning}", highlight=False, soft_wrap=True)
+        warn(warning)
     if args.frames is not None:
         frames = parse_frames(args.frames)
     elif from_file.get("frames"):
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
                              file=args.scene, hint="set an end time code not before the start, or pass --frames")
     note = outside_range_warning(frames, scene.start, scene.end)
     if note:
-        console.print(f"[yellow]warning:[/] {note}", highlight=False, soft_wrap=True)
+        warn(note)
     output = args.output or from_file.get("output") or f"out/{Path(args.scene).stem}.####.exr"
     width, height = from_file.get("resolution") or (1280, 720)
     aovs = tuple(args.aov) or tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])}))
@@ -90,12 +94,10 @@ def run(args: argparse.Namespace) -> int:
                               aovs=aovs,
                               supersample=given(args.supersample, int(scene.render_defaults.get("supersample", 1))))
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet, overwrite=args.overwrite,
-                             on_plan=lambda plan: [console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
-                                                   for w in plan.warnings])
+                             on_plan=lambda plan: [warn(w) for w in plan.warnings], warn=warn)
     if result.float_frames:
-        console.print(f"[yellow]warning:[/] {len(result.float_frames)} frames hold values above half float's "
-                      f"65504 and were written as 32-bit float instead (first: frame {result.float_frames[0]:g}); "
-                      "use --float to write every frame as float", highlight=False, soft_wrap=True)
+        warn(f"{len(result.float_frames)} frames hold values above half float's 65504 and were written as 32-bit "
+             f"float instead (first: frame {result.float_frames[0]:g}); use --float to write every frame as float")
     mean_ms = statistics.fmean(result.ms_per_frame) if result.ms_per_frame else 0.0
     folder = Path(output).parent
     c = result.counters

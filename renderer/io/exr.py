@@ -188,14 +188,14 @@ class BackgroundWriter:
     """Writes frames on one worker thread through a bounded queue, so encoding overlaps rendering.
 
     The first write error is re-raised in the rendering thread on the next ``submit`` or at
-    ``close``. ``abort`` (on errors and interrupts) drops the queued frames and waits only for the
-    one being written, which then either has its real name complete or no file at all.
+    ``close``. ``stop`` ends it after an error or interrupt; a frame being written then either has
+    its real name complete or no file at all.
     """
 
     def __init__(self, max_pending: int = 3) -> None:
         self._queue: queue.Queue = queue.Queue(maxsize=max_pending)
         self._error: BaseException | None = None
-        self._aborted = False
+        self._dropping = False
         self._thread = threading.Thread(target=self._work, name="luces-exr-writer", daemon=True)
         self._thread.start()
 
@@ -204,7 +204,7 @@ class BackgroundWriter:
             job = self._queue.get()
             if job is None:
                 return
-            if self._error is None and not self._aborted:
+            if self._error is None and not self._dropping:
                 try:
                     write_exr(*job)
                 except BaseException as exc:  # handed to the render thread
@@ -225,8 +225,9 @@ class BackgroundWriter:
         self._thread.join()
         self._raise()
 
-    def abort(self) -> None:
-        """Drop the queued frames, finish the one being written, and stop (errors are not raised)."""
-        self._aborted = True
+    def stop(self, keep_queued: bool) -> None:
+        """End after an error or interrupt: write the queued frames or drop them, finish the one
+        being written, and never raise (the caller's exception is the one to report)."""
+        self._dropping = not keep_queued
         self._queue.put(None)
         self._thread.join()

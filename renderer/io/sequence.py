@@ -9,11 +9,10 @@ warns about those it will not rewrite.
 from __future__ import annotations
 
 import json
-import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import OpenImageIO as oiio
 
@@ -22,10 +21,7 @@ from ..frames import pattern_regex
 from .exr import temp_owner, this_host
 from .sequence_lock import process_alive
 
-log = logging.getLogger("luces")
-
-
-def remove_dead_temps(folder: Path) -> None:
+def remove_dead_temps(folder: Path, warn: Callable[[str], None]) -> None:
     """Delete temporary frame files whose writing process no longer runs on this host."""
     removed, pids = 0, set()
     for entry in folder.iterdir() if folder.is_dir() else ():
@@ -38,7 +34,7 @@ def remove_dead_temps(folder: Path) -> None:
             removed += 1
             pids.add(owner[1])
     if removed:
-        log.warning(f"note: removed {removed} temporary files left in {folder} by renders that are no longer "
+        warn(f"removed {removed} temporary files left in {folder} by renders that are no longer "
                     f"running (pid {', '.join(str(p) for p in sorted(pids))})")
 
 
@@ -91,7 +87,8 @@ def read_kind(path: Path) -> FrameKind | None:
         inp.close()
 
 
-def check_existing(pattern: str, paths: list[Path], kind: FrameKind, overwrite: bool) -> None:
+def check_existing(pattern: str, paths: list[Path], kind: FrameKind, overwrite: bool,
+                   warn: Callable[[str], None]) -> None:
     """Refuse (RenderError) when the folder holds frames of ``pattern`` made by a render of another
     kind, unless ``overwrite``; then warn about those that ``paths`` will not replace."""
     folder = Path(pattern).parent
@@ -114,6 +111,6 @@ def check_existing(pattern: str, paths: list[Path], kind: FrameKind, overwrite: 
                           hint="pass --overwrite to replace them, or render to another -o pattern")
     stale = [name for name in other if name not in rewritten]
     if stale:
-        log.warning(f"warning: {len(stale)} frames of {Path(pattern).name} in {folder} that this render does not "
+        warn(f"{len(stale)} frames of {Path(pattern).name} in {folder} that this render does not "
                     f"rewrite stay from another render (first: {stale[0]}: {other[stale[0]]}); "
                     "delete them or render their frames too")

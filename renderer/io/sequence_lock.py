@@ -9,19 +9,18 @@ temporary name, then hard-linked into place), so a reader never sees a half-writ
 from __future__ import annotations
 
 import json
-import logging
 import os
 import shlex
 import sys
 import time
 from pathlib import Path
 from types import TracebackType
+from typing import Callable
 
 from ..errors import RenderError
 from ..frames import sequence_stem
 from .exr import os_reason, this_host
 
-log = logging.getLogger("luces")
 _HINT = "wait for it to finish or render to another -o pattern; if no such render is running, delete the lock file"
 
 
@@ -67,8 +66,8 @@ def _describe(record: dict) -> str:
 class SequenceLock:
     """Context manager holding the lock of one output sequence for this process."""
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, path: Path, warn: Callable[[str], None]) -> None:
+        self.path, self.warn = path, warn
         self.record = {"pid": os.getpid(), "host": this_host(), "started": time.strftime("%Y-%m-%d %H:%M:%S %z"),
                        "command": shlex.join(sys.argv)}
         self.held = False
@@ -119,7 +118,7 @@ class SequenceLock:
             os.rename(aside, self.path)  # a live render's fresh lock, taken over just before us: give it back
             return
         aside.unlink(missing_ok=True)
-        log.warning(f"note: took over the lock {self.path} of a render that is no longer running "
+        self.warn(f"took over the lock {self.path} of a render that is no longer running "
                     f"({_describe(stale)})")
 
     def release(self) -> None:
