@@ -20,7 +20,7 @@ from typing import Any, Iterable
 import jsonschema
 
 from ..errors import SceneError
-from ..limits import MAX_FILE_BYTES, MAX_INLINE_ITEMS
+from ..limits import MAX_FILE_BYTES, MAX_INLINE_ITEMS, MAX_JSON_DEPTH
 
 MAX_PROBLEMS = 50  # reported per file; the rest are counted
 _MAX_ITEM_ERRORS = 10  # per array, so a huge bad array cannot flood memory
@@ -185,20 +185,25 @@ def fail(file: str | Path, text: str, problems: list[Problem]) -> None:
 
 # -- reading -------------------------------------------------------------------------------------
 def read_json(path: Path, kind: str) -> tuple[Any, str]:
-    """(document, text) of a JSON file; raises JsonError for anything that is not plain JSON.
+    """(document, text) of a JSON file; raises JsonError for anything that is not plain JSON, and a
+    one-line SceneError naming the file for anything that is not a readable file.
 
     ``kind`` names the document in messages ("scene", "job"). The size limit bounds memory."""
     file = str(path)
-    if not path.is_file():
+    if not path.is_file():  # directories, FIFOs, sockets and devices are never opened (a FIFO would block)
         raise SceneError(f"{kind} file not found" if not path.exists() else f"{kind} path is not a file",
                          file=file, hint="check the path")
-    size = path.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise JsonError(file, [Problem("", f"the file is {size / 2**20:.0f} MiB; JSON {kind}s are limited to "
-                                           f"{MAX_FILE_BYTES // 2**20} MiB",
-                                       hint="put big meshes in a USD file and reference it with \"file\"",
-                                       line=1, column=1)])
-    raw = path.read_bytes()
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise JsonError(file, [Problem("", f"the file is {size / 2**20:.0f} MiB; JSON {kind}s are limited to "
+                                               f"{MAX_FILE_BYTES // 2**20} MiB",
+                                           hint="put big meshes in a USD file and reference it with \"file\"",
+                                           line=1, column=1)])
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SceneError(f"cannot read the {kind} file: {exc.strerror or exc}", file=file,
+                         hint="check the file's permissions") from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -218,8 +223,10 @@ def read_json(path: Path, kind: str) -> tuple[Any, str]:
         doc = json.loads(text, object_pairs_hook=pairs)
     except json.JSONDecodeError as exc:
         raise JsonError(file, [_decode_problem(text, exc, kind)]) from None
-    except RecursionError:
-        raise JsonError(file, [Problem("", "the JSON is nested too deeply", line=1, column=1)]) from None
+    except RecursionError:  # far deeper than MAX_JSON_DEPTH: find where the limit is crossed
+        ptr, offset = too_deep(text)
+        line, column = _line_column(text, offset)
+        raise JsonError(file, [replace(_depth_problem(ptr), line=line, column=column)]) from None
     if repeated:
         problems = []
         for p, offset in scan(text).duplicates:
@@ -230,6 +237,43 @@ def read_json(path: Path, kind: str) -> tuple[Any, str]:
                                     line=line, column=column))
         raise JsonError(file, problems[:MAX_PROBLEMS], max(len(problems) - MAX_PROBLEMS, 0))
     return doc, text
+
+
+def _depth_problem(ptr: str) -> Problem:
+    return Problem(ptr, f"nested more than {MAX_JSON_DEPTH} levels deep (arrays and objects inside each other)",
+                   hint="no Luces scene or job nests more than a few levels; check what wrote this file")
+
+
+_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{},]')
+
+
+def too_deep(text: str) -> tuple[str, int]:
+    """(pointer, offset) of the first array or object nested deeper than ``MAX_JSON_DEPTH``, found
+    by a flat scan of brackets, commas and strings (for text too deep for ``json.loads`` to parse);
+    ("", 0) when none is."""
+    stack: list[list[Any]] = []  # [bracket, item index, current key, expecting a key]
+    for match in _TOKENS.finditer(text):
+        token = match.group()
+        frame = stack[-1] if stack else None
+        if token in "[{":
+            if len(stack) >= MAX_JSON_DEPTH:
+                return pointer(f[2] if f[0] == "{" else f[1] for f in stack), match.start()
+            stack.append([token, 0, "", token == "{"])
+        elif token in "]}":
+            if stack:
+                stack.pop()
+        elif frame is None:
+            continue
+        elif token == ",":
+            frame[1] += 1
+            frame[3] = frame[0] == "{"
+        elif frame[3]:  # a string where an object expects its key
+            try:
+                frame[2] = json.loads(token)
+            except ValueError:
+                frame[2] = token[1:-1]
+            frame[3] = False
+    return "", 0
 
 
 def _decode_problem(text: str, exc: json.JSONDecodeError, kind: str) -> Problem:
@@ -253,8 +297,9 @@ def _decode_problem(text: str, exc: json.JSONDecodeError, kind: str) -> Problem:
 
 def value_problems(doc: Any) -> list[Problem]:
     """What JSON Schema cannot see, checked before validation (which would otherwise spend its
-    time on them): inline arrays over ``MAX_INLINE_ITEMS``, and numbers that are not finite
-    (NaN, Infinity and 1e999, which Python's json reads as floats)."""
+    time on them, or recurse past Python's stack): inline arrays over ``MAX_INLINE_ITEMS``,
+    nesting deeper than ``MAX_JSON_DEPTH``, and numbers that are not finite (NaN, Infinity and
+    1e999, which Python's json reads as floats)."""
     problems = []
     stack: list[tuple[Any, tuple]] = [(doc, ())]
     while stack:
@@ -266,7 +311,9 @@ def value_problems(doc: Any) -> list[Problem]:
             continue
         for k, v in (node.items() if isinstance(node, dict) else enumerate(node)):
             t = type(v)
-            if t is dict or t is list:
+            if (t is dict or t is list) and len(path) + 1 >= MAX_JSON_DEPTH:
+                problems.append(_depth_problem(pointer(path + (k,))))
+            elif t is dict or t is list:
                 stack.append((v, path + (k,)))
             elif (t is float and not math.isfinite(v)) or (t is int and abs(v) > _FLOAT_MAX):
                 problems.append(Problem(pointer(path + (k,)), f"{show(v)} is not a finite 64-bit number",

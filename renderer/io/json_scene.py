@@ -101,18 +101,53 @@ def load_json(path: str | Path) -> tuple[Scene, dict[str, Any]]:
 
 def is_job(path: str | Path) -> bool:
     """Whether a .json file is a render job (a top-level "scene" naming the scene file) rather than
-    a scene; unreadable files count as scenes, whose loader reports the problem."""
+    a scene, read as the loaders read it (a BOM, the size limit, a FIFO that must not be opened;
+    the same rule as ``luces validate``). Unreadable files count as scenes, whose loader reports
+    the problem."""
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        doc, _ = read_json(Path(path), "scene")
+    except SceneError:
         return False
-    return isinstance(doc, dict) and isinstance(doc.get("scene"), str)
+    return isinstance(doc, dict) and "scene" in doc
 
 
 def load_job(path: str | Path) -> tuple[Scene, dict[str, Any]]:
-    """(Scene, render settings) of a render job: its scene with the job's changes applied."""
+    """(Scene, render settings) of a render job: its scene with the job's changes applied.
+
+    A job may name another job: the chain is followed to its scene (iteratively, so a long chain
+    costs no stack) and the changes applied innermost first; a job that comes round again is a
+    cycle, reported with the chain of files."""
+    chain: list[tuple[Path, dict, str]] = []
     path = Path(path)
-    doc, text = _read(path, "job", JOB_VERSION)
+    while True:
+        doc, text = _read(path, "job", JOB_VERSION)
+        chain.append((path, doc, text))
+        scene_file = _scene_file(path, doc, text)
+        if scene_file.suffix.lower() != ".json" or not is_job(scene_file):
+            break
+        seen = [p.resolve() for p, _, _ in chain]
+        if scene_file.resolve() in seen:
+            files = " -> ".join(str(p) for p, _, _ in chain[seen.index(scene_file.resolve()):]) + f" -> {scene_file}"
+            fail(path, text, [Problem("/scene", f"the jobs form a cycle: {files}",
+                                      hint="a job's scene must lead to a scene file, not back to a job")])
+        path = scene_file
+    if scene_file.suffix.lower() == ".json":
+        scene, settings = load_json(scene_file)
+    else:
+        from .usd import load_usd
+
+        scene, settings = load_usd(scene_file), render_defaults()
+    for path, doc, text in reversed(chain):
+        builder = _Builder(path, {})
+        builder.override_lights(scene, doc.get("lights", {}))
+        settings = builder.render_settings(scene, doc.get("render", {}), "/render", settings, path.parent)
+        if builder.problems:
+            fail(path, text, builder.problems)
+    return scene, settings
+
+
+def _scene_file(path: Path, doc: dict, text: str) -> Path:
+    """The file a job names, which must exist and be a scene (or job) file."""
     scene_file = path.parent / doc["scene"]
     problems: list[Problem] = []
     suffix = scene_file.suffix.lower()
@@ -124,18 +159,7 @@ def load_job(path: str | Path) -> tuple[Scene, dict[str, Any]]:
                                 hint=f"use .json or one of {', '.join(USD_SUFFIXES)}"))
     if problems:
         fail(path, text, problems)
-    if suffix == ".json":
-        scene, settings = load_json(scene_file)
-    else:
-        from .usd import load_usd
-
-        scene, settings = load_usd(scene_file), render_defaults()
-    builder = _Builder(path, {})
-    builder.override_lights(scene, doc.get("lights", {}))
-    settings = builder.render_settings(scene, doc.get("render", {}), "/render", settings, path.parent)
-    if builder.problems:
-        fail(path, text, builder.problems)
-    return scene, settings
+    return scene_file
 
 
 def _single(value: Any) -> Any:
