@@ -13,7 +13,10 @@ import numpy as np
 
 from . import sh
 from .envmap import read_latlong
-from .scene import DISTANT, DOME, Light, Scene, Track
+from .errors import SceneError
+from .limits import FLOAT32_MAX
+from .scene import DISTANT, DOME, Light, Scene, Track, evaluate
+from .scene.checks import sample_times
 from .scene.radiometry import emitted_radiance
 
 # +90 degrees about X: takes the map's pole (+Y of its own frame) to +Z.
@@ -61,8 +64,11 @@ def _sun_light(dome: Light, sun: sh.Sun, pole: np.ndarray) -> Light:
 
 
 def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
-    """Fill ``dome.radiance_sh`` for every DomeLight that needs SH; add extracted suns."""
+    """Fill ``dome.radiance_sh`` for every DomeLight that needs SH; add extracted suns. A dome whose
+    radiance or irradiance, scaled by its inputs, can leave 32-bit float range at any sampled time
+    is a SceneError naming it (before the first frame, which would otherwise turn inf or NaN)."""
     stats = EnvironmentStats()
+    total, domes = np.zeros(3), 0
     for light in list(scene.lights):
         if not needs_sh(light):
             continue
@@ -86,8 +92,27 @@ def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
             coeffs = np.zeros((sh.count(dome.order), 3))
             coeffs[0] = math.sqrt(4.0 * math.pi)
         dome.radiance_sh = coeffs
+        total, domes = total + _peak_radiance(scene, light), domes + 1
+        if not np.all(total <= FLOAT32_MAX):
+            raise SceneError(f"the dome's SH lighting can reach {float(total.max()):.3g}"
+                             + (" (with the domes before it)" if domes > 1 else "") + ", past 32-bit float range "
+                             "(3.4e38)",
+                             file=scene.source, where=light.path,
+                             hint="lower the SH coefficients or the environment map's values, or the dome's "
+                                  "inputs:intensity and inputs:exposure")
     scene.environment_stats = stats
     return stats
+
+
+def _peak_radiance(scene: Scene, dome: Light) -> np.ndarray:
+    """Per channel, the most radiance or irradiance the dome's scaled SH can give at any of its
+    sampled times (renderer/sh.py's bound), inf where that leaves float64 or is NaN."""
+    bound = sh.peak_bound(dome.dome.radiance_sh)
+    with np.errstate(over="ignore", invalid="ignore"):  # the caller compares the result with a limit
+        peaks = [bound * np.abs(emitted_radiance(s) * float(s.diffuse))
+                 for s in (evaluate(dome, t) for t in sample_times(scene, dome))]
+    peak = np.max(peaks, axis=0)
+    return np.where(np.isnan(peak), np.inf, peak)
 
 
 def _cache_size() -> int:

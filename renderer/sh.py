@@ -37,7 +37,7 @@ import numpy as np
 
 from .errors import SceneError
 from .scene.radiometry import _REC709_LUMA as LUMA
-from .limits import MAX_SH_ORDER
+from .limits import FLOAT32_MAX, MAX_SH_ORDER
 
 MAX_ORDER = MAX_SH_ORDER
 
@@ -284,6 +284,20 @@ def irradiance(coeffs: np.ndarray, normals: np.ndarray, clamp: bool = True) -> n
     return np.maximum(e, 0.0) if clamp else e
 
 
+def peak_bound(coeffs: np.ndarray) -> np.ndarray:
+    """Per channel, an upper bound of |L(d)| and of |E(n)| over the whole sphere.
+
+    By the addition theorem sum_m Y_lm^2 = (2l+1)/(4 pi), so |Y_lm| <= sqrt((2l+1)/(4 pi)); with
+    A_l <= pi, sum_l max(1, |A_l|) sqrt((2l+1)/(4 pi)) sum_m |c_lm| bounds both. Inputs past
+    float64 give inf (no warning): callers compare the bound with a limit."""
+    order = order_of(coeffs)
+    weights = np.repeat([max(1.0, abs(lambert(l))) * math.sqrt((2 * l + 1) / (4 * math.pi))
+                         for l in range(order + 1)], [2 * l + 1 for l in range(order + 1)])
+    with np.errstate(over="ignore", invalid="ignore"):
+        bound = weights @ np.abs(np.asarray(coeffs, dtype=np.float64))
+    return np.where(np.isnan(bound), np.inf, bound)
+
+
 def _nine(coeffs: np.ndarray) -> np.ndarray:
     c = np.asarray(coeffs, dtype=np.float64)
     if order_of(c) != 2 or c.shape[1:] != (3,):
@@ -457,6 +471,9 @@ def coefficients_from_list(values, where: str | None = None, file: str | None = 
     if not np.isfinite(flat).all():
         raise SceneError("SH coefficients contain NaN or inf", file=file, where=where,
                          hint="give finite numbers")
+    if np.abs(flat).max() > FLOAT32_MAX:
+        raise SceneError(f"an SH coefficient ({np.abs(flat).max():.3g}) is past 32-bit float range (3.4e38)",
+                         file=file, where=where, hint="SH coefficients are radiance in nits: scale them down")
     return flat.reshape(n, 3)
 
 
@@ -481,16 +498,19 @@ def projection_key(image: np.ndarray, order: int) -> str:
 def project_cached(image: np.ndarray, order: int = 2, folder: Path | None = None) -> np.ndarray:
     """``project`` through a disk cache of .npy files keyed by content hash.
 
-    Long sequences and re-renders pay the projection once; an unreadable or mismatched cache file
-    is recomputed and replaced. Files are written to a temporary name and renamed into place.
+    Long sequences and re-renders pay the projection once. A cache file that cannot be used (empty,
+    truncated, corrupt, of another shape or type, non-finite, a folder) is a cache miss: the
+    projection is recomputed and the file replaced. Files are written to a temporary name and
+    renamed into place, so a reader never sees half a file.
     """
     folder = Path(folder) if folder is not None else cache_dir()
     path = folder / f"{projection_key(image, order)}.npy"
     try:
         cached = np.load(path, allow_pickle=False)
-        if cached.shape == (count(order), 3) and np.isfinite(cached).all():
+        if (isinstance(cached, np.ndarray) and cached.dtype.kind == "f" and cached.shape == (count(order), 3)
+                and np.isfinite(cached).all()):
             return cached.astype(np.float64)
-    except (OSError, ValueError):
+    except (OSError, ValueError, EOFError):  # np.load's errors for unreadable, empty and corrupt files
         pass
     coeffs = project(image, order)
     tmp = None
