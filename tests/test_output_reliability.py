@@ -295,3 +295,10 @@ def test_diff_report_into_an_existing_file_is_refused(tmp_path, capsys):
     assert code == 2 and str(report) in line and "folder" in line
     assert report.read_text() == "an old report"
     assert os.access(report, os.F_OK) and not (tmp_path / "report.html" / "img").exists()
+
+
+def test_debug_shows_the_traceback_as_well_as_the_line(tmp_path, capsys):
+    code = main(["--debug", "render", str(stage(tmp_path)), "-o", str(tmp_path / "x.####.png"), *SMALL])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" in err and "UsageError" in err
+    assert err.strip().splitlines()[-1].startswith("luces render: error: output pattern")
