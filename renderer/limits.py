@@ -18,8 +18,7 @@ class Limit:
 
 
 LIMITS: tuple[Limit, ...] = (
-    Limit("lights", 128, "lights in one scene besides dome lights (domes are shaded apart)",
-          "the light block is a fixed std140 array"),
+    Limit("lights", 128, "lights in one scene, dome lights included", "the light block is a fixed std140 array"),
     Limit("resolution", 16384, "image width or height in pixels, supersampling included", "GL framebuffer size"),
     Limit("shadow_resolution", 8192, "shadow-map size per light", "the shadow atlas texture size"),
     Limit("shadow_tiles", 256, "shadow tiles per frame (a cube map is 6)", "the atlas' tile table"),
