@@ -21,6 +21,7 @@ from referencing import Registry, Resource
 
 from ..errors import SceneError, UsageError
 from ..frames import MAX_FRAMES, expand_pattern, parse_frames
+from ..limits import FLOAT32_MAX
 from ..resources import schemas_dir
 from .. import sh
 from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
@@ -310,8 +311,8 @@ class _Builder:
         except ValueError as exc:
             self.problem(ptr, str(exc), hint="put the eye somewhere else than the target")
             return Track.constant(np.eye(4))
-        if not np.all(np.isfinite(mats)):
-            self.problem(ptr, "the transform is not finite (its numbers are too large)")
+        if not np.all(np.abs(mats) <= FLOAT32_MAX):  # NaN fails too; the GPU gets 32-bit floats
+            self.problem(ptr, "the transform is past 32-bit float range, 3.4e38 (its numbers are too large)")
             return Track.constant(np.eye(4))
         if "matrix" in parts and not np.allclose(mats[:, 3], [0, 0, 0, 1]):
             self.problem(f"{ptr}/matrix", "the last row of a transform matrix must be [0, 0, 0, 1]",
