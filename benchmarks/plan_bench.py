@@ -28,7 +28,7 @@ import renderer  # noqa: E402
 from benchmarks.doc_sections import write_section  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.plan import plan_report  # noqa: E402
-from renderer.render import Renderer, RenderSettings  # noqa: E402
+from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 
 DOCS = ROOT / "docs" / "BENCHMARKS.md"
 

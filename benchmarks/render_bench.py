@@ -30,7 +30,7 @@ from benchmarks.doc_sections import sections  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.gl.registry import ShaderRegistry  # noqa: E402
 from renderer.io.exr import write_exr  # noqa: E402
-from renderer.render import Renderer, RenderSettings, render_sequence  # noqa: E402
+from renderer.frame_loop import Renderer, RenderSettings, render_sequence  # noqa: E402
 from renderer.scene import Track  # noqa: E402
 
 SCENE = ROOT / "scenes" / "courtyard.usda"

@@ -47,7 +47,7 @@ import renderer  # noqa: E402
 from benchmarks.doc_sections import write_section  # noqa: E402
 from renderer import envmap, sh  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
-from renderer.render import Renderer, RenderSettings  # noqa: E402
+from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.scene import DISTANT  # noqa: E402
 from renderer.scene.camera import look_at  # noqa: E402
 from renderer.scene.radiometry import emitted_radiance  # noqa: E402

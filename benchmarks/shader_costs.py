@@ -24,7 +24,7 @@ from benchmarks.doc_sections import write_section  # noqa: E402
 from benchmarks.render_bench import (SCENE, LambertFloor, demo_arguments, paired_ms,  # noqa: E402
                                      without_shadows)
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
-from renderer.render import Renderer, RenderSettings  # noqa: E402
+from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 
 SURFACE, LIGHTS, SHADOWS = "surface.frag", "include/lights.glsl", "include/shadows.glsl"
 Edit = tuple[str, str, str]  # (file under shaders/, text, replacement)

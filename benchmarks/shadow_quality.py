@@ -121,7 +121,7 @@ def measure(name: str, ctx, ref, width: int, height: int, label: str, filt: str,
     from dataclasses import replace
 
     import renderer
-    from renderer.render import Renderer, RenderSettings
+    from renderer.frame_loop import Renderer, RenderSettings
 
     scene = renderer.load(ROOT / "scenes" / name)
     for light in scene.lights:

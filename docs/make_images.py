@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
-from renderer.render import Renderer, RenderSettings  # noqa: E402
+from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.scene import Camera, Track  # noqa: E402
 from renderer.scene.camera import look_at  # noqa: E402
 from renderer.tonemap import to_display, write_png  # noqa: E402

@@ -26,7 +26,7 @@ from benchmarks.sh_accuracy import (Ball, camera_prim, dome_prim, ground_prim, m
                                     sphere_prim, write_stage)
 from renderer import envmap, sh  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
-from renderer.render import Renderer, RenderSettings  # noqa: E402
+from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.tonemap import to_display  # noqa: E402
 
 OUT = ROOT / "docs" / "images" / "sh-spheres.png"

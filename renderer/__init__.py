@@ -11,10 +11,9 @@ __version__ = "0.1.0"
 from pathlib import Path
 from typing import Any
 
+# Only the light error types at import: ``luces`` installs its signal handlers before numpy, GL,
+# OpenImageIO or USD load (renderer/cli.py), so the package itself must import none of them.
 from .errors import LucesError, RenderError, SceneError, ShaderError, UsageError
-# Import the frame-loop module now, so that a later ``import renderer.render`` does not replace the
-# ``render`` function below with the module of the same name.
-from . import render as _frame_loop  # noqa: E402,F401
 
 
 def load(path: str | Path, camera: str | None = None, strict: bool = False):
@@ -48,13 +47,17 @@ def load_with_settings(path: str | Path, camera: str | None = None,
 
 
 def render(scene, frames=None, output: str | None = None, *, width: int = 1280, height: int = 720,
-           camera: str | None = None, half: bool = True, show_progress: bool = False, **settings: Any):
-    """Render ``frames`` (default: the scene's range) to ``output`` (a ``####`` pattern) or memory."""
-    RenderSettings, render_sequence = _frame_loop.RenderSettings, _frame_loop.render_sequence
+           camera: str | None = None, half: bool = True, show_progress: bool = False, overwrite: bool = False,
+           **settings: Any):
+    """Render ``frames`` (default: the scene's range) to ``output`` (a ``####`` pattern) or memory.
+    ``overwrite``: replace frames of the pattern that another render wrote with other settings."""
+    from .frame_loop import RenderSettings, render_sequence
+
     if frames is None:
         frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
     opts = RenderSettings(width=width, height=height, camera=camera, half=half, **settings)
-    return render_sequence(scene, [float(f) for f in frames], output, opts, show_progress=show_progress)
+    return render_sequence(scene, [float(f) for f in frames], output, opts, show_progress=show_progress,
+                           overwrite=overwrite)
 
 
 __all__ = ["load", "load_with_settings", "render", "LucesError", "RenderError", "SceneError", "ShaderError", "UsageError",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -127,6 +128,9 @@ def _run(argv: list[str]) -> int:
             parser = build_parser()
         args = parser.parse_args(argv)
         debug = args.debug
+        if debug:  # the library's debug log too, e.g. USD's own diagnostics behind a located warning
+            logging.basicConfig(format="luces: %(name)s: %(message)s")
+            logging.getLogger("renderer").setLevel(logging.DEBUG)
         code = int(args.run(args) or 0)
         if _State.received is None:
             return code

@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import UsageError
 from .gl.context import create_context
-from .render import Renderer, RenderSettings
+from .frame_loop import Renderer, RenderSettings
 from .scene import DOME, Scene
 
 REFERENCE_SAMPLES = 4  # per pixel side: as fine as the finest supersampling swept

@@ -17,7 +17,7 @@ import pytest
 
 from renderer.gl.context import create_context
 from renderer.io.usd import load_usd
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import evaluate
 from renderer.scene.camera import look_at, projection_matrix, view_matrix
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from renderer.io.exr import read_exr
 from renderer.io.usd import load_usd
-from renderer.render import Renderer, RenderSettings, render_sequence
+from renderer.frame_loop import Renderer, RenderSettings, render_sequence
 
 STAGE = """#usda 1.0
 (

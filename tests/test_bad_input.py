@@ -24,7 +24,7 @@ from renderer.cli import main
 from renderer.frames import pattern_regex
 from renderer.io.exr import read_exr
 from renderer.io.usd import load_usd
-from renderer.render import MAX_RESOLUTION, Renderer, RenderSettings
+from renderer.frame_loop import MAX_RESOLUTION, Renderer, RenderSettings
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = ["--width", "64", "--height", "64", "--quiet"]

@@ -19,7 +19,7 @@ from renderer.errors import RenderError
 from renderer.gl.context import renderer_string
 from renderer.io.exr import BackgroundWriter, read_exr, write_exr
 from renderer.io.usd import load_usd
-from renderer.render import Renderer, RenderSettings, render_sequence
+from renderer.frame_loop import Renderer, RenderSettings, render_sequence
 from renderer.scene import evaluate
 from renderer.scene.camera import projection_matrix, view_matrix
 

@@ -26,7 +26,7 @@ from hypothesis_jsonschema import from_schema
 import renderer
 from renderer.commands.validate import plan_warnings
 from renderer.errors import LucesError
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from test_json_property import DRAWABLE, VALIDATOR
 
 PLANNED_EXAMPLES = 2000  # through load, checks and plan

@@ -104,7 +104,7 @@ def read_exr(path: Path) -> np.ndarray:
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_example_scenes_validate_and_render(path: Path, gl_ctx) -> None:
-    from renderer.render import Renderer, RenderSettings
+    from renderer.frame_loop import Renderer, RenderSettings
 
     assert main(["validate", str(path)]) == 0
     scene = renderer.load(path)
@@ -383,7 +383,7 @@ def test_json_and_usd_render_the_same_exrs(tmp_path: Path) -> None:
 
 
 def test_every_feature_renders_the_same_from_json_and_usd(tmp_path: Path, gl_ctx) -> None:
-    from renderer.render import Renderer, RenderSettings
+    from renderer.frame_loop import Renderer, RenderSettings
 
     write_json(tmp_path, FULL)
     write_usd(load_json(tmp_path / "scene.json")[0], tmp_path / "full.usda")

@@ -284,7 +284,7 @@ def test_a_renderer_compiles_another_shader_folder(tmp_path, gl_ctx):
     import shutil
 
     from renderer.io.usd import load_usd
-    from renderer.render import Renderer, RenderSettings
+    from renderer.frame_loop import Renderer, RenderSettings
     from renderer.resources import shaders_dir
     folder = tmp_path / "shaders"
     shutil.copytree(shaders_dir(), folder)

@@ -25,7 +25,7 @@ from renderer.errors import RenderError, UsageError
 from renderer.frames import expand_pattern, output_paths, pattern_regex
 from renderer.io.exr import read_exr, temp_path, this_host, write_exr
 from renderer.io.usd import load_usd
-from renderer.render import RenderSettings, render_sequence
+from renderer.frame_loop import RenderSettings, render_sequence
 from renderer.scene import Track
 
 SMALL = ["--width", "32", "--height", "32", "--quiet"]

@@ -30,7 +30,7 @@ from renderer.io.exr import read_exr
 from renderer.io.json_scene import load_json
 from renderer.io.usd import load_usd
 from renderer.plan import Plan, PlanSettings, make_plan, plan_report
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import Track, evaluate
 from renderer.scene.camera import look_at
 
@@ -364,7 +364,7 @@ def test_the_demo_sequence_follows_its_plan_and_reuse_changes_no_pixel(tmp_path,
     maps are drawn once, the sun's and the lamp's on every frame; every EXR's luces:counters is
     the plan's; the two sequences' pixels are identical bit for bit."""
     from renderer.gl import light_block
-    from renderer.render import render_sequence
+    from renderer.frame_loop import render_sequence
 
     scene = renderer.load(COURTYARD)
     frames = [float(f) for f in range(1, 49)]

@@ -20,7 +20,7 @@ import pytest
 from conftest import assert_close, attr, camera, ground, light, material, mesh, pixel_rays, prim, write_stage
 from renderer import envmap, load, sh
 from renderer.cli import main
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import DISTANT
 from renderer.scene.radiometry import emitted_radiance
 

@@ -9,7 +9,7 @@ import pytest
 
 import renderer
 from renderer.reference.raycast import RayScene, sphere_directions
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from renderer.sh_transfer import _inset, compute_transfer
 
 CUP = """#usda 1.0

@@ -23,7 +23,7 @@ from renderer.gl.shadows import MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
 from renderer.io.usd import load_usd
 from renderer.plan import PlanSettings, make_plan
 from renderer.reference import render as reference
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import SPHERE, Light, Track, evaluate
 from renderer.scene.camera import look_at
 from renderer.shadow_frusta import box_corners, cube_views, spot_view

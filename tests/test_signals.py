@@ -89,11 +89,23 @@ def test_sigint_during_start_up(tmp_path, phase, library):
     assert assert_only_complete_frames(out, pattern) < 40
 
 
-@pytest.mark.xfail(strict=True, reason="renderer/__init__.py imports the frame loop (numpy, moderngl, OIIO, rich: "
-                                       "~0.25 s) before renderer.cli.main can install its handlers")
-def test_sigint_in_the_first_50_ms(tmp_path):
+def _start_up_seconds() -> float:
+    """How long this machine takes to start Python and import ``renderer.cli`` (median of 3)."""
+    times = []
+    for _ in range(3):
+        begin = time.monotonic()
+        subprocess.run([sys.executable, "-c", "import renderer.cli"], cwd=REPO, check=True)
+        times.append(time.monotonic() - begin)
+    return sorted(times)[1]
+
+
+def test_sigint_as_soon_as_luces_runs(tmp_path):
+    """``import renderer`` loads no heavy library, so main's handlers are in place as soon as the
+    interpreter has started (before it, a signal is Python's own): a Ctrl-C then, while the
+    subcommands' numpy, OpenImageIO and USD still load, is one line."""
+    delay = 1.5 * _start_up_seconds()
     proc = start(_heavy_stage(tmp_path), tmp_path / "out" / "shot.####.exr")
-    time.sleep(0.05)
+    time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     assert_interrupted(proc, signal.SIGINT)
 

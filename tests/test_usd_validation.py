@@ -18,7 +18,7 @@ from conftest import attr, camera, ground, light, material, mesh, prim, translat
 from renderer.cli import main
 from renderer.errors import SceneError
 from renderer.limits import MAX_LIGHTS
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import Camera, Light, Material, ShadowSettings
 from renderer.scene.checks import check_scene
 from renderer.scene.inputs import BOOL, CAMERA, CLAMP, COLOR, INPUTS, MATERIAL, Input
@@ -254,8 +254,8 @@ def test_more_lights_than_the_limit_is_an_error_at_load_for_json(tmp_path):
     doc["lights"] = [dict(doc["lights"][0], name=f"sun{i}") for i in range(MAX_LIGHTS + 1)]
     path = tmp_path / "many.json"
     path.write_text(json.dumps(doc))
-    with pytest.raises(SceneError, match=f"{MAX_LIGHTS + 1} lights, more than the limit of {MAX_LIGHTS}"):
-        renderer.load(path)
+    with pytest.raises(SceneError, match=f"lights: has {MAX_LIGHTS + 1} items; at most {MAX_LIGHTS} are allowed"):
+        renderer.load(path)  # the schema states the limit, so the JSON loader refuses it first
 
 
 @pytest.mark.parametrize("inputs, what", [

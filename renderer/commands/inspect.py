@@ -9,7 +9,8 @@ import json
 
 from rich.console import Console
 
-from ..frames import frame_label, outside_range_warning, parse_frames
+from ..frames import frame_label, outside_range_warning
+from .job import job_frames, job_settings
 
 console = Console()  # the plan is the command's output: stdout, so `luces inspect s > plan.txt` works
 
@@ -18,8 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scene", help="scene file (.usda/.usdc/.usdz/.json)")
     parser.add_argument("--frames", help="frames to plan, default the scene's whole range")
     parser.add_argument("--camera", help="camera prim path")
-    parser.add_argument("--width", type=int, default=1280)
-    parser.add_argument("--height", type=int, default=720)
+    parser.add_argument("--width", type=int, help="image width (default: the JSON file's, else 1280)")
+    parser.add_argument("--height", type=int, help="image height (default: the JSON file's, else 720)")
     parser.add_argument("--aov", action="append", default=[], choices=["shadow"])
     parser.add_argument("--json", action="store_true", help="stable JSON for pipelines")
     parser.add_argument("--strict", action="store_true",
@@ -33,14 +34,12 @@ def _mib(n: int) -> str:
 def run(args: argparse.Namespace) -> int:
     import renderer
     from ..plan import make_plan, plan_report
-    from ..render import RenderSettings
 
-    scene = renderer.load(args.scene, camera=args.camera, strict=args.strict)
-    frames = parse_frames(args.frames) if args.frames else \
-        [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
-    settings = RenderSettings(width=args.width, height=args.height, camera=args.camera, aovs=tuple(args.aov))
-    settings.validate()
-    plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(args.camera))
+    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict)
+    frames = job_frames(scene, args.frames, from_file)
+    settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
+                            aovs=tuple(args.aov) or None)
+    plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(settings.camera))
     report = plan_report(plan, scene)
     note = outside_range_warning(frames, scene.start, scene.end)
     report["warnings"] = list(scene.warnings) + report["warnings"] + ([note] if note else [])

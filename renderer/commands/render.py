@@ -9,9 +9,9 @@ import logging
 import statistics
 from pathlib import Path
 
-from ..errors import SceneError
-from ..frames import outside_range_warning, parse_frames
+from ..frames import outside_range_warning
 from ..progress import console
+from .job import job_frames, job_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,7 +52,7 @@ def warn(text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     import renderer
     from ..cli import deferred_signals
-    from ..render import RenderSettings, render_sequence
+    from ..frame_loop import render_sequence
 
     if Path(args.scene).suffix.lower() != ".json":
         with deferred_signals():  # USD's module loader prints an interrupt and leaves broken modules
@@ -63,36 +63,18 @@ def run(args: argparse.Namespace) -> int:
     from_file = from_file or {}  # a JSON scene's or job's render settings; the command line wins
     for warning in scene.warnings:
         warn(warning)
-    if args.frames is not None:
-        frames = parse_frames(args.frames)
-    elif from_file.get("frames"):
-        frames = [float(f) for f in from_file["frames"]]
-    else:
-        frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
-        if not frames:
-            raise SceneError(f"the scene's time range {scene.start:g}..{scene.end:g} holds no frames",
-                             file=args.scene, hint="set an end time code not before the start, or pass --frames")
+    frames = job_frames(scene, args.frames, from_file)
     note = outside_range_warning(frames, scene.start, scene.end)
     if note:
         warn(note)
     output = args.output or from_file.get("output") or f"out/{Path(args.scene).stem}.####.exr"
-    width, height = from_file.get("resolution") or (1280, 720)
-    aovs = tuple(args.aov) or tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])}))
-    def given(value, fallback):
-        return fallback if value is None else value
-
-    settings = RenderSettings(width=given(args.width, int(width)), height=given(args.height, int(height)),
-                              camera=args.camera or from_file.get("camera"),
-                              half=not args.float32 and from_file.get("format", "half") == "half",
-                              specular_model=args.specular,
-                              shadow_resolution=given(args.shadow_resolution, from_file.get("shadow_resolution")),
-                              shadow_filter=args.shadow_filter,
-                              shadow_budget_mib=given(args.shadow_budget,
-                                                      int(scene.render_defaults.get("shadow_budget_mib", 256))),
-                              shadow_reuse=not args.no_shadow_reuse,
-                              shadow_slope_clamp=not args.no_shadow_slope_clamp,
-                              aovs=aovs,
-                              supersample=given(args.supersample, int(scene.render_defaults.get("supersample", 1))))
+    settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
+                            half=False if args.float32 else None, specular_model=args.specular,
+                            shadow_resolution=args.shadow_resolution, shadow_filter=args.shadow_filter,
+                            shadow_budget_mib=args.shadow_budget,
+                            shadow_reuse=False if args.no_shadow_reuse else None,
+                            shadow_slope_clamp=False if args.no_shadow_slope_clamp else None,
+                            aovs=tuple(args.aov) or None, supersample=args.supersample)
     result = render_sequence(scene, frames, output, settings, show_progress=not args.quiet, overwrite=args.overwrite,
                              on_plan=lambda plan: [warn(w) for w in plan.warnings], warn=warn)
     if result.float_frames:

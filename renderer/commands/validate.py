@@ -8,12 +8,12 @@ post-load checks and the render plan (shadow budget and atlas), at the file's ow
 from __future__ import annotations
 
 import argparse
-import json
 from collections import Counter
 from pathlib import Path
 
 from ..errors import LucesError
 from ..scene import Scene
+from .job import job_frames, job_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,21 +23,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="USD composition errors (missing sublayers, references, payloads; cycles) are errors")
 
 
-def _is_job(path: Path) -> bool:
-    """A JSON job names its scene; anything unreadable goes to the scene loader to be explained."""
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8-sig"))
-    except (OSError, ValueError, RecursionError):
-        return False
-    return isinstance(doc, dict) and "scene" in doc
-
-
 def load_any(path: Path, strict: bool = False) -> tuple[str, Scene, dict | None]:
     """(what it is, Scene, render settings or None) of a JSON scene, JSON job or USD stage, loaded
     and checked as ``luces render`` loads it."""
     import renderer
 
-    kind = ("job" if _is_job(path) else "scene") if path.suffix.lower() == ".json" else "USD stage"
+    from ..io.json_scene import is_job
+
+    kind = ("job" if is_job(path) else "scene") if path.suffix.lower() == ".json" else "USD stage"
     return (kind, *renderer.load_with_settings(path, strict=strict))
 
 
@@ -45,17 +38,9 @@ def plan_warnings(scene: Scene, settings: dict | None) -> list[str]:
     """Plan the render as ``luces render`` would with the file's own settings; what the plan
     refuses raises here (a LucesError), what it changes comes back as warnings."""
     from ..plan import make_plan
-    from ..render import RenderSettings
 
-    settings = settings or {}
-    frames = [float(f) for f in settings.get("frames") or range(int(scene.start), int(scene.end) + 1)]
-    width, height = settings.get("resolution") or (1280, 720)
-    opts = RenderSettings(width=int(width), height=int(height), camera=settings.get("camera"),
-                          shadow_resolution=settings.get("shadow_resolution"),
-                          shadow_budget_mib=int(scene.render_defaults.get("shadow_budget_mib", 256)),
-                          supersample=int(scene.render_defaults.get("supersample", 1)),
-                          aovs=tuple(sorted({a.split(".")[0] for a in settings.get("aovs", [])})))
-    opts.validate()
+    frames = job_frames(scene, None, settings)
+    opts = job_settings(scene, settings)
     return make_plan(scene, frames, opts.plan_settings(), scene.camera(opts.camera)).warnings
 
 

@@ -8,9 +8,13 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import re
+import sys
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
@@ -63,18 +67,12 @@ class _Loader:
         if self.path.suffix.lower() not in USD_SUFFIXES:
             raise SceneError(f"not a USD file (suffix {self.path.suffix!r})", file=self.file,
                              hint=f"use one of {', '.join(USD_SUFFIXES)} or a .json scene")
-        # USD reports problems on stderr through Tf; the trap keeps them for one line each here
-        # (and for --debug through logging) instead.
-        with Tf.DiagnosticTrap() as trap:
+        with usd_diagnostics_to_log():
             try:
                 stage = Usd.Stage.Open(str(self.path))
             except Tf.ErrorException as exc:
                 raise SceneError(f"cannot read USD: {_usd_reason(str(exc), self.path.name)}", file=self.file,
                                  hint="fix the file (usdcat or usdchecker show the problem)") from exc
-            finally:
-                for diagnostic in list(trap.GetErrors()) + list(trap.GetWarnings()):
-                    log.debug("USD: %s", diagnostic.commentary)
-                trap.Clear()
         if stage is None:
             raise SceneError("cannot open USD stage", file=self.file, hint="is it a valid USD file?")
         self.composition_errors(stage)
@@ -597,6 +595,26 @@ class _Loader:
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")
 _NAMESPACE = re.compile(r"pxrInternal\w*::")
 _ANON_LAYER = re.compile(r",?@anon:[^@]*@")
+
+
+@contextmanager
+def usd_diagnostics_to_log() -> Iterator[None]:
+    """USD prints its diagnostics (composition warnings, C++ error locations) on the process's
+    stderr from C++; they are caught at the file descriptor, for every usd-core version, and go to
+    the debug log (``--debug``), since the loader reports each problem as one located line itself."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            caught.seek(0)
+            for line in caught.read().decode("utf-8", "replace").splitlines():
+                if line.strip():
+                    log.debug("USD: %s", line.strip())
 
 
 def _usd_reason(text: str, filename: str) -> str:

@@ -23,7 +23,7 @@ from renderer.io.exr import read_exr
 from renderer.io.usd import load_usd
 from renderer.reference import render as reference
 from renderer.reference import surface_terms
-from renderer.render import Renderer, RenderSettings, render_sequence
+from renderer.frame_loop import Renderer, RenderSettings, render_sequence
 from renderer.scene import DISTANT, DOME, Scene
 from renderer.scene.radiometry import emission
 from renderer.shadow_frusta import world_box

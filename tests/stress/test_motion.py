@@ -10,7 +10,7 @@ from helpers import (MISMATCH_LIMIT, aov, frames_of, instance_index, load_case, 
                      run_case, scene_file, visibility_mismatch)
 from make_stress import STIFF_AT, STIFF_STEP
 from renderer.reference import render as reference
-from renderer.render import Renderer, RenderSettings
+from renderer.frame_loop import Renderer, RenderSettings
 
 SUBFRAMES = [STIFF_AT, STIFF_AT + STIFF_STEP / 2, STIFF_AT + STIFF_STEP, STIFF_AT + 0.5, STIFF_AT + 1.0]
 

@@ -21,7 +21,7 @@ import pytest
 import renderer
 from helpers import exr_bytes, gl_object_count, load_case, record, rss_mib
 from make_stress import ORBIT_PERIOD, SEQUENCE_FRAMES
-from renderer.render import RenderSettings, render_sequence
+from renderer.frame_loop import RenderSettings, render_sequence
 
 SIZE = 32
 COUNT_EVERY = 10  # frames between GL object counts (a full garbage-collector walk)

@@ -1,0 +1,46 @@
+"""What a render will use, resolved once for ``render``, ``validate`` and ``inspect``: the
+command line wins over the file's settings (a JSON scene's ``render`` object or a job), which win
+over the stage's layer settings (``luces:supersample``, ``luces:shadowBudget``) and the defaults.
+So ``luces validate`` checks exactly the frames and settings ``luces render`` will render."""
+from __future__ import annotations
+
+from typing import Any
+
+from ..errors import SceneError
+from ..frames import parse_frames
+from ..scene import Scene
+
+
+def job_frames(scene: Scene, spec: str | None, from_file: dict[str, Any] | None) -> list[float]:
+    """The frames named on the command line, else in the file, else the scene's whole range."""
+    from_file = from_file or {}
+    if spec is not None:
+        return parse_frames(spec)
+    if from_file.get("frames"):
+        return [float(f) for f in from_file["frames"]]
+    frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
+    if not frames:
+        raise SceneError(f"the scene's time range {scene.start:g}..{scene.end:g} holds no frames",
+                         file=scene.source, hint="set an end time code not before the start, or pass --frames")
+    return frames
+
+
+def job_settings(scene: Scene, from_file: dict[str, Any] | None, **given: Any):
+    """RenderSettings, validated: ``given`` are RenderSettings fields from the command line, None
+    where not given."""
+    from ..frame_loop import RenderSettings
+
+    from_file = from_file or {}
+    width, height = from_file.get("resolution") or (1280, 720)
+    fallback = {
+        "width": int(width), "height": int(height), "camera": from_file.get("camera"),
+        "half": from_file.get("format", "half") == "half",
+        "shadow_resolution": from_file.get("shadow_resolution"),
+        "shadow_budget_mib": int(scene.render_defaults.get("shadow_budget_mib", 256)),
+        "supersample": int(scene.render_defaults.get("supersample", 1)),
+        "aovs": tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])})),
+    }
+    chosen = {**fallback, **{name: value for name, value in given.items() if value is not None}}
+    settings = RenderSettings(**chosen)
+    settings.validate()
+    return settings
