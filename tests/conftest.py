@@ -234,3 +234,13 @@ def assert_close(actual: np.ndarray, expected: np.ndarray, rtol: float = 0.01, w
     worst = np.unravel_index(np.argmax(err / (np.abs(expected) + atol + 1e-30)), err.shape)
     assert not bad.any(), (f"{what}: {int(bad.sum())} of {bad.size} values off by more than {rtol:.0%}; worst at "
                            f"{worst}: got {actual[worst]:.6g}, expected {expected[worst]:.6g}")
+
+
+# Lines the property tests add (how many documents or stages they generated), printed at the end of
+# the run's terminal output, whatever the capture setting.
+RUN_SUMMARY: list[str] = []
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    for line in RUN_SUMMARY:
+        terminalreporter.write_line(line)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import moderngl
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis_jsonschema import from_schema
@@ -27,6 +28,7 @@ import renderer
 from renderer.commands.validate import plan_warnings
 from renderer.errors import LucesError
 from renderer.frame_loop import Renderer, RenderSettings
+from conftest import RUN_SUMMARY
 from test_json_property import DRAWABLE, VALIDATOR
 
 PLANNED_EXAMPLES = 2000  # through load, checks and plan
@@ -132,6 +134,7 @@ def _run(doc: dict, ctx: moderngl.Context | None) -> None:
             COUNTS["rendered"] += 1
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # a numpy overflow or NaN is a failure too
 @settings(max_examples=PLANNED_EXAMPLES, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much])
 @given(doc=documents())
@@ -151,7 +154,7 @@ def test_report_the_number_of_documents(record_property) -> None:
     """Runs after the fuzz test (file order): how many documents each stage saw."""
     for name, value in COUNTS.items():
         record_property(name, value)
-    print(f"\nJSON fuzz: {COUNTS['documents']} documents, {COUNTS['loaded']} loaded, {COUNTS['planned']} planned, "
+    RUN_SUMMARY.append(f"JSON fuzz: {COUNTS['documents']} documents, {COUNTS['loaded']} loaded, {COUNTS['planned']} planned, "
           f"{COUNTS['rendered']} rendered at {SIZE}x{SIZE}, {COUNTS['refused']} refused with a LucesError")
     assert COUNTS["documents"] >= PLANNED_EXAMPLES
     assert COUNTS["planned"] > 0 and COUNTS["rendered"] > 0

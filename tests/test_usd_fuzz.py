@@ -10,10 +10,11 @@ import math
 from pathlib import Path
 import tempfile
 
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import renderer
-from conftest import camera, ground, light, material, prim, translate, write_stage
+from conftest import RUN_SUMMARY, camera, ground, light, material, prim, translate, write_stage
 from renderer.commands.validate import plan_warnings
 from renderer.errors import LucesError
 
@@ -76,6 +77,7 @@ def stages(draw) -> list[str]:
 GENERATED: list[int] = []
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # a numpy overflow or NaN is a failure too
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stages())
 def test_hostile_usd_values_raise_only_luces_errors(case):
@@ -92,5 +94,5 @@ def test_hostile_usd_values_raise_only_luces_errors(case):
 
 def test_report_the_number_of_generated_stages():
     """Runs after the property test (file order): says how many stages it tried."""
-    print(f"\nUSD fuzz: {len(GENERATED)} generated stages")
+    RUN_SUMMARY.append(f"USD fuzz: {len(GENERATED)} generated stages, every one loaded or refused with a LucesError")
     assert len(GENERATED) >= 100

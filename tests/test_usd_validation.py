@@ -241,6 +241,18 @@ def test_a_stage_with_every_degenerate_part_still_renders(tmp_path, gl_ctx):
 
 # -- limits and radiometry -------------------------------------------------------------------
 
+@pytest.mark.parametrize("kind", ["DistantLight", "SphereLight"])
+def test_a_light_scaled_to_zero_at_one_time_is_a_located_error(tmp_path, kind):
+    """A light emits along its -Z: scaled to 0 at frame 3, it has no direction there (the shadow
+    frusta and the light block would divide by its zero axis)."""
+    flat = translate(POS)
+    flat[:3, :3] = 0.0
+    path = stage(tmp_path, lights=(light(kind, "/L", {1.0: translate(POS), 3.0: flat}, intensity=1.0),),
+                 start=1, end=3)
+    with pytest.raises(SceneError, match=r"/L: light transform has no emission direction at time 3"):
+        renderer.load(path)
+
+
 def test_more_lights_than_the_limit_is_an_error_at_load_for_usd(tmp_path):
     many = tuple(light("SphereLight", f"/L{i}", translate(POS), intensity=1.0) for i in range(MAX_LIGHTS + 1))
     path = stage(tmp_path, lights=many)

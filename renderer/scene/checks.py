@@ -3,7 +3,7 @@
 The loaders check what only they can see (a USD attribute's type, a JSON pointer); what follows
 from the Scene itself is checked here once, so that a scene ``luces validate`` accepts is not
 refused at the first frame: the light count, each camera at every sampled time, and each light's
-emission after radiometry.
+emission after radiometry, and that each light has a direction to emit along.
 """
 from __future__ import annotations
 
@@ -32,7 +32,14 @@ def check_scene(scene: Scene) -> None:
                                  hint="author a positive focal length and apertures, 0 < near < far and an "
                                       "invertible transform")
     for light in scene.lights:
-        check_emission(light, sample_times(scene, light), scene.source)
+        times = sample_times(scene, light)
+        for t in times:
+            axis = np.asarray(light.transform.at(t), dtype=np.float64)[:3, 2]
+            if not (np.all(np.isfinite(axis)) and float(np.abs(axis).max()) > 0.0):
+                raise SceneError(f"light transform has no emission direction at time {t:g} (its Z axis is "
+                                 f"{axis.tolist()})", file=scene.source, where=light.path,
+                                 hint="lights emit along their -Z axis: do not scale a light to 0")
+        check_emission(light, times, scene.source)
 
 
 def sample_times(scene: Scene, obj: object) -> list[float]:

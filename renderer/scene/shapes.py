@@ -125,6 +125,14 @@ def cube(size: float = 2.0, *, name: str = "cube") -> Mesh:
                 triangles=np.array(tris, dtype=np.int32))
 
 
+def _side_normals(cos_phi: np.ndarray, sin_phi: np.ndarray, height: float, narrowing: float) -> np.ndarray:
+    """Unit side normals of a cone or cylinder, tilted towards +Z by ``narrowing`` (bottom radius
+    minus top) over ``height``: (h cos, h sin, dr) / hypot(h, dr), finite however flat or tall."""
+    length = math.hypot(height, narrowing)
+    return np.stack([cos_phi * (height / length), sin_phi * (height / length),
+                     np.full(len(cos_phi), narrowing / length)], axis=1)
+
+
 def _capped(radius_bottom: float, radius_top: float, height: float, axis: str, segments: int,
             name: str) -> Mesh:
     """Cylinder (equal radii) or cone (top radius 0) along Z, from -height/2 to +height/2, with
@@ -132,8 +140,7 @@ def _capped(radius_bottom: float, radius_top: float, height: float, axis: str, s
     _check(segments)
     cos_phi, sin_phi = _circle(segments)
     h = height / 2.0
-    slope = (radius_bottom - radius_top) / height  # normal tilt towards +Z
-    side_n = np.stack([cos_phi, sin_phi, np.full(segments, slope)], axis=1) / math.sqrt(1.0 + slope * slope)
+    side_n = _side_normals(cos_phi, sin_phi, height, radius_bottom - radius_top)
     rim = np.stack([cos_phi, sin_phi, np.zeros(segments)], axis=1)
     bottom = rim * radius_bottom + [0.0, 0.0, -h]
     points, normals, tris = [bottom], [side_n], []
@@ -146,7 +153,7 @@ def _capped(radius_bottom: float, radius_top: float, height: float, axis: str, s
     else:
         # One apex vertex per segment, with the side normal half-way round it.
         half = (2.0 * math.pi / segments) * (np.arange(segments) + 0.5)
-        apex_n = np.stack([np.cos(half), np.sin(half), np.full(segments, slope)], axis=1) / math.sqrt(1.0 + slope * slope)
+        apex_n = _side_normals(np.cos(half), np.sin(half), height, radius_bottom - radius_top)
         points.append(np.tile([0.0, 0.0, h], (segments, 1)))
         normals.append(apex_n)
         apex = np.arange(segments, 2 * segments)
