@@ -16,14 +16,8 @@ from renderer.commands.validate import load_any
 from renderer.errors import SceneError
 from renderer.io.json_errors import JsonError
 from renderer.io.json_scene import is_job, load_json, schemas
+from test_json_errors import BASE
 
-BASE = {
-    "version": 1,
-    "meshes": [{"name": "box", "shape": "cube"}],
-    "instances": [{"name": "box", "mesh": "box"}],
-    "lights": [{"name": "key", "kind": "sphere"}],
-    "cameras": [{"name": "cam", "transform": {"translate": [0, 0, 5]}}],
-}
 
 # Where each schema states a limit of renderer/limits.py: (schema, pointer, expected value).
 STATED = [
