@@ -21,7 +21,8 @@ from renderer.limits import MAX_LIGHTS
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import Camera, Light, Material, ShadowSettings
 from renderer.scene.checks import check_scene
-from renderer.scene.inputs import BOOL, CAMERA, CLAMP, COLOR, INPUTS, MATERIAL, Input
+from renderer.scene import Track
+from renderer.scene.inputs import BOOL, CAMERA, CLAMP, COLOR, INPUTS, INT, MATERIAL, TOKEN, Input
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((REPO / "schemas" / "scene.schema.json").read_text())
@@ -49,17 +50,19 @@ def _resolve(ref_or_schema: dict) -> dict:
     return ref_or_schema
 
 
+def _owners(applies: str) -> dict[str, dict]:
+    """The JSON schema properties of a light kind, of "shadow" (any shadowed kind's), "material" or "camera"."""
+    defs = SCHEMA["$defs"]
+    if applies in ("material", "camera"):
+        return defs[applies]["properties"]
+    if applies == "shadow":
+        return _resolve(defs["shadow"])["properties"]
+    return next(v["properties"] for v in defs["light"]["anyOf"] if v["properties"]["kind"]["const"] == applies)
+
+
 def _schema_properties(row: Input) -> list[dict]:
     """The JSON schema property of the row's field for every object kind the row applies to."""
-    defs = SCHEMA["$defs"]
-    if row.applies == MATERIAL:
-        owners = [defs["material"]["properties"]]
-    elif row.applies == CAMERA:
-        owners = [defs["camera"]["properties"]]
-    else:
-        owners = [v["properties"] for v in defs["light"]["anyOf"] if v["properties"]["kind"]["const"] in row.applies]
-    if row.field.startswith("shadow."):
-        owners = [_resolve(o["shadow"])["properties"] for o in owners]
+    owners = [_owners("shadow" if row.in_shadow else applies) for applies in sorted(row.applies)]
     assert owners
     return [_resolve(o[row.scene_name]) for o in owners]
 
@@ -70,25 +73,47 @@ def test_table_bounds_agree_with_the_json_schema(row):
         if row.type == BOOL:
             assert prop["type"] == "boolean"
             continue
-        assert prop["type"] == "number"
+        if row.type == TOKEN:
+            assert tuple(prop["enum"]) == row.choices and not row.range.bounded
+            continue
+        assert prop["type"] == ("integer" if row.type == INT else "number")
         low = prop.get("exclusiveMinimum", prop.get("minimum"))
         assert (row.range.min, row.range.max, row.range.open_min) == \
                (low, prop.get("maximum"), "exclusiveMinimum" in prop), row.usd
+
+
+# Schema properties that are no input: names, structure, and what USD holds elsewhere than in an
+# input (visibility is UsdGeom's inherited attribute, near/far are the two ends of clippingRange).
+NOT_INPUTS = {"name", "kind", "transform", "visible", "shadow", "shadow_link", "dome", "near", "far"}
+OBJECTS = ["distant", "sphere", "rect", "disk", "dome", "shadow", "material", "camera"]
+
+
+@pytest.mark.parametrize("applies", OBJECTS)
+def test_every_schema_input_has_a_row_and_every_row_a_schema_property(applies):
+    shadow = applies == "shadow"
+    rows = {r.scene_name for r in INPUTS if r.in_shadow == shadow and (shadow or applies in r.applies)}
+    schema = set(_owners(applies)) - NOT_INPUTS
+    assert schema == rows, f"schema only: {sorted(schema - rows)}, table only: {sorted(rows - schema)}"
 
 
 @pytest.mark.parametrize("row", INPUTS, ids=lambda r: r.usd)
 def test_table_defaults_are_the_scene_defaults(row):
     kind = sorted(row.applies)[0]
     owner = Material() if row.applies == MATERIAL else Camera("/c", None) if row.applies == CAMERA else \
-        ShadowSettings() if row.field.startswith("shadow.") else Light("/l", kind, None)
-    assert np.allclose(getattr(owner, row.scene_name).at(0), row.default, rtol=0, atol=1e-12)
+        ShadowSettings() if row.in_shadow else Light("/l", kind, None)
+    value = getattr(owner, row.scene_name)
+    assert isinstance(value, Track) == row.animated
+    if row.type == TOKEN:
+        assert value == row.default
+    else:
+        assert np.allclose(value.at(0) if row.animated else value, row.default, rtol=0, atol=1e-12)
 
 
 def _prims_with(row: Input, value) -> dict:
-    """Stage parts with the row's input authored as {1: a valid value, 5: ``value``}."""
-    usd_type = {COLOR: "color3f", BOOL: "bool"}.get(row.type, "float")
+    """Stage parts with the row's input authored as {1: a valid value, 5: ``value``} (a row that is
+    not animated: as ``value``)."""
     good = row.default if row.type != COLOR else tuple(row.default)
-    line = attr(usd_type, row.usd, {1.0: good, 5.0: value})
+    line = attr(row.value_type, row.usd, {1.0: good, 5.0: value} if row.animated else value)
     if row.applies == MATERIAL:
         return {"mat": material(extra=[line])}
     if row.applies == CAMERA:
@@ -115,16 +140,17 @@ OUT_OF_RANGE = [(row, side, value) for row in INPUTS if row.type != BOOL for sid
 @pytest.mark.parametrize("row, side, value", OUT_OF_RANGE,
                          ids=[f"{r.usd}-{s}" for r, s, _ in OUT_OF_RANGE])
 def test_every_out_of_range_value_is_a_located_error_or_a_clamping_warning(tmp_path, row, side, value):
-    authored = (value, 0.5, 0.5) if row.type == COLOR else value
+    authored = (value, 0.5, 0.5) if row.type == COLOR else int(value) if row.type == INT else value
     path = stage(tmp_path, start=1.0, end=5.0, **_prims_with(row, authored))
     expected = f"attribute {row.usd} is {value:g}" if row.type != COLOR else f"attribute {row.usd} is ({value:g}, 0.5"
+    at = "at time 5" if row.animated else ""
     where = "/Mat/S" if row.applies == MATERIAL else "/Cam" if row.applies == CAMERA else "/L"
     if row.beyond == CLAMP and row.usd_min <= value <= row.usd_max:
         scene = renderer.load(path)
         hits = [w for w in scene.warnings if expected in w and "at time 5" in w and w.startswith(where)]
         assert len(hits) == 1, scene.warnings
         owner = scene.materials[1] if row.applies == MATERIAL else scene.lights[0]
-        owner = owner.shadow if row.field.startswith("shadow.") else owner
+        owner = owner.shadow if row.in_shadow else owner
         bound = row.range.min if side == "below" else row.range.max
         assert np.min(getattr(owner, row.scene_name).values) == pytest.approx(bound) if side == "below" else \
             np.max(getattr(owner, row.scene_name).values) == pytest.approx(bound)
@@ -132,7 +158,7 @@ def test_every_out_of_range_value_is_a_located_error_or_a_clamping_warning(tmp_p
         with pytest.raises(SceneError) as err:
             renderer.load(path)
         text = str(err.value)
-        assert text.startswith(f"{path}:{where}: {expected}") and "at time 5" in text and side in text or \
+        assert text.startswith(f"{path}:{where}: {expected}") and at in text and side in text or \
             "not above" in text, text
 
 

@@ -7,24 +7,25 @@ tile, point/rect/disk lights six cube-face tiles.
 from __future__ import annotations
 
 import ctypes
-import math
-from dataclasses import dataclass
 from typing import Callable
 
 import moderngl
 import numpy as np
 
 from ..errors import RenderError
+from ..limits import MAX_SHADOW_TILES
 from ..scene import ShadowSettings
 from ..shadow_frusta import ShadowView
+# The pure parts, importable from here as before (renderer/plan.py, renderer/frame_loop.py):
+from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, Tile, pack_tiles
+from ..shadows.settings import FILTERS, MAX_SHADOW_RESOLUTION, MAX_SOFT_TEXELS, validate_settings
 from .entry_points import gl_function
-from ..limits import MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
 
-MAX_SOFT_TEXELS = 24  # widest PCSS kernel radius; also bounded by the cube-face margin
+__all__ = ["BYTES_PER_TEXEL", "DEFAULT_BUDGET_BYTES", "FILTERS", "MAX_SHADOW_RESOLUTION", "MAX_SHADOW_TILES",
+           "MAX_SOFT_TEXELS", "SLOPE_CLAMP_TEXELS", "ShadowAtlas", "Tile", "pack_tiles", "polygon_offset_clamp",
+           "slope_clamp_depth", "validate_settings"]
+
 FLOATS_PER_TILE = 32  # mat4 + four vec4
-FILTERS = {"hard": 0, "pcf": 1, "pcss": 2}
-DEFAULT_BUDGET_BYTES = 256 * 1024 * 1024
-BYTES_PER_TEXEL = 4
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
 # (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
 # makes up for it at steep angles (shaders/include/shadows.glsl, docs/shadows.md "Bias").
@@ -53,59 +54,6 @@ def slope_clamp_depth(view: ShadowView) -> float:
     if view.orthographic:
         return SLOPE_CLAMP_TEXELS * view.texel_world / (view.far - view.near)
     return SLOPE_CLAMP_TEXELS * view.texel_world * view.far / (view.far - view.near)
-
-
-def validate_settings(settings: ShadowSettings, where: str) -> None:
-    """Reject settings no shadow map can honour, naming the light."""
-    from ..errors import SceneError
-
-    res = settings.resolution
-    if not isinstance(res, (int, np.integer)) or isinstance(res, bool) or res < 16 or res > MAX_SHADOW_RESOLUTION:
-        raise SceneError(f"luces:shadow:resolution {res!r} is not an integer in 16..{MAX_SHADOW_RESOLUTION}",
-                         where=where, hint="use a power of two such as 1024")
-    if settings.filter not in FILTERS:
-        raise SceneError(f"luces:shadow:filter {settings.filter!r} is unknown", where=where,
-                         hint=f"use one of {', '.join(FILTERS)}")
-    if not (1 <= settings.kernel <= 8):
-        raise SceneError(f"luces:shadow:kernel {settings.kernel} is outside 1..8", where=where,
-                         hint="taps per axis of the PCF kernel: 2 (default) to 4 are typical")
-    for name in ("bias", "normal_offset"):
-        value = getattr(settings, name)
-        if not (math.isfinite(value) and value >= 0):
-            raise SceneError(f"luces:shadow:{name} {value!r} must be finite and >= 0", where=where,
-                             hint="the defaults are bias 1.0, normalOffset 1.0")
-
-
-@dataclass(frozen=True)
-class Tile:
-    x: int
-    y: int
-    size: int
-
-
-def pack_tiles(sizes: list[int]) -> tuple[int, list[Tile]]:
-    """Shelf-pack square tiles (largest first) into the smallest power-of-two square atlas."""
-    if not sizes:
-        return 0, []
-    area = sum(s * s for s in sizes)
-    side = 2 ** math.ceil(math.log2(max(max(sizes), math.sqrt(area))))
-    while True:
-        order = sorted(range(len(sizes)), key=lambda i: -sizes[i])
-        tiles: list[Tile | None] = [None] * len(sizes)
-        x = y = shelf = 0
-        fits = True
-        for i in order:
-            s = sizes[i]
-            if x + s > side:
-                x, y, shelf = 0, y + shelf, 0
-            if y + s > side:
-                fits = False
-                break
-            tiles[i] = Tile(x, y, s)
-            x, shelf = x + s, max(shelf, s)
-        if fits:
-            return side, [t for t in tiles if t is not None]
-        side *= 2
 
 
 class ShadowAtlas:

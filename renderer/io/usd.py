@@ -22,10 +22,9 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
-                     Material, Mesh, Scene, ShadowSettings, Track)
+                     Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
 from ..scene.camera import look_at
-from ..gl.shadows import validate_settings
 from ..scene.meshprep import build_mesh, fits_float32, topology_problem
 from ..scene.track import HELD, LINEAR
 
@@ -224,6 +223,13 @@ class _Loader:
             attr = attribute(prim, row.usd) if attribute else prim.GetAttribute(row.usd)
             if not attr:
                 continue
+            owner = shadow if row.in_shadow else target
+            if not row.animated:
+                value = attr.Get() if attr.HasValue() else None
+                if value is not None:
+                    setattr(owner, row.scene_name,
+                            inputs.check_setting(row, value, file=self.file, where=where, mpu=self.mpu))
+                continue
 
             def convert(value: Any, row: inputs.Input = row) -> Any:
                 try:
@@ -235,7 +241,7 @@ class _Loader:
             track = self.attr_track(attr, inputs.convert(row, row.default, self.mpu), convert)
             track = inputs.check(row, track, file=self.file, where=where, animated=attr.GetNumTimeSamples() > 0,
                                  warnings=self.warnings)
-            setattr(shadow if row.field.startswith("shadow.") else target, row.scene_name, track)
+            setattr(owner, row.scene_name, track)
 
     def world_track(self, prim: Usd.Prim, rigid: bool = False) -> Track:
         """Object-to-world matrices, sampled at every frame when anything above the prim moves.
@@ -448,8 +454,6 @@ class _Loader:
             return inp.GetAttr()
 
         self.read_inputs(shader.GetPrim(), "material", out, attribute=unconnected)
-        wf = shader.GetInput("useSpecularWorkflow")
-        out.use_specular_workflow = bool(wf.Get()) if wf and wf.Get() is not None else False
         return out
 
     # -- cameras -------------------------------------------------------------------------------
@@ -501,11 +505,8 @@ class _Loader:
             return
         api = UsdLux.LightAPI(prim)
         light = Light(path=where, kind=kind, transform=self.world_track(prim, rigid=True),
-                      normalize=bool(api.GetNormalizeAttr().Get() or False), visible=self.visibility_track(prim))
+                      visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
-        if kind == SPHERE:
-            light.treat_as_point = bool(prim.GetAttribute("treatAsPoint").Get() or False)
-        self.read_shadow_settings(prim, light.shadow)
         light.shadow_link = self.read_shadow_link(api)
         if kind == DOME:
             light.dome = self.read_dome(prim)
@@ -560,37 +561,6 @@ class _Loader:
             return None
         return includes, excludes, include_root
 
-    def read_shadow_settings(self, prim: Usd.Prim, s: ShadowSettings) -> None:
-        """The ``luces:shadow:*`` settings (``read_inputs`` has read the ShadowAPI inputs)."""
-        for name in ("resolution", "bias", "normal_offset", "filter", "kernel"):
-            attr = prim.GetAttribute(f"luces:shadow:{_camel(name)}")
-            if attr and attr.HasValue():
-                setattr(s, name, self._shadow_value(attr, type(getattr(s, name))))
-        try:
-            validate_settings(s, str(prim.GetPath()))
-        except SceneError as err:
-            err.file = self.file
-            raise
-
-    def _shadow_value(self, attr: Usd.Attribute, wanted: type) -> Any:
-        """A ``luces:shadow:*`` value of the type its setting needs, or a SceneError saying why not."""
-        value = attr.Get()
-        where, name = str(attr.GetPrim().GetPath()), attr.GetName()
-        if wanted is str:
-            if isinstance(value, str):
-                return value
-        elif isinstance(value, bool) or not isinstance(value, (int, float)):
-            pass
-        elif not math.isfinite(value):
-            raise SceneError(f"attribute {name} holds NaN or inf", file=self.file, where=where,
-                             hint="author finite values")
-        elif wanted is float:
-            return float(value)
-        elif float(value).is_integer():
-            return int(value)
-        raise SceneError(f"attribute {name} is {value!r}, not {'an integer' if wanted is int else 'a ' + wanted.__name__}",
-                         file=self.file, where=where, hint="see docs/shadows.md for each setting's type")
-
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")
 _NAMESPACE = re.compile(r"pxrInternal\w*::")
@@ -641,11 +611,6 @@ def _short(value: Any) -> str:
     """A value as a message shows it: repr, cut to one short line."""
     text = " ".join(repr(value).split())
     return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _camel(name: str) -> str:
-    head, *rest = name.split("_")
-    return head + "".join(w.capitalize() for w in rest)
 
 
 def _axis(params: dict) -> str:

@@ -2,7 +2,9 @@
 
 Meshes become UsdGeom Meshes (prototypes under an abstract ``/Prototypes`` class, referenced by
 each instance), materials UsdPreviewSurface networks with bindings, lights UsdLux prims with
-ShapingAPI, ShadowAPI and ``luces:shadow:*`` attributes, cameras UsdGeom Cameras. Tracks become
+ShapingAPI, ShadowAPI and ``luces:shadow:*`` attributes, cameras UsdGeom Cameras. Every light,
+material and camera input is written from its row of the input table (renderer/scene/inputs.py),
+under the row's USD name and type, so the writer and the reader cannot drift apart. Tracks become
 time samples; the stage is metres and +Y up, with the scene's start/end time codes and rate. Gf's
 row-vector matrices are our matrices transposed, once, here.
 """
@@ -18,20 +20,23 @@ from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade, Vt
 
 from ..errors import SceneError
 from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Camera, DomeSettings, Instance, Light, Material, Scene, Track
+from ..scene import inputs
 from ..scene.track import HELD
 
 _LIGHT_TYPES = {DISTANT: UsdLux.DistantLight, SPHERE: UsdLux.SphereLight, RECT: UsdLux.RectLight,
                 DISK: UsdLux.DiskLight, DOME: UsdLux.DomeLight}
-_SHAPED = (SPHERE, RECT, DISK)
-_F, _COLOR, _BOOL = Sdf.ValueTypeNames.Float, Sdf.ValueTypeNames.Color3f, Sdf.ValueTypeNames.Bool
-
-
-def _float(v: Any) -> float:
-    return float(v)
+_BOOL = Sdf.ValueTypeNames.Bool
 
 
 def _vec3(v: Any) -> Gf.Vec3f:
     return Gf.Vec3f(*(float(x) for x in v))
+
+
+# An input table type: its USD value type and how a Scene value becomes one.
+_USD_TYPES: dict[str, tuple[Sdf.ValueTypeName, Callable[[Any], Any]]] = {
+    inputs.FLOAT: (Sdf.ValueTypeNames.Float, float), inputs.DOUBLE: (Sdf.ValueTypeNames.Double, float),
+    inputs.COLOR: (Sdf.ValueTypeNames.Color3f, _vec3), inputs.BOOL: (_BOOL, bool),
+    inputs.INT: (Sdf.ValueTypeNames.Int, int), inputs.TOKEN: (Sdf.ValueTypeNames.Token, str)}
 
 
 def _matrix(m: Any) -> Gf.Matrix4d:
@@ -55,6 +60,23 @@ def write_track(attr: Usd.Attribute, track: Track, convert: Callable[[Any], Any]
         if held and k > 0:
             attr.Set(convert(track.values[k - 1]), Usd.TimeCode(math.nextafter(float(t), -math.inf)))
         attr.Set(convert(v), Usd.TimeCode(float(t)))
+
+
+def write_inputs(prim: Usd.Prim, applies: str, target: Any, shadow: Any = None) -> None:
+    """Every input table row of ``applies`` (a light kind, "material" or "camera") from ``target``
+    (and its ``shadow`` settings): the row's USD name and type, its API schema applied, ``luces:``
+    names as custom attributes; what renderer/io/usd.py reads back as the same values."""
+    rows = inputs.rows_for(applies)
+    for api in dict.fromkeys(row.api for row in rows if row.api):
+        getattr(UsdLux, api).Apply(prim)
+    for row in rows:
+        value_type, convert = _USD_TYPES[row.value_type]
+        attr = prim.CreateAttribute(row.usd, value_type, custom=row.usd.startswith("luces:"))
+        value = getattr(shadow if row.in_shadow else target, row.scene_name)
+        if row.animated:
+            write_track(attr, value, convert)
+        else:
+            attr.Set(convert(value))
 
 
 def write_usd(scene: Scene, path: str | Path) -> list[str]:
@@ -154,12 +176,7 @@ class _Writer:
         out = UsdShade.Material.Define(self.stage, path)
         shader = UsdShade.Shader.Define(self.stage, path.AppendChild("PreviewSurface"))
         shader.CreateIdAttr("UsdPreviewSurface")
-        for name, usd_name, kind, convert in (
-                ("diffuse_color", "diffuseColor", _COLOR, _vec3), ("specular_color", "specularColor", _COLOR, _vec3),
-                ("metallic", "metallic", _F, _float), ("roughness", "roughness", _F, _float),
-                ("emissive_color", "emissiveColor", _COLOR, _vec3), ("opacity", "opacity", _F, _float)):
-            write_track(shader.CreateInput(usd_name, kind).GetAttr(), getattr(material, name), convert)
-        shader.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(int(material.use_specular_workflow))
+        write_inputs(shader.GetPrim(), "material", material)
         out.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
         return out
 
@@ -194,34 +211,10 @@ class _Writer:
         prim = usd.GetPrim()
         self.xform(prim, light.transform)
         write_track(UsdGeom.Imageable(prim).CreateVisibilityAttr(), light.visible, _visibility)
-        api = UsdLux.LightAPI(prim)
-        for attr, track, convert in (
-                (api.CreateIntensityAttr(), light.intensity, _float), (api.CreateExposureAttr(), light.exposure, _float),
-                (api.CreateColorAttr(), light.color, _vec3),
-                (api.CreateEnableColorTemperatureAttr(), light.enable_color_temperature, bool),
-                (api.CreateColorTemperatureAttr(), light.color_temperature, _float),
-                (api.CreateDiffuseAttr(), light.diffuse, _float), (api.CreateSpecularAttr(), light.specular, _float)):
-            write_track(attr, track, convert)
-        api.CreateNormalizeAttr(bool(light.normalize))
-        if light.kind in (SPHERE, DISK):
-            write_track(usd.CreateRadiusAttr(), light.radius, _float)
-        if light.kind == SPHERE:
-            usd.CreateTreatAsPointAttr(bool(light.treat_as_point))
-        if light.kind == RECT:
-            write_track(usd.CreateWidthAttr(), light.width, _float)
-            write_track(usd.CreateHeightAttr(), light.height, _float)
-        if light.kind == DISTANT:
-            write_track(usd.CreateAngleAttr(), light.angle, _float)
-        if light.kind in _SHAPED:
-            shaping = UsdLux.ShapingAPI.Apply(prim)
-            write_track(shaping.CreateShapingConeAngleAttr(), light.cone_angle, _float)
-            write_track(shaping.CreateShapingConeSoftnessAttr(), light.cone_softness, _float)
-            write_track(shaping.CreateShapingFocusAttr(), light.focus, _float)
-        if light.kind != DOME:
-            self.shadow(prim, light)
+        write_inputs(prim, light.kind, light, light.shadow)
         if light.shadow_link is not None:
             includes, excludes, include_root = light.shadow_link
-            link = api.GetShadowLinkCollectionAPI()
+            link = UsdLux.LightAPI(prim).GetShadowLinkCollectionAPI()
             link.CreateIncludeRootAttr(bool(include_root))
             link.CreateIncludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in includes])
             link.CreateExcludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in excludes])
@@ -252,26 +245,9 @@ class _Writer:
                                   ("perVertex", _BOOL, bool(dome.per_vertex))):
             prim.CreateAttribute(f"luces:sh:{name}", kind, custom=True).Set(value)
 
-    def shadow(self, prim: Usd.Prim, light: Light) -> None:
-        s = light.shadow
-        api = UsdLux.ShadowAPI.Apply(prim)
-        write_track(api.CreateShadowEnableAttr(), s.enable, bool)
-        write_track(api.CreateShadowColorAttr(), s.color, _vec3)
-        write_track(api.CreateShadowDistanceAttr(), s.distance, _float)
-        write_track(api.CreateShadowFalloffAttr(), s.falloff, _float)
-        write_track(api.CreateShadowFalloffGammaAttr(), s.falloff_gamma, _float)
-        for name, kind, value in (("resolution", Sdf.ValueTypeNames.Int, int(s.resolution)),
-                                  ("bias", Sdf.ValueTypeNames.Double, float(s.bias)),
-                                  ("normalOffset", Sdf.ValueTypeNames.Double, float(s.normal_offset)),
-                                  ("filter", Sdf.ValueTypeNames.Token, str(s.filter)),
-                                  ("kernel", Sdf.ValueTypeNames.Int, int(s.kernel))):
-            prim.CreateAttribute(f"luces:shadow:{name}", kind, custom=True).Set(value)
-
     def camera(self, camera: Camera) -> None:
         usd = UsdGeom.Camera.Define(self.stage, self.path(camera.path, "/World/Cameras"))
         self.xform(usd.GetPrim(), camera.transform)
         usd.CreateProjectionAttr(UsdGeom.Tokens.perspective)
-        write_track(usd.CreateFocalLengthAttr(), camera.focal_length, _float)
-        write_track(usd.CreateHorizontalApertureAttr(), camera.horizontal_aperture, _float)
-        write_track(usd.CreateVerticalApertureAttr(), camera.vertical_aperture, _float)
+        write_inputs(usd.GetPrim(), "camera", camera)
         usd.CreateClippingRangeAttr(Gf.Vec2f(float(camera.near), float(camera.far)))

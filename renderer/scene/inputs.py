@@ -7,7 +7,23 @@ outside the range; for USD the row decides: ``ERROR`` where the value has no mea
 where UsdLux / UsdPreviewSurface give it one that Luces cannot render: then the value is clamped
 into the range with a located warning (and values beyond ``usd_min``/``usd_max`` are errors still).
 After loading, every Scene input lies in its row's range whichever format it came from.
-A new input is one new row.
+
+Animated rows are Tracks in the Scene and may hold time samples in USD and keyframes in JSON;
+the others (``animated=False``: switches and the ``luces:shadow:*`` settings) are plain values.
+
+The rows drive the USD reader (renderer/io/usd.py), the USD writer (renderer/io/usd_write.py),
+the JSON loader's inputs (renderer/io/json_scene.py), the shadow-settings check
+(renderer/shadows/settings.py) and docs/inputs.md (docs/make_json_format.py). A new input is one
+new row here, plus what no table can hold:
+- the Scene field of that name, with the row's default (renderer/scene/model.py; a test checks
+  that the defaults agree);
+- the JSON schema property, with the row's range, in each object the row applies to
+  (schemas/scene.schema.json, and schemas/job.schema.json for a light input a job may change;
+  tests check that schema and table agree both ways);
+- the code that uses the value (radiometry, the light block, the shaders);
+- then ``python docs/make_json_format.py`` regenerates docs/inputs.md (a test fails until it does).
+A row whose USD name starts with ``inputs:shaping:`` or ``inputs:shadow:`` has its API schema
+applied by the writer (``API_PREFIXES``); a ``luces:`` name is written as a custom attribute.
 """
 from __future__ import annotations
 
@@ -18,11 +34,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import MAX_SHADOW_RESOLUTION
 from .model import DISK, DISTANT, DOME, RECT, SPHERE
 from .track import Track
 
 ERROR, CLAMP = "error", "clamp"
-FLOAT, COLOR, BOOL = "float", "color", "bool"
+# The types are USD's value type names: the writer authors them, the reader converts from them.
+FLOAT, DOUBLE, COLOR, BOOL, INT, TOKEN = "float", "double", "color3f", "bool", "int", "token"
+API_PREFIXES = {"inputs:shaping:": "ShapingAPI", "inputs:shadow:": "ShadowAPI"}
 
 ALL_LIGHTS = frozenset({DISTANT, SPHERE, RECT, DISK, DOME})
 SHAPED = frozenset({SPHERE, RECT, DISK})  # ShapingAPI: the kinds the JSON schema gives a cone
@@ -51,16 +70,21 @@ class Range:
         high = None if self.max is None else f"<= {self.max:g}"
         return " and ".join(p for p in (low, high) if p) or "that is finite"
 
+    @property
+    def bounded(self) -> bool:
+        return self.min is not None or self.max is not None
+
 
 ANY, NONNEG, POSITIVE, UNIT = Range(), Range(0.0), Range(0.0, open_min=True), Range(0.0, 1.0)
 CONE_ANGLE, DISTANT_ANGLE, KELVIN = Range(0.0, 90.0), Range(0.0, 180.0), Range(1000.0, 40000.0)
+SHADOW_RESOLUTION, SHADOW_KERNEL = Range(16.0, float(MAX_SHADOW_RESOLUTION)), Range(1.0, 8.0)
 
 
 @dataclass(frozen=True)
 class Input:
     usd: str  # attribute name on the prim (material inputs: on the UsdPreviewSurface shader)
     field: str  # Scene attribute and JSON property ("shadow.color": the light's shadow object)
-    type: str  # FLOAT, COLOR (three floats) or BOOL
+    type: str  # FLOAT, DOUBLE, COLOR (three floats), BOOL, INT or TOKEN (one of ``choices``)
     default: Any
     unit: str  # "m" values are converted with the stage's metersPerUnit
     applies: frozenset[str]
@@ -69,10 +93,36 @@ class Input:
     why: str  # the reason for ``beyond``
     usd_min: float = -math.inf  # CLAMP rows: values below/above these are errors all the same
     usd_max: float = math.inf
+    animated: bool = True  # False: a plain value in the Scene, one value in USD and JSON
+    choices: tuple[str, ...] = ()  # TOKEN rows: the values it may take
+    usd_type: str = ""  # where USD stores it as another type than ``type`` (a bool as an int)
 
     @property
     def scene_name(self) -> str:
         return self.field.rsplit(".", 1)[-1]
+
+    @property
+    def in_shadow(self) -> bool:
+        """Whether the input lives in the light's shadow settings (``shadow`` in JSON)."""
+        return self.field.startswith("shadow.")
+
+    @property
+    def value_type(self) -> str:
+        """The USD value type the writer authors."""
+        return self.usd_type or self.type
+
+    @property
+    def api(self) -> str | None:
+        """The API schema the input belongs to, which the writer applies."""
+        return next((api for prefix, api in API_PREFIXES.items() if self.usd.startswith(prefix)), None)
+
+    def wanted(self) -> str:
+        """What a valid value is, for hints: 'an integer >= 16 and <= 8192', 'one of hard, pcf'."""
+        if self.type == TOKEN:
+            return "one of " + ", ".join(self.choices)
+        if self.type == BOOL:
+            return "true or false"
+        return f"{'an integer' if self.type == INT else 'a value'} {self.range.text()}"
 
 
 _NEGATIVE_LIGHT = ("UsdLux allows negative values (a light that removes energy); Luces' shadows and light "
@@ -93,6 +143,9 @@ INPUTS: tuple[Input, ...] = (
           "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"),
     Input("inputs:specular", "specular", FLOAT, 1.0, "", ALL_LIGHTS, NONNEG, CLAMP,
           "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"),
+    Input("inputs:normalize", "normalize", BOOL, False, "", ALL_LIGHTS, ANY, ERROR, "a switch", animated=False),
+    Input("treatAsPoint", "treat_as_point", BOOL, False, "", frozenset({SPHERE}), ANY, ERROR,
+          "a switch: keeps the radius for emission, drops it for shadows", animated=False),
     Input("inputs:radius", "radius", FLOAT, 0.5, "m", frozenset({SPHERE, DISK}), NONNEG, ERROR, _SIZE),
     Input("inputs:width", "width", FLOAT, 1.0, "m", frozenset({RECT}), NONNEG, ERROR, _SIZE),
     Input("inputs:height", "height", FLOAT, 1.0, "m", frozenset({RECT}), NONNEG, ERROR, _SIZE),
@@ -113,10 +166,26 @@ INPUTS: tuple[Input, ...] = (
     Input("inputs:shadow:falloff", "shadow.falloff", FLOAT, -1.0, "m", SHADOWED, ANY, ERROR, "negative means none"),
     Input("inputs:shadow:falloffGamma", "shadow.falloff_gamma", FLOAT, 1.0, "", SHADOWED, NONNEG, ERROR,
           "a negative exponent makes the falloff infinite near the light"),
+    Input("luces:shadow:resolution", "shadow.resolution", INT, 1024, "texels", SHADOWED, SHADOW_RESOLUTION, ERROR,
+          "a shadow map of fewer than 16 texels a side shows nothing; the atlas texture holds at most "
+          f"{MAX_SHADOW_RESOLUTION} (renderer/limits.py)", animated=False),
+    Input("luces:shadow:bias", "shadow.bias", DOUBLE, 1.0, "", SHADOWED, NONNEG, ERROR,
+          "a slope-scaled depth offset; a negative one pulls every surface into its own shadow", animated=False),
+    Input("luces:shadow:normalOffset", "shadow.normal_offset", DOUBLE, 1.0, "texels", SHADOWED, NONNEG, ERROR,
+          "lookups move along the normal, away from the surface; a negative offset moves them into it",
+          animated=False),
+    Input("luces:shadow:filter", "shadow.filter", TOKEN, "pcf", "", SHADOWED, ANY, ERROR,
+          "the filters the shaders have (their order is the shaders' FILTER_* codes)", animated=False,
+          choices=("hard", "pcf", "pcss")),
+    Input("luces:shadow:kernel", "shadow.kernel", INT, 1, "taps", SHADOWED, SHADOW_KERNEL, ERROR,
+          "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8",
+          animated=False),
     Input("inputs:diffuseColor", "diffuse_color", COLOR, (0.18, 0.18, 0.18), "", MATERIAL, NONNEG, CLAMP,
           "UsdPreviewSurface gives no bound; a negative albedo reflects negative light, so Luces uses 0"),
     Input("inputs:specularColor", "specular_color", COLOR, (0.0, 0.0, 0.0), "", MATERIAL, NONNEG, CLAMP,
           "UsdPreviewSurface gives no bound; a negative specular reflects negative light, so Luces uses 0"),
+    Input("inputs:useSpecularWorkflow", "use_specular_workflow", BOOL, False, "", MATERIAL, ANY, ERROR,
+          "a switch (UsdPreviewSurface stores it as an int, 0 or 1)", animated=False, usd_type=INT),
     Input("inputs:metallic", "metallic", FLOAT, 0.0, "", MATERIAL, UNIT, ERROR, _SPEC_RANGE),
     Input("inputs:roughness", "roughness", FLOAT, 0.5, "", MATERIAL, UNIT, ERROR, _SPEC_RANGE),
     Input("inputs:emissiveColor", "emissive_color", COLOR, (0.0, 0.0, 0.0), "", MATERIAL, NONNEG, CLAMP,
@@ -136,15 +205,28 @@ def rows_for(applies: str) -> tuple[Input, ...]:
     return tuple(row for row in INPUTS if applies in row.applies)
 
 
+def by_usd(usd: str) -> Input:
+    """The row of one USD name."""
+    return next(r for r in INPUTS if r.usd == usd)
+
+
 def convert(row: Input, value: Any, mpu: float = 1.0) -> Any:
-    """A USD value as the row's Python type (lengths in metres); TypeError when it is not one."""
+    """A USD or JSON value as the row's Python type (lengths in metres); TypeError when it is not one."""
     if row.type == BOOL:
         if isinstance(value, (bool, np.bool_)) or (isinstance(value, (int, np.integer)) and value in (0, 1)):
             return bool(value)
         raise TypeError("not a bool")
+    if row.type == TOKEN:
+        if isinstance(value, str):
+            return value
+        raise TypeError("not a token")
     scale = mpu if row.unit == "m" else 1.0
     if row.type == COLOR:
         return as_color(value)
+    if row.type == INT:
+        if is_number(value) and float(value).is_integer():
+            return int(value)
+        raise TypeError("not an integer")
     if not is_number(value):
         raise TypeError("not a number")
     return float(value) * scale
@@ -175,7 +257,7 @@ def check(row: Input, track: Track, *, file: str, where: str, animated: bool,
           warnings: list[str]) -> Track:
     """``track`` when every sample lies in the row's range; clamped into it (with one warning) for a
     CLAMP row whose values UsdLux allows; else a SceneError naming the first bad sample."""
-    if row.type == BOOL or (row.range.min is None and row.range.max is None):
+    if row.type == BOOL or not row.range.bounded:
         return track
     values = np.asarray(track.values, dtype=np.float64)
     for time, value in zip(track.times, values):
@@ -196,5 +278,29 @@ def check(row: Input, track: Track, *, file: str, where: str, animated: bool,
                 return Track(track.times, np.clip(values, lo, hi), track.interpolation)
             text = f"attribute {row.usd} is {_show(value)}{at}, {beyond_usd}"
             raise SceneError(text, file=file, where=where, hint=f"author a value {usd.text()}")
-        raise SceneError(text, file=file, where=where, hint=f"{row.why}; author a value {row.range.text()}")
+        raise SceneError(text, file=file, where=where, hint=f"{row.why}; author {row.wanted()}")
     return track
+
+
+def check_setting(row: Input, value: Any, *, file: str | None, where: str, mpu: float = 1.0) -> Any:
+    """The value of a row that is not animated, as the row's type, when it is one, finite, in the
+    range and one of the choices; else a SceneError saying which."""
+    try:
+        typed = convert(row, value, mpu)
+    except TypeError as exc:
+        reason: str | None = str(exc)
+    else:
+        reason = _setting_problem(row, typed)
+        if reason is None:
+            return typed
+    shown = f"{value:g}" if is_number(value) else repr(value)
+    raise SceneError(f"attribute {row.usd} is {shown}, {reason}", file=file, where=where,
+                     hint=f"{row.why}; author {row.wanted()}")
+
+
+def _setting_problem(row: Input, value: Any) -> str | None:
+    if row.type == TOKEN:
+        return None if value in row.choices else f"not one of {', '.join(row.choices)}"
+    if row.type in (FLOAT, DOUBLE, INT):
+        return row.range.problem(value) if math.isfinite(value) else "not finite"
+    return None
