@@ -3,6 +3,16 @@
 ``Renderer`` draws single frames (scripts and tests use it directly, and can drive its lights
 through ``renderer.registry``); ``render_sequence`` renders a frame list into an EXR sequence with
 progress and a background writer.
+
+Each frame starts from one FrameState (renderer/scene/frame.py): the registry's lights evaluated
+once at t, overrides applied. The shadow pass, the light block and the frame's checks read it.
+Shadow tiles belong to light ids: the plan's layout to begin with; when a script creates, deletes
+or resizes a shadow the atlas is re-allocated with the tiles the lights now need (a texture, not a
+recompile; every map is redrawn once then). A light the scene animates uses the plan's
+precomputed views and keys; a light a script changed gets its views and key computed on the spot,
+from the same digest, so its map is redrawn exactly when what it depends on changed. The light
+block's header carries the shadowed-slot count, so the main pass needs no recompile either.
+Editing ``renderer.scene`` after the Renderer exists is refused: scripts drive the registry.
 """
 from __future__ import annotations
 
@@ -12,7 +22,7 @@ import logging
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from dataclasses import replace as dataclass_replace
 from pathlib import Path
 from typing import Any, Callable
@@ -31,13 +41,15 @@ from .io.exr import BackgroundWriter, check_frame_path, check_writable
 from .io.sequence import FrameKind, check_existing, remove_dead_temps, remove_own_temps
 from .io.sequence_lock import SequenceLock, lock_path
 from .progress import progress
-from .gl.shadows import DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas
+from .gl.shadows import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_RESOLUTION, ShadowAtlas, pack_tiles
 from . import sh
 from .environment import needs_sh, prepare_environment, shader_coefficients, world_radiance_sh
-from .plan import FrameWork, Plan, PlanSettings, make_plan
-from .scene import DOME, Scene, evaluate, in_shadow_link
+from .plan import FrameWork, Plan, PlanSettings, Planner, ShadowedLight, make_plan
+from .scene import DOME, Light, Scene, ShadowSettings, evaluate, in_shadow_link
 from .scene.camera import fitted_clipping_range, projection_matrix, view_matrix
-from .scene.radiometry import emission
+from .scene.frame import FrameState, frame_state
+from .scene.radiometry import Emission
+from .shadow_frusta import uses_cube
 from .sh_transfer import compute_transfer
 from .limits import FLOAT32_MAX, MAX_RESOLUTION
 
@@ -99,6 +111,7 @@ class Counters:
     bytes_uploaded: int = 0
     sh_projections: int = 0  # environment maps reduced to SH for this scene (renderer/environment.py)
     sh_cache_hits: int = 0  # ... of which came from the disk cache
+    light_evaluations: int = 0  # lights evaluated (tracks, overrides, emission): one per light per frame
 
 
 @dataclass
@@ -131,9 +144,11 @@ class Renderer:
 
     def __init__(self, scene: Scene, settings: RenderSettings | None = None,
                  ctx: moderngl.Context | None = None, frames: list[float] | None = None, *,
-                 shader_folder: Path | None = None) -> None:
+                 shader_folder: Path | None = None, script_shadows: bool = False) -> None:
         """``shader_folder``: another folder of the same shader files to compile instead of
-        shaders/ (shader development; benchmarks/shader_costs.py times edited copies)."""
+        shaders/ (shader development; benchmarks/shader_costs.py times edited copies).
+        ``script_shadows``: compile the shadow code with every filter, so that a script may add
+        any shadow (``registry.create_shadow``) to a scene whose own lights need less."""
         self.scene = scene
         self.settings = settings or RenderSettings()
         self.settings.validate()
@@ -141,7 +156,9 @@ class Renderer:
             prepare_environment(scene, scene.up_axis)
         self.camera = scene.camera(self.settings.camera)
         frames = list(frames) if frames is not None else [float(scene.start)]
-        self.plan: Plan = make_plan(scene, frames, self.settings.plan_settings(), self.camera)
+        self._plan_settings = dataclass_replace(self.settings.plan_settings(), script_shadows=script_shadows)
+        self.plan: Plan = make_plan(scene, frames, self._plan_settings, self.camera)
+        self._planner = Planner(scene, [], self._plan_settings, self.camera)
         self._work = {w.time: w for w in self.plan.frames}
         self._owns_ctx = ctx is None
         self.ctx = ctx or create_context()
@@ -149,15 +166,21 @@ class Renderer:
         self.counters = Counters()
         self._uniform_cache: dict[tuple, dict[str, Any]] = {}
         self.registry = ShaderRegistry(self.ctx) if shader_folder is None else ShaderRegistry(self.ctx, shader_folder)
+        self.registry.variant, self.registry.shadow_filter = self.plan.defines, self.settings.shadow_filter
         self.program = self.registry.program("surface", self.plan.defines)
         self.light_ubo = self.ctx.buffer(reserve=light_block.block_size())
         self.program["LightBlock"].binding = 0
+        self.scene_light_ids = [self.registry.register_light(light) for light in scene.lights]
+        self._scene_lights = [_light_fields(light) for light in scene.lights]
         self.atlas: ShadowAtlas | None = None
-        self._atlas_keys: dict[int, str] = {}  # light index -> plan key of the map now in the atlas
-        if self.plan.shadowed:
+        self._atlas_keys: dict[int, str] = {}  # light id -> key of the map now in its tiles
+        # light id -> the plan's tiles for the scene lights it shadows; _layout: the tiles now, by light id
+        self._planned = {self.scene_light_ids[s.index]: s for s in self.plan.shadowed}
+        self._layout = dict(self._planned)
+        self.depth_program: moderngl.Program | None = None
+        if "SHADOWS" in self.plan.defines:
             self.depth_program = self.registry.program("depth")
-            sizes = [s.resolution for s in self.plan.shadowed for _ in range(s.tiles)]
-            self.atlas = ShadowAtlas(self.ctx, sizes, self.settings.shadow_slope_clamp)
+            self._allocate_atlas()
             self.program["ShadowBlock"].binding = 1
         self.sh_ubo: moderngl.Buffer | None = None
         if "SH_ORDER" in self.plan.defines:
@@ -188,9 +211,6 @@ class Renderer:
                                     "in_transfer_back0", "in_transfer_back1", "in_transfer_back2")],
                     index_buffer=mesh.buffers[1], index_element_size=4)
                 self.transfer_vaos[index] = (vao, vbo)
-        self.scene_light_ids = [self.registry.create_light(evaluate(light, scene.start))
-                                for light in scene.lights]
-        self._dome_sources = {light.path: light for light in scene.lights if light.kind == DOME}
         w, h = self.settings.width * self.settings.supersample, self.settings.height * self.settings.supersample
         limit = self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
@@ -211,66 +231,123 @@ class Renderer:
         vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f", "in_position", "in_normal")],
                                     index_buffer=ibo, index_element_size=4)
         depth_vao = None
-        if self.atlas is not None:
+        if self.depth_program is not None:
             depth_vao = self.ctx.vertex_array(self.depth_program, [(vbo, "3f 12x", "in_position")],
                                               index_buffer=ibo, index_element_size=4)
         return _GpuMesh(vao, [vbo, ibo], depth_vao)
 
-    def sync_scene_lights(self, t: float) -> None:
-        """Push the scene's lights at time ``t`` into the registry's states.
+    def frame_state(self, t: float) -> FrameState:
+        """The frame at ``t``: every registered light evaluated once, with the script's overrides."""
+        self._check_scene_unchanged()
+        lights = self.registry.light_states(t)
+        self.counters.light_evaluations += len(lights)
+        return frame_state(self.scene, lights, t)
 
-        The registry's enabled flag stays the caller's switch; the scene's own visibility is
-        part of the values, and a light is drawn only when both say on.
-        """
-        for light, light_id in zip(self.scene.lights, self.scene_light_ids):
-            if light_id in self.registry.lights:
-                self.registry.update_light(light_id, evaluate(light, t))
+    def _check_scene_unchanged(self) -> None:
+        """Scripts change lights through the registry; an edit of the Scene's lights would
+        bypass the plan's shadow views and the compiled variant, so it is an error."""
+        lights = self.scene.lights
+        if len(lights) != len(self._scene_lights):
+            raise UsageError(f"renderer.scene.lights went from {len(self._scene_lights)} to {len(lights)} lights "
+                             "after the Renderer was made",
+                             hint="add lights with renderer.registry.create_light(...)")
+        for index, (light, before) in enumerate(zip(lights, self._scene_lights)):
+            now = _light_fields(light)
+            if any(a is not b for a, b in zip(now, before)):
+                raise UsageError(f"renderer.scene.lights[{index}] ({before[0].path}) was edited after the Renderer "
+                                 "was made", hint=f"drive it through renderer.registry.update_light("
+                                                  f"{self.scene_light_ids[index]}, ...) or update_shadow")
+
+    def _sync_layout(self, state: FrameState) -> None:
+        """Re-allocate the atlas when the lights with a shadow state, or their tiles, changed."""
+        wanted = {}
+        for light in state.lights:
+            planned = self._planned.get(light.id)
+            if light.shadow is None or (planned is None and not light.scripted):
+                continue  # a scene light the plan leaves unshadowed (off on every frame, or past the limit)
+            if light.scripted:
+                wanted[light.id] = (light, uses_cube(light.values),
+                                    int(self.settings.shadow_resolution or light.shadow.resolution))
+            else:
+                wanted[light.id] = (light, planned.cube, planned.resolution)
+        if [(i, c, r) for i, (_, c, r) in wanted.items()] == [(i, s.cube, s.resolution) for i, s in self._layout.items()]:
+            return
+        layout, tile = {}, 0
+        for light_id, (light, cube, resolution) in wanted.items():
+            planned = self._planned.get(light_id)
+            index, aov = (planned.index, planned.aov_channel) if planned is not None else (-1, -1)
+            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, light.shadow.filter, aov)
+            tile += 6 if cube else 1
+        self._layout = layout
+        self._allocate_atlas()
+
+    def _allocate_atlas(self) -> None:
+        """A fresh atlas for the layout's tiles; every map is drawn anew into it. With no tiles a
+        16x16 placeholder keeps the compiled shadow code's samplers and block bound."""
+        sizes = [s.resolution for s in self._layout.values() for _ in range(s.tiles)] or [16]
+        side, _ = pack_tiles(sizes)
+        budget = self.settings.shadow_budget_mib << 20
+        if self.atlas is not None and side * side * BYTES_PER_TEXEL > budget:
+            raise RenderError(f"the shadow maps scripts asked for need a {side}x{side} atlas, over the "
+                              f"{self.settings.shadow_budget_mib} MiB shadow budget",
+                              hint="lower their resolution (update_shadow) or raise shadow_budget_mib")
+        if self.atlas is not None:
+            self.atlas.release()
+        self.atlas = ShadowAtlas(self.ctx, sizes, self.settings.shadow_slope_clamp)
+        self._atlas_keys.clear()
 
     def work_for(self, t: float) -> FrameWork:
         """The plan's work for ``t``; times outside the planned frames are planned on the spot."""
         if t not in self._work:
-            extra = make_plan(self.scene, [t], self.settings.plan_settings(), self.camera)
+            extra = make_plan(self.scene, [t], self._plan_settings, self.camera)
             self._work[t] = extra.frames[0]
         return self._work[t]
 
-    def draw_shadows(self, work: FrameWork, state: Any) -> dict[int, light_block.ShadowSlot]:
-        """Render the shadow tiles the plan asks for; fill every shadowed light's tile records."""
+    def draw_shadows(self, work: FrameWork, state: FrameState) -> dict[int, light_block.ShadowSlot]:
+        """Render the shadow tiles of the lights that cast this frame; their slots by light id."""
         slots: dict[int, light_block.ShadowSlot] = {}
         if self.atlas is None:
             return slots
-        for shadowed in self.plan.shadowed:
-            views = work.views.get(shadowed.index)
-            if views is None:
+        lights = {light.id: light for light in state.lights}
+        boxes = None
+        for light_id, shadowed in self._layout.items():
+            light = lights[light_id]
+            if not light.casts:
                 continue
-            light = state.lights[shadowed.index]
-            settings = self.scene.lights[shadowed.index].shadow
-            filt = dataclass_replace(settings, filter=shadowed.filter, resolution=shadowed.resolution)
-            soft = emission(light).shadow_radius
+            if light.scripted:  # the plan's views are of the scene's light, not this one
+                boxes = self._planner.instance_boxes(state) if boxes is None else boxes
+                views, key = self._planner.light_work(light.values, shadowed.cube, shadowed.resolution, state, boxes)
+            elif shadowed.index in work.views:
+                views, key = work.views[shadowed.index], work.keys[shadowed.index]
+            else:
+                continue
+            shadow = dataclass_replace(light.shadow, filter=self.settings.shadow_filter or light.shadow.filter)
+            soft = light.emission.shadow_radius
             if light.kind == "distant":
                 soft = float(np.tan(soft))
-            # The map in the atlas is reused only when it was drawn for the same light views and
-            # casters (the plan's key), whatever order frames are rendered in.
-            fresh = not self.settings.shadow_reuse or self._atlas_keys.get(shadowed.index) != work.keys[shadowed.index]
+            # The map in the atlas is reused only when it was drawn for the same key, whatever
+            # order frames are rendered in.
+            fresh = not self.settings.shadow_reuse or self._atlas_keys.get(light_id) != key
             for face, view in enumerate(views):
                 index = shadowed.first_tile + face
-                self.atlas.set_tile(index, view, filt, soft)
+                self.atlas.set_tile(index, view, shadow, soft)
                 if fresh:
-                    self.atlas.render_tile(index, view, lambda vp: self.draw_casters(vp, state, light),
-                                           float(settings.bias))
+                    self.atlas.render_tile(index, view, lambda vp: self.draw_casters(vp, state, shadow.shadow_link),
+                                           shadow.bias)
                     self.counters.shadow_passes += 1
             if fresh:
-                self._atlas_keys[shadowed.index] = work.keys[shadowed.index]
+                self._atlas_keys[light_id] = key
             else:
                 self.counters.shadow_reuses += 1
-            slots[shadowed.index] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube,
-                                                           shadowed.aov_channel)
+            slots[light_id] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube, shadowed.aov_channel)
         self.atlas.upload()
         return slots
 
-    def draw_casters(self, view_projection: np.ndarray, state: Any, light: Any) -> None:
+    def draw_casters(self, view_projection: np.ndarray, state: FrameState, shadow_link: Any) -> None:
+        """The depth pass of one tile: every visible caster the light's ``shadow_link`` admits."""
         self.depth_program["u_light_view_projection"].write(view_projection.T.astype(np.float32).tobytes())
         for inst, data in zip(state.instances, self.scene.instances):
-            if not inst.visible or not data.cast_shadows or not in_shadow_link(light.shadow_link, data.path):
+            if not inst.visible or not data.cast_shadows or not in_shadow_link(shadow_link, data.path):
                 continue
             model = np.asarray(inst.transform, dtype=np.float64)
             det = float(np.linalg.det(model[:3, :3]))
@@ -287,6 +364,7 @@ class Renderer:
         """
         before = asdict(self.counters)
         state = self.prepare(t)
+        self.state = state
         self.draw_main(state)
         pixels = self.read_back(half)
         after = asdict(self.counters)
@@ -294,24 +372,23 @@ class Renderer:
         self.frame_counters = {k: after[k] - before[k] for k in after if k not in per_scene}
         return pixels
 
-    def prepare(self, t: float) -> Any:
-        """Everything before the main pass: light states, shadow maps, the light block, uniforms."""
-        self.sync_scene_lights(t)
-        state = self.scene.at(t)
+    def prepare(self, t: float) -> FrameState:
+        """Everything before the main pass: the frame state, shadow maps, the light block, uniforms."""
+        state = self.frame_state(t)
+        self._sync_layout(state)
         slots = self.draw_shadows(self.work_for(t), state)
-        ids = {light_id: i for i, light_id in enumerate(self.scene_light_ids)}
-        lights = [(s.values, slots.get(ids.get(light_id, -1), light_block.NO_SHADOW))
-                  for light_id, s in self.registry.enabled_lights() if s.values.get("visible", True)]
+        lights = [(light, slots.get(light.id, light_block.NO_SHADOW)) for light in state.lights
+                  if light.enabled and light.visible]
         ambient = np.asarray(state.ambient, dtype=np.float64).copy()
         radiance_sh = np.zeros((25, 3))
         for light, _ in lights:
             if light.kind != DOME:
                 continue
-            source = self._dome_sources[light.path]
+            source = self.registry.lights[light.id].source
             if needs_sh(source):
-                radiance_sh += _pad(world_radiance_sh(light, source), 25)
+                radiance_sh += _pad(world_radiance_sh(light.values, source), 25)
             else:
-                ambient += emission(light).rgb * float(light.diffuse)
+                ambient += light.emission.rgb * light.diffuse
         if self.sh_ubo is not None:
             count = (self.sh_order + 1) ** 2
             data = shader_coefficients(sh.convolve_lambert(radiance_sh[:count])).tobytes()
@@ -323,7 +400,9 @@ class Renderer:
             block[:, :3] = radiance_sh[:9]
             self.transfer_ubo.write(block.tobytes())
             self.transfer_ubo.bind_to_uniform_block(3)
-        block = light_block.pack(lights, shadowed_slots=int(self.plan.defines["SHADOWED_SLOTS"]))
+        # The plan's slots at least (the unrolled shadowed prefix reads them), more where scripts added shadows.
+        slot_count = max(len(slots), int(self.plan.defines["SHADOWED_SLOTS"]))
+        block = light_block.pack([(light.values, slot) for light, slot in lights], shadowed_slots=slot_count)
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(0)
@@ -534,6 +613,12 @@ class Renderer:
             self.ctx.release()  # a context made here is this renderer's to free (about 70 MiB on llvmpipe)
 
 
+def _light_fields(light: Light) -> tuple:
+    """The light and every value it holds, to tell an edit of it (compared by identity)."""
+    return (light, *(getattr(light, f.name) for f in fields(Light)),
+            *(getattr(light.shadow, f.name) for f in fields(ShadowSettings)))
+
+
 HALF_MAX = 65504.0
 _HALF_NONFINITE = 0x7C00  # |bits| of a half float at or above this: inf or NaN
 
@@ -654,19 +739,15 @@ def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Pa
     return result
 
 
-def _emission_fits(light: Any) -> bool:
-    """Whether a light's evaluated emission is finite in float32, as the shaders get it."""
-    try:
-        rgb = emission(light).rgb
-    except (OverflowError, ValueError):
-        return False
-    return bool(np.all(np.abs(rgb) <= FLOAT32_MAX))  # NaN fails too
+def _emission_fits(emitted: Emission) -> bool:
+    """Whether a light's emission is finite in float32, as the shaders get it."""
+    return bool(np.all(np.abs(emitted.rgb) <= FLOAT32_MAX))  # NaN fails too
 
 
 def _non_finite_frame(renderer: Renderer, t: float, pixels: np.ndarray) -> RenderError:
     """The error for a frame whose beauty holds NaN or inf, naming the lights that cause it."""
     bad = int(np.count_nonzero(~np.isfinite(pixels[..., :4]).all(axis=-1)))
-    lights = [s.values.path for _, s in renderer.registry.enabled_lights() if not _emission_fits(s.values)]
+    lights = [light.path for light in renderer.state.lights if light.enabled and not _emission_fits(light.emission)]
     message = f"frame {t:g} holds NaN or inf in {bad} pixels, so it was not written; "
     if lights:
         return RenderError(message + f"the emission of {', '.join(lights)} at that time is beyond float32's range",

@@ -17,7 +17,7 @@ import numpy as np
 from .gl import light_block
 from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES, MAX_SOFT_TEXELS, pack_tiles,
                          validate_settings)
-from .scene import DISK, DOME, PHONG, RECT, Evaluated, Scene, evaluate, in_shadow_link
+from .scene import DISK, DOME, PHONG, RECT, Evaluated, Light, Scene, ShadowSettings, Track, evaluate, in_shadow_link
 from .scene.camera import projection_matrix, view_matrix
 from .environment import needs_sh
 from .errors import SceneError
@@ -41,6 +41,7 @@ class PlanSettings:
     shadow_reuse: bool = True
     aovs: tuple[str, ...] = ()
     sh_per_vertex: bool | None = None  # None: as the DomeLights say (luces:sh:perVertex)
+    script_shadows: bool = False  # compile every shadow filter in, so scripts may add any shadow
 
 
 @dataclass
@@ -88,7 +89,9 @@ def _mesh_bounds(scene: Scene) -> list[tuple[np.ndarray, np.ndarray]]:
     return [m.bounds for m in scene.meshes]
 
 
-class _Planner:
+class Planner:
+    """Shadow views, keys and per-frame work; the renderer asks it for lights scripts changed."""
+
     def __init__(self, scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> None:
         self.scene, self.frames, self.settings, self.camera = scene, frames, settings, camera
         self.bounds = _mesh_bounds(scene)
@@ -156,7 +159,20 @@ class _Planner:
             boxes.append(world_box(self.bounds[data.mesh], np.asarray(inst.transform, dtype=np.float64)))
         return boxes
 
-    def views_for(self, light: Evaluated, shadowed: ShadowedLight, state: Any,
+    def light_work(self, light: Evaluated, cube: bool, resolution: int, state: Any,
+                   boxes: list) -> tuple[list[ShadowView], str]:
+        """The light's shadow views this frame and the key of its map: a digest of everything the
+        map depends on (views, the casters they see and where, resolution, depth bias), so a map
+        is reused exactly when it would be drawn the same."""
+        views, casters = self.views_for(light, cube, resolution, state, boxes)
+        digest = hashlib.sha1(f"{resolution}:{float(light.shadow.bias)!r}".encode())
+        for v in views:
+            digest.update(v.view_projection.tobytes())
+        for i in casters:
+            digest.update(str(i).encode() + np.asarray(state.instances[i].transform).tobytes())
+        return views, digest.hexdigest()
+
+    def views_for(self, light: Evaluated, cube: bool, resolution: int, state: Any,
                   boxes: list) -> tuple[list[ShadowView], list[int]]:
         """The light's shadow views this frame and the casters they can see."""
         casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
@@ -172,13 +188,11 @@ class _Planner:
                 seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
             lo = np.min([b[0] for b in seen], axis=0)
             hi = np.max([b[1] for b in seen], axis=0)
-            views = [distant_view(light, (lo, hi), caster_boxes, shadowed.resolution)]
-        elif shadowed.cube:
-            all_boxes = [b for b in boxes if b is not None]
-            views = cube_views(light, all_boxes, shadowed.resolution)
+            views = [distant_view(light, (lo, hi), caster_boxes, resolution)]
+        elif cube:
+            views = cube_views(light, [b for b in boxes if b is not None], resolution)
         else:
-            all_boxes = [b for b in boxes if b is not None]
-            views = [spot_view(light, all_boxes, shadowed.resolution)]
+            views = [spot_view(light, [b for b in boxes if b is not None], resolution)]
         seen_casters = [i for i in casters if any(box_in_frustum(boxes[i], v.view_projection) for v in views)]
         return views, seen_casters
 
@@ -195,14 +209,8 @@ class _Planner:
                 if s.index not in on or not light.shadow.enable:
                     last.pop(s.index, None)
                     continue
-                views, casters = self.views_for(light, s, state, boxes)
+                views, key = self.light_work(light, s.cube, s.resolution, state, boxes)
                 work.views[s.index] = views
-                digest = hashlib.sha1()
-                for v in views:
-                    digest.update(v.view_projection.tobytes())
-                for i in casters:
-                    digest.update(str(i).encode() + np.asarray(state.instances[i].transform).tobytes())
-                key = digest.hexdigest()
                 work.keys[s.index] = key
                 if self.settings.shadow_reuse and last.get(s.index) == key:
                     work.shadow_reuses.append(s.index)
@@ -213,10 +221,10 @@ class _Planner:
         return out
 
 
-def light_features(scene: Scene) -> dict[str, str]:
+def light_features(lights: list[Light]) -> dict[str, str]:
     """LIGHT_* switches: cone, focus and area-emitter code only for scenes with such lights."""
     features: dict[str, str] = {}
-    for light in scene.lights:
+    for light in lights:
         if light.kind in (RECT, DISK):
             features["LIGHT_AREA"] = ""
         if light.kind != DOME and light.kind != DISTANT_KIND and np.any(light.cone_angle.values < 90.0):
@@ -226,11 +234,45 @@ def light_features(scene: Scene) -> dict[str, str]:
     return features
 
 
+def shadow_features(shadows: list[ShadowSettings], filters: list[str]) -> dict[str, Any]:
+    """The shadow code for these lights' shadow settings, each drawn with the filter in ``filters``."""
+    defines: dict[str, Any] = {"SHADOWS": "", "MAX_SHADOW_TILES": MAX_SHADOW_TILES, "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS}
+    for filt in sorted(set(filters)):
+        defines[f"SHADOW_FILTER_{filt.upper()}"] = ""
+    kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
+    if kernels:  # the widest PCF kernel: 1 compiles the single tap without a loop
+        defines["SHADOW_PCF_KERNEL"] = max(max(kernels), 1)
+    if any(filt == "pcss" or (filt == "pcf" and s.kernel > 2) for s, filt in zip(shadows, filters)):
+        defines["SHADOW_RECEIVER_PLANE"] = ""  # wide kernels follow the receiver's slope
+    if any(np.any(s.distance.values > 0) for s in shadows):
+        defines["SHADOW_DISTANCE"] = ""
+    return defines
+
+
+# What a script may add to any shadow when the render compiles every shadow filter in.
+_EVERY_SHADOW = ShadowSettings(distance=Track.constant(1.0), kernel=8)
+
+
+def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None) -> list[str]:
+    """The #defines ``light`` (and its shadow, if it ``casts``) needs that ``defines`` lack."""
+    needed = light_features([light])
+    if casts:
+        needed.update(shadow_features([light.shadow], [filter_override or light.shadow.filter]))
+    missing = [name for name in needed if name not in defines]
+    kernel = needed.get("SHADOW_PCF_KERNEL", 1)
+    if kernel > 1 and int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1 and "SHADOW_PCF_KERNEL" not in missing:
+        missing.append(f"SHADOW_PCF_KERNEL {kernel}")
+    return missing
+
+
 def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> Plan:
     """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
-    planner = _Planner(scene, frames, settings, camera)
+    planner = Planner(scene, frames, settings, camera)
     shadowed = planner.shadowed_lights()
     side = planner.fit_budget(shadowed)
+    # SHADOWED_SLOTS: the fewest shadowed slots the light block holds (inert ones where a light is
+    # off); the main pass reads the number in use from the block's header, so a shadow a script
+    # adds takes one more slot without a recompile.
     defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS, "SHADOWED_SLOTS": len(shadowed)}
     # The first few lights of each group get indices the compiler knows (see shaders/surface.frag).
     # Lights scripts add later are shaded by the loop after them: no recompile.
@@ -239,20 +281,15 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     defines["UNROLLED_LIGHTS"] = min(max(direct - len(shadowed), 0), light_block.UNROLLED_LIGHTS)
     if (settings.specular_model or scene.specular_model) == PHONG:
         defines["SPECULAR_PHONG"] = ""
-    defines.update(light_features(scene))
-    if shadowed:
-        defines.update(SHADOWS="", MAX_SHADOW_TILES=MAX_SHADOW_TILES, MAX_SOFT_TEXELS=MAX_SOFT_TEXELS)
-        for filt in sorted({s.filter for s in shadowed}):
-            defines[f"SHADOW_FILTER_{filt.upper()}"] = ""
-        kernels = [int(scene.lights[s.index].shadow.kernel) for s in shadowed if s.filter == "pcf"]
-        if kernels:  # the widest PCF kernel: 1 compiles the single tap without a loop
-            defines["SHADOW_PCF_KERNEL"] = max(max(kernels), 1)
-        if any(s.filter == "pcss" or (s.filter == "pcf" and scene.lights[s.index].shadow.kernel > 2)
-               for s in shadowed):
-            defines["SHADOW_RECEIVER_PLANE"] = ""  # wide kernels follow the receiver's slope
-        if any(np.any(scene.lights[s.index].shadow.distance.values > 0) for s in shadowed):
-            defines["SHADOW_DISTANCE"] = ""
-        if "shadow" in settings.aovs:
+    defines.update(light_features(scene.lights))
+    if shadowed or settings.script_shadows:
+        shadows = [scene.lights[s.index].shadow for s in shadowed]
+        filters = [s.filter for s in shadowed]
+        if settings.script_shadows:
+            shadows, filters = shadows + [_EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
+        defines.update(shadow_features(shadows, filters))
+        defines["SHADOWED_SLOTS"] = max(len(shadowed), 1)  # the do-while shades one slot at least
+        if "shadow" in settings.aovs and shadowed:
             defines["SHADOW_AOV_TARGETS"] = max(1, math.ceil(len(shadowed) / 4))
     else:
         planner.left_out.append("shadow code, shadow atlas and depth passes: no light casts shadows")

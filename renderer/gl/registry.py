@@ -2,21 +2,34 @@
 
 It loads ``shaders/<name>.vert`` / ``.frag`` (extension case-insensitive), resolves ``#include``,
 prepends a variant's ``#define`` lines, compiles and links each variant once, and maps driver
-errors back to file and line. It also holds the light and shadow states scripts and the frame loop
-create, update, delete, enable and disable by id.
+errors back to file and line.
+
+It is also the hub of the frame: it holds every light by id, the scene's (registered with their
+animation) and the ones scripts create, and what scripts change. A change is an override layered
+over the animation, like a USD session layer: it holds on every later frame until cleared.
+Enable, disable and delete act on shading and shadows alike. A light has at most one shadow state,
+so the shadow calls take the light's id. Every change bumps ``revision`` and the light's own
+revision; ``light_states(t)`` evaluates each light once for the frame (renderer/scene/frame.py).
+No change recompiles: a light or shadow needing code the compiled variant lacks is refused.
 """
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from dataclasses import replace as dataclass_replace
 from itertools import count
 from pathlib import Path
 from typing import Any
 
 import moderngl
+import numpy as np
 
-from ..errors import ShaderError
+from ..errors import RenderError, ShaderError, UsageError
+from ..plan import missing_features
 from ..resources import shaders_dir
+from ..scene import DOME, SPHERE, Light, ShadowSettings, Track
+from ..scene.frame import LightState, evaluate_light
+from .shadows import validate_settings
 
 GLSL_VERSION = "#version 410 core"
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
@@ -88,21 +101,58 @@ def _first_location(log: str, sources: list[_Source]) -> tuple[str, int | None]:
     return str(sources[0].files[0]), None
 
 
-@dataclass
-class LightState:
-    """A light as the frame loop uploads it: the evaluated light and whether it is on."""
-
-    values: Any
-    enabled: bool = True
+# Light fields a script may override; the rest say what the light is (path, kind) or come with it.
+LIGHT_INPUTS = tuple(f.name for f in fields(Light) if f.name not in ("path", "kind", "shadow", "dome", "extracted_from"))
+# Shadow settings a script may set; whether the shadow is on is enable_shadow's and disable_shadow's.
+SHADOW_SETTINGS = tuple(f.name for f in fields(ShadowSettings) if f.name != "enable")
 
 
 @dataclass
-class ShadowState:
-    """Shadow-map settings of one light (resolution, filter, ...) and whether its pass runs."""
+class RegisteredLight:
+    """A light the registry holds: its animation, the script's overrides over it, its switches.
 
-    light_id: int
-    settings: Any
+    ``source`` is the scene's Light (with its tracks) or a scripted light's constants; a shadow
+    created or updated by a script is part of it. ``shadow_enabled`` is None for a light without a
+    shadow state. ``own``: a script made the source or its shadow, so it is not the scene's.
+    """
+
+    source: Light
     enabled: bool = True
+    overrides: dict[str, Any] = field(default_factory=dict)
+    shadow_enabled: bool | None = None
+    revision: int = 0
+    own: bool = False
+
+    @property
+    def scripted(self) -> bool:
+        return self.own or bool(self.overrides)
+
+
+def as_light(values: Any) -> Light:
+    """A Light from a Light or from an evaluated light (its values become constant tracks)."""
+    if isinstance(values, Light):
+        return values
+    template = Light("/", SPHERE, Track.constant(np.eye(4)))
+
+    def build(cls: type, data: Any, defaults: Any) -> Any:
+        kw = {}
+        for f in fields(cls):
+            if f.name not in data:
+                continue
+            value = data[f.name]
+            if isinstance(getattr(defaults, f.name), Track):
+                value = Track.constant(value)
+            elif f.name == "shadow":
+                value = build(ShadowSettings, value, defaults.shadow)
+            kw[f.name] = value
+        return cls(**kw)
+
+    return build(Light, values, template)
+
+
+def _constants(settings: dict[str, Any], defaults: Any) -> dict[str, Any]:
+    """Keyword values as a dataclass holds them: constant tracks where its fields are tracks."""
+    return {k: Track.constant(v) if isinstance(getattr(defaults, k), Track) else v for k, v in settings.items()}
 
 
 @dataclass
@@ -111,8 +161,10 @@ class ShaderRegistry:
     folder: Path = field(default_factory=shaders_dir)
     programs: dict[tuple, moderngl.Program] = field(default_factory=dict)
     compiles: int = 0
-    lights: dict[int, LightState] = field(default_factory=dict)
-    shadows: dict[int, ShadowState] = field(default_factory=dict)
+    lights: dict[int, RegisteredLight] = field(default_factory=dict)
+    revision: int = 0  # bumped by every change to a light or shadow state
+    variant: dict[str, Any] = field(default_factory=dict)  # the main pass's #defines: what scripts may use
+    shadow_filter: str | None = None  # the render's filter for every shadow, if it sets one
     _ids: Any = field(default_factory=lambda: count(1))
 
     # -- programs ------------------------------------------------------------------------------
@@ -140,55 +192,155 @@ class ShaderRegistry:
         self.compiles += 1
         return program
 
-    # -- light and shadow states ---------------------------------------------------------------
+    # -- light states ----------------------------------------------------------------------------
+    def register_light(self, light: Light) -> int:
+        """A scene light with its animation; it gets a shadow state if ``inputs:shadow:enable``
+        is on at any of its samples."""
+        casts = light.kind != DOME and bool(np.any(light.shadow.enable.values))
+        return self._add(RegisteredLight(light, shadow_enabled=True if casts else None))
+
     def create_light(self, values: Any, enabled: bool = True) -> int:
-        light_id = next(self._ids)
-        self.lights[light_id] = LightState(values, enabled)
+        """A scripted light (a Light, or an evaluated light as constants); no shadow until
+        ``create_shadow``."""
+        light = as_light(values)
+        self._check_variant(light, casts=False)
+        light_id = self._add(RegisteredLight(light, enabled, own=True))
+        self._changed(light_id)
         return light_id
 
-    def update_light(self, light_id: int, values: Any) -> None:
-        self._light(light_id).values = values
+    def update_light(self, light_id: int, values: Any = None, /, **inputs: Any) -> None:
+        """Override ``inputs`` (Light field names) on every later frame, over the light's animation,
+        until ``clear_override``; ``values`` (a Light or evaluated light) replaces the animation itself."""
+        entry = self._light(light_id)
+        unknown = sorted(set(inputs) - set(LIGHT_INPUTS))
+        if unknown:
+            raise UsageError(f"light {light_id} ({entry.source.path}) has no input {', '.join(unknown)}",
+                             hint=f"update_light takes {', '.join(LIGHT_INPUTS)}")
+        if "transform" in inputs:
+            inputs["transform"] = _matrix(inputs["transform"], entry.source.path)
+        source = entry.source
+        if values is not None:
+            source = dataclass_replace(as_light(values), shadow=entry.source.shadow)
+        self._check_variant(dataclass_replace(source, **_constants({**entry.overrides, **inputs}, source)),
+                            casts=entry.shadow_enabled is not None)
+        entry.source, entry.own = source, entry.own or values is not None
+        entry.overrides.update(inputs)
+        self._changed(light_id)
+
+    def clear_override(self, light_id: int, name: str) -> None:
+        """Back to the animated value of input ``name``."""
+        entry = self._light(light_id)
+        if name not in entry.overrides:
+            held = ", ".join(sorted(entry.overrides)) or "none"
+            raise UsageError(f"light {light_id} ({entry.source.path}) has no override of {name!r}",
+                             hint=f"its overrides: {held}")
+        del entry.overrides[name]
+        self._changed(light_id)
+
+    def clear_overrides(self, light_id: int) -> None:
+        """Back to the light's animation for every input."""
+        self._light(light_id).overrides.clear()
+        self._changed(light_id)
 
     def delete_light(self, light_id: int) -> None:
+        """The light and its shadow state go; its shadow tiles are freed before the next frame."""
         self._light(light_id)
         del self.lights[light_id]
-        for shadow_id in [s for s, st in self.shadows.items() if st.light_id == light_id]:
-            del self.shadows[shadow_id]
+        self.revision += 1
 
     def enable_light(self, light_id: int) -> None:
         self._light(light_id).enabled = True
+        self._changed(light_id)
 
     def disable_light(self, light_id: int) -> None:
+        """No shading and no shadow tiles for the light until ``enable_light``."""
         self._light(light_id).enabled = False
+        self._changed(light_id)
 
-    def enabled_lights(self) -> list[tuple[int, LightState]]:
-        return [(i, s) for i, s in self.lights.items() if s.enabled]
+    # -- shadow states (one per light, named by the light's id) ----------------------------------
+    def create_shadow(self, light_id: int, **settings: Any) -> None:
+        """Make the light cast from the next frame, with ``settings`` (ShadowSettings fields) over
+        its own (the scene's, or the defaults)."""
+        entry = self._light(light_id)
+        if entry.shadow_enabled is not None:
+            raise UsageError(f"light {light_id} ({entry.source.path}) already has a shadow",
+                             hint="change it with update_shadow, or delete_shadow first")
+        if entry.source.kind == DOME:
+            raise UsageError(f"light {light_id} ({entry.source.path}) is a DomeLight: it casts no shadow map",
+                             hint="domes shadow through luces:sh:shadowed in the scene")
+        self._set_shadow(light_id, entry, dict(settings, enable=True))
+        entry.shadow_enabled = True
+        self._changed(light_id)
 
-    def create_shadow(self, light_id: int, settings: Any, enabled: bool = True) -> int:
-        self._light(light_id)
-        shadow_id = next(self._ids)
-        self.shadows[shadow_id] = ShadowState(light_id, settings, enabled)
-        return shadow_id
+    def update_shadow(self, light_id: int, **settings: Any) -> None:
+        """Change the light's shadow settings from the next frame."""
+        self._set_shadow(light_id, self._shadowed(light_id), settings)
+        self._changed(light_id)
 
-    def update_shadow(self, shadow_id: int, settings: Any) -> None:
-        self._shadow(shadow_id).settings = settings
+    def delete_shadow(self, light_id: int) -> None:
+        """No shadow for the light; its tiles are freed before the next frame."""
+        self._shadowed(light_id).shadow_enabled = None
+        self._changed(light_id)
 
-    def delete_shadow(self, shadow_id: int) -> None:
-        self._shadow(shadow_id)
-        del self.shadows[shadow_id]
+    def enable_shadow(self, light_id: int) -> None:
+        self._shadowed(light_id).shadow_enabled = True
+        self._changed(light_id)
 
-    def enable_shadow(self, shadow_id: int) -> None:
-        self._shadow(shadow_id).enabled = True
+    def disable_shadow(self, light_id: int) -> None:
+        """No shadow tiles for the light (it still shades) until ``enable_shadow``."""
+        self._shadowed(light_id).shadow_enabled = False
+        self._changed(light_id)
 
-    def disable_shadow(self, shadow_id: int) -> None:
-        self._shadow(shadow_id).enabled = False
+    def light_states(self, t: float) -> tuple[LightState, ...]:
+        """Every registered light at time ``t``, each evaluated once, in registration order."""
+        return tuple(evaluate_light(i, e.source, e.overrides, e.enabled, e.shadow_enabled, t, e.revision, e.scripted)
+                     for i, e in self.lights.items())
 
-    def _light(self, light_id: int) -> LightState:
+    def _set_shadow(self, light_id: int, entry: RegisteredLight, settings: dict[str, Any]) -> None:
+        unknown = sorted(set(settings) - set(SHADOW_SETTINGS) - {"enable"})
+        if unknown:
+            raise UsageError(f"light {light_id} ({entry.source.path}) has no shadow setting {', '.join(unknown)}",
+                             hint=f"shadows take {', '.join(SHADOW_SETTINGS)}")
+        shadow = dataclass_replace(entry.source.shadow, **_constants(settings, entry.source.shadow))
+        validate_settings(shadow, entry.source.path)
+        source = dataclass_replace(entry.source, shadow=shadow)
+        self._check_variant(source, casts=True)
+        entry.source, entry.own = source, True
+
+    def _check_variant(self, light: Light, casts: bool) -> None:
+        """A light or shadow that needs code the main pass was not compiled with is refused:
+        compiling it in would be a recompile mid-sequence."""
+        missing = missing_features(self.variant, light, casts, self.shadow_filter)
+        if missing:
+            raise RenderError(f"{light.path} needs shader code this render did not compile: {', '.join(missing)}",
+                              hint="give the Renderer script_shadows=True to compile every shadow filter in, "
+                                   "or author such a light in the scene")
+
+    def _add(self, entry: RegisteredLight) -> int:
+        light_id = next(self._ids)
+        self.lights[light_id] = entry
+        return light_id
+
+    def _changed(self, light_id: int) -> None:
+        self.revision += 1
+        self.lights[light_id].revision = self.revision
+
+    def _light(self, light_id: int) -> RegisteredLight:
         if light_id not in self.lights:
-            raise KeyError(f"no light state with id {light_id}")
+            known = ", ".join(str(i) for i in self.lights) or "none"
+            raise UsageError(f"no light with id {light_id!r}", hint=f"light ids: {known}")
         return self.lights[light_id]
 
-    def _shadow(self, shadow_id: int) -> ShadowState:
-        if shadow_id not in self.shadows:
-            raise KeyError(f"no shadow state with id {shadow_id}")
-        return self.shadows[shadow_id]
+    def _shadowed(self, light_id: int) -> RegisteredLight:
+        entry = self._light(light_id)
+        if entry.shadow_enabled is None:
+            raise UsageError(f"light {light_id} ({entry.source.path}) has no shadow",
+                             hint="create_shadow(light_id, ...) makes it cast")
+        return entry
+
+
+def _matrix(value: Any, where: str) -> np.ndarray:
+    m = np.asarray(value, dtype=np.float64)
+    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        raise UsageError(f"transform for {where} is not a finite 4x4 matrix", hint="a column-vector light-to-world")
+    return m
