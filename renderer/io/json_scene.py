@@ -1,7 +1,9 @@
 """JSON scene / render job -> Scene (and render settings), validated against schemas/*.schema.json.
 
 A JSON scene maps field for field onto renderer/scene/model.py (snake_case names, the model's
-defaults), so it renders exactly like the same USD stage. Names become the prim paths that
+defaults); light, material and camera inputs take their names, defaults and units from the input
+table (renderer/scene/inputs.py) that the USD reader and writer use, so it renders exactly like
+the same USD stage. Names become the prim paths that
 ``luces convert`` writes: ``/World/Geometry/<instance>``, ``/World/Lights/<light>``,
 ``/World/Cameras/<camera>``, ``/World/Materials/<material>``. Every problem is collected and
 reported at once with its JSON pointer, line and column (renderer/io/json_errors.py).
@@ -25,6 +27,7 @@ from ..limits import FLOAT32_MAX
 from ..resources import schemas_dir
 from .. import sh
 from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
+from ..scene import inputs
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh, fits_float32
 from ..scene.track import HELD, LINEAR
@@ -38,6 +41,7 @@ USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 MAX_SAMPLED_FRAMES = 100_000  # frames a moving transform is sampled at
 
 _Z_UP_TO_Y_UP = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], dtype=np.float64)
+_INPUT_NAMES = frozenset(row.scene_name for row in inputs.INPUTS)
 _SHAPES: dict[str, Callable[..., Mesh]] = {"sphere": shapes.sphere, "cube": shapes.cube, "cylinder": shapes.cylinder,
                                            "cone": shapes.cone, "capsule": shapes.capsule, "plane": shapes.plane}
 
@@ -229,21 +233,39 @@ class _Builder:
     def length(self, value: Any) -> float:
         return float(value) * self.mpu
 
-    def signed_length(self, value: Any) -> float:
-        """Distances where a negative value means 'none' (ShadowAPI): only positive ones scale."""
-        return float(value) * self.mpu if value > 0 else float(value)
+    def input_values(self, applies: str, ptr: str, obj: dict, shadow: bool = False,
+                     defaults_given: bool = False) -> dict[str, Any]:
+        """Scene values of the input table rows of ``applies`` (a light kind, "material" or
+        "camera"; the light's shadow settings when ``shadow``) from the keys of ``obj``: names,
+        defaults and units from the rows. Animated rows take constants or keyframes, rounded to
+        float32, the precision USD stores them in, so that a JSON scene and its USD conversion are
+        the same Scene. Absent keys take the row's default (left out when ``defaults_given``: the
+        object being changed already has its values)."""
+        out: dict[str, Any] = {}
+        for row in inputs.rows_for(applies):
+            name = row.scene_name
+            if row.in_shadow != shadow or (name not in obj and defaults_given):
+                continue
+            if name not in obj:
+                out[name] = Track.constant(_single(row.default)) if row.animated else row.default
+            elif row.animated:
+                out[name] = self.track(f"{ptr}/{name}", obj[name],
+                                       lambda v, row=row: _single(inputs.convert(row, v, self.mpu)))
+            else:
+                out[name] = inputs.convert(row, obj[name], self.mpu)
+        return out
 
     def fields(self, cls: type, ptr: str, obj: dict, converters: dict[str, Callable] | None = None,
                defaults_given: bool = False) -> dict:
-        """Constructor arguments of ``cls`` for the keys of ``obj`` named like its fields: Track
+        """Constructor arguments of ``cls`` for the keys of ``obj`` named like its fields that are
+        not table inputs (an instance's, a light's visibility, a camera's clipping range): Track
         fields take constants or keyframes, absent keys the model's defaults (left out when
-        ``defaults_given``: the object being changed already has its values). Track values are
-        rounded to float32, the precision USD stores these inputs in, so that a JSON scene and its
-        USD conversion are the same Scene."""
+        ``defaults_given``), rounded to float32 as ``input_values`` does."""
         converters = converters or {}
         out = {}
         for f in dataclasses.fields(cls):
-            if f.name in ("name", "path", "transform", "shadow", "shadow_link", "dome", "mesh", "material", "kind"):
+            if f.name in _INPUT_NAMES or f.name in ("name", "path", "transform", "shadow", "shadow_link", "dome",
+                                                    "mesh", "material", "kind"):
                 continue
             default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
             convert = converters.get(f.name)
@@ -355,7 +377,7 @@ class _Builder:
         scene.specular_model = doc.get("specular_model", scene.specular_model)
         if "ambient" in doc:
             scene.ambient = self.track("/ambient", doc["ambient"])
-        scene.materials = [Material(name=f"{MATERIALS}/{m['name']}", **self.fields(Material, f"/materials/{i}", m))
+        scene.materials = [Material(name=f"{MATERIALS}/{m['name']}", **self.input_values("material", f"/materials/{i}", m))
                            for i, m in enumerate(doc.get("materials", []))]
         materials = {m["name"]: i for i, m in enumerate(doc.get("materials", []))}
         meshes = {m["name"]: i for i, m in enumerate(doc["meshes"])}
@@ -368,7 +390,7 @@ class _Builder:
                 if "default" not in materials:
                     materials["default"] = len(scene.materials)
                     scene.materials.append(Material(name=f"{MATERIALS}/default",
-                                                    **self.fields(Material, "/materials", {})))
+                                                    **self.input_values("material", "/materials", {})))
                 material = materials["default"]
             scene.instances.append(Instance(
                 path=f"{GEOMETRY}/{obj['name']}", mesh=self.lookup(f"{ptr}/mesh", obj["mesh"], meshes, "mesh"),
@@ -380,7 +402,8 @@ class _Builder:
             ptr = f"/cameras/{i}"
             camera = Camera(path=f"{CAMERAS}/{obj['name']}",
                             transform=self.transform(f"{ptr}/transform", obj.get("transform"), True),
-                            **self.fields(Camera, ptr, obj, {"near": self.length, "far": self.length}))
+                            **self.fields(Camera, ptr, obj, {"near": self.length, "far": self.length}),
+                            **self.input_values("camera", ptr, obj))
             camera.near, camera.far = float(_single(camera.near)), float(_single(camera.far))
             self.invertible(f"{ptr}/transform", camera.transform, "camera")
             if not math.isfinite(camera.far):
@@ -393,14 +416,13 @@ class _Builder:
         return scene
 
     def light(self, ptr: str, obj: dict) -> Light:
-        sizes = {name: self.length for name in ("radius", "width", "height")}
-        values = self.fields(Light, ptr, obj, sizes)
-        light = Light(path=f"{LIGHTS}/{obj['name']}", kind=obj["kind"],
+        kind = obj["kind"]
+        light = Light(path=f"{LIGHTS}/{obj['name']}", kind=kind,
                       transform=self.transform(f"{ptr}/transform", obj.get("transform"), True),
-                      **{k: v for k, v in values.items() if obj["kind"] in light_kinds_of(k)})
+                      **self.fields(Light, ptr, obj), **self.input_values(kind, ptr, obj))
         self.invertible(f"{ptr}/transform", light.transform, "light")
         if "shadow" in obj:
-            light.shadow = self.shadow(f"{ptr}/shadow", obj["shadow"])
+            light.shadow = self.shadow(kind, f"{ptr}/shadow", obj["shadow"])
         if "shadow_link" in obj:
             light.shadow_link = self.shadow_link(f"{ptr}/shadow_link", obj["shadow_link"])
         if light.kind == DOME:
@@ -446,9 +468,8 @@ class _Builder:
             dome.coefficients = None
         return dome
 
-    def shadow(self, ptr: str, obj: dict, base: ShadowSettings | None = None) -> ShadowSettings:
-        values = self.fields(ShadowSettings, ptr, obj, {"distance": self.signed_length, "falloff": self.signed_length},
-                             defaults_given=base is not None)
+    def shadow(self, kind: str, ptr: str, obj: dict, base: ShadowSettings | None = None) -> ShadowSettings:
+        values = self.input_values(kind, ptr, obj, shadow=True, defaults_given=base is not None)
         return dataclasses.replace(base or ShadowSettings(), **values)
 
     def mesh(self, ptr: str, obj: dict) -> Mesh:
@@ -591,9 +612,11 @@ class _Builder:
                                  hint=f"it applies to {', '.join(k + ' lights' for k in light_kinds_of(name))}")
                 if name == "shadow" and light.kind not in light_kinds_of("shadow"):
                     self.problem(f"{ptr}/shadow", f"{light.kind} lights cast no shadows", key=True)
-            for name, value in self.fields(Light, ptr, change, defaults_given=True).items():
+            changed = {**self.fields(Light, ptr, change, defaults_given=True),
+                       **self.input_values(light.kind, ptr, change, defaults_given=True)}
+            for name, value in changed.items():
                 setattr(light, name, value)
             if "shadow" in change:
-                light.shadow = self.shadow(f"{ptr}/shadow", change["shadow"], light.shadow)
+                light.shadow = self.shadow(light.kind, f"{ptr}/shadow", change["shadow"], light.shadow)
             if change.get("enable", True) is False:
                 scene.lights.remove(light)

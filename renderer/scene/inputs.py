@@ -86,7 +86,7 @@ class Input:
     field: str  # Scene attribute and JSON property ("shadow.color": the light's shadow object)
     type: str  # FLOAT, DOUBLE, COLOR (three floats), BOOL, INT or TOKEN (one of ``choices``)
     default: Any
-    unit: str  # "m" values are converted with the stage's metersPerUnit
+    unit: str  # "m": positive values are converted with metersPerUnit; a negative one is a sentinel or an error
     applies: frozenset[str]
     range: Range
     beyond: str  # ERROR or CLAMP, for values outside ``range``
@@ -211,7 +211,10 @@ def by_usd(usd: str) -> Input:
 
 
 def convert(row: Input, value: Any, mpu: float = 1.0) -> Any:
-    """A USD or JSON value as the row's Python type (lengths in metres); TypeError when it is not one."""
+    """A USD or JSON value as the row's Python type (lengths in metres); TypeError when it is not one.
+
+    Negative lengths keep their value: ShadowAPI's -1 means "none" in any unit, and a negative size
+    is refused showing what was authored."""
     if row.type == BOOL:
         if isinstance(value, (bool, np.bool_)) or (isinstance(value, (int, np.integer)) and value in (0, 1)):
             return bool(value)
@@ -220,7 +223,6 @@ def convert(row: Input, value: Any, mpu: float = 1.0) -> Any:
         if isinstance(value, str):
             return value
         raise TypeError("not a token")
-    scale = mpu if row.unit == "m" else 1.0
     if row.type == COLOR:
         return as_color(value)
     if row.type == INT:
@@ -229,7 +231,7 @@ def convert(row: Input, value: Any, mpu: float = 1.0) -> Any:
         raise TypeError("not an integer")
     if not is_number(value):
         raise TypeError("not a number")
-    return float(value) * scale
+    return float(value) * (mpu if row.unit == "m" and value > 0 else 1.0)
 
 
 def as_color(value: Any) -> tuple[float, float, float]:
