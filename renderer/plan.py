@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .gl import light_block
-from .gl.shadows import (BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, MAX_SHADOW_TILES, MAX_SOFT_TEXELS, pack_tiles,
-                         validate_settings)
+from .limits import MAX_LIGHTS, MAX_SHADOW_TILES
+from .shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
+from .shadows.settings import MAX_SOFT_TEXELS, validate_settings
 from .scene import DISK, DOME, PHONG, RECT, Evaluated, Light, Scene, ShadowSettings, Track, evaluate, in_shadow_link
 from .scene.camera import projection_matrix, view_matrix
 from .environment import needs_sh
@@ -26,6 +26,10 @@ from .shadow_frusta import (ShadowView, box_in_frustum, cube_views, distant_view
                             world_box)
 
 DISTANT_KIND = "distant"
+UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
+# The light block's size (renderer/gl/light_block.py, shaders/include/lights.glsl): a 16-byte header,
+# then MAX_LIGHTS records of six vec4 and one zero record after them; tests/test_layers.py checks it.
+LIGHT_BLOCK_BYTES = 16 + (MAX_LIGHTS + 1) * 6 * 16
 
 
 @dataclass
@@ -71,15 +75,69 @@ class FrameWork:
     keys: dict[int, str] = field(default_factory=dict)  # what each map depends on (views, casters)
 
 
+@dataclass(frozen=True)
+class Variant:
+    """The main pass's shader variant: every switch the plan decides, typed. ``defines()`` is its
+    ``#define`` set, which the registry compiles (and keys its program cache by)."""
+
+    shadowed_slots: int = 0  # fewest shadowed slots in the light block (the header says how many are used)
+    unrolled_shadowed: int = 0  # shadowed lights with compile-time indices
+    unrolled_lights: int = 0  # ... and unshadowed ones
+    specular_phong: bool = False  # Phong lobe instead of Blinn-Phong
+    light_area: bool = False  # rect and disk emitters
+    light_cones: bool = False  # ShapingAPI cones
+    light_focus: bool = False  # ShapingAPI focus
+    shadows: bool = False  # the shadow atlas, its lookups and the depth pass
+    shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
+    shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
+    shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
+    shadow_distance: bool = False  # UsdLux shadow:distance and falloff
+    shadow_aov_targets: int = 0  # colour targets of four shadow AOV channels each
+    sh_order: int | None = None  # SH lighting of this order; None: no SH code
+    sh_per_vertex: bool = False  # SH evaluated per vertex
+    sh_shadowed: bool = False  # per-vertex transfer vectors (renderer/sh_transfer.py)
+    geometry_aov: bool = False  # one colour target of N and Z after the shadow ones
+
+    @property
+    def color_targets(self) -> int:
+        """Colour attachments of the main pass: beauty, the shadow AOVs, the geometry AOV."""
+        return 1 + self.shadow_aov_targets + int(self.geometry_aov)
+
+    def defines(self) -> dict[str, Any]:
+        """The ``#define``s of shaders/surface.*: a name with "" for a switch, with a number for a count."""
+        out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
+                               "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
+        switches = {"SPECULAR_PHONG": self.specular_phong, "LIGHT_AREA": self.light_area,
+                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
+                    "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
+                    "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
+                    "SH_SHADOWED": self.sh_shadowed,
+                    **{f"SHADOW_FILTER_{filt.upper()}": True for filt in self.shadow_filters}}
+        out.update({name: "" for name, on in switches.items() if on})
+        counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,
+                  "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS if self.shadows else 0,
+                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
+                  "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
+        out.update({name: value for name, value in counts.items() if value})
+        if self.sh_order is not None:
+            out["SH_ORDER"] = self.sh_order
+        return out
+
+
 @dataclass
 class Plan:
-    defines: dict[str, Any]
+    variant: Variant
     shadowed: list[ShadowedLight]
     frames: list[FrameWork]
     atlas_side: int
     memory: dict[str, int]
     left_out: list[str]
     warnings: list[str]
+
+    @property
+    def defines(self) -> dict[str, Any]:
+        """The variant's ``#define``s (what tests and ``luces inspect`` read)."""
+        return self.variant.defines()
 
     def shadowed_by_index(self) -> dict[int, ShadowedLight]:
         return {s.index: s for s in self.shadowed}
@@ -221,45 +279,41 @@ class Planner:
         return out
 
 
-def light_features(lights: list[Light]) -> dict[str, str]:
-    """LIGHT_* switches: cone, focus and area-emitter code only for scenes with such lights."""
-    features: dict[str, str] = {}
+def light_features(lights: list[Light]) -> dict[str, bool]:
+    """The Variant's light switches: cone, focus and area-emitter code only for scenes with such lights."""
+    features: dict[str, bool] = {}
     for light in lights:
         if light.kind in (RECT, DISK):
-            features["LIGHT_AREA"] = ""
+            features["light_area"] = True
         if light.kind != DOME and light.kind != DISTANT_KIND and np.any(light.cone_angle.values < 90.0):
-            features["LIGHT_CONES"] = ""
+            features["light_cones"] = True
         if light.kind != DOME and np.any(light.focus.values > 0.0):
-            features["LIGHT_FOCUS"] = ""
+            features["light_focus"] = True
     return features
 
 
 def shadow_features(shadows: list[ShadowSettings], filters: list[str]) -> dict[str, Any]:
-    """The shadow code for these lights' shadow settings, each drawn with the filter in ``filters``."""
-    defines: dict[str, Any] = {"SHADOWS": "", "MAX_SHADOW_TILES": MAX_SHADOW_TILES, "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS}
-    for filt in sorted(set(filters)):
-        defines[f"SHADOW_FILTER_{filt.upper()}"] = ""
+    """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in ``filters``."""
     kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
-    if kernels:  # the widest PCF kernel: 1 compiles the single tap without a loop
-        defines["SHADOW_PCF_KERNEL"] = max(max(kernels), 1)
-    if any(filt == "pcss" or (filt == "pcf" and s.kernel > 2) for s, filt in zip(shadows, filters)):
-        defines["SHADOW_RECEIVER_PLANE"] = ""  # wide kernels follow the receiver's slope
-    if any(np.any(s.distance.values > 0) for s in shadows):
-        defines["SHADOW_DISTANCE"] = ""
-    return defines
+    return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
+            # the widest PCF kernel: 1 compiles the single tap without a loop
+            "shadow_pcf_kernel": max(max(kernels), 1) if kernels else 0,
+            "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
+                                         for s, filt in zip(shadows, filters)),
+            "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
 
 
 # What a script may add to any shadow when the render compiles every shadow filter in.
 _EVERY_SHADOW = ShadowSettings(distance=Track.constant(1.0), kernel=8)
+_ALWAYS_DEFINED = frozenset(Variant().defines())  # the light block layout, in every variant
 
 
 def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None) -> list[str]:
-    """The #defines ``light`` (and its shadow, if it ``casts``) needs that ``defines`` lack."""
-    needed = light_features([light])
-    if casts:
-        needed.update(shadow_features([light.shadow], [filter_override or light.shadow.filter]))
-    missing = [name for name in needed if name not in defines]
-    kernel = needed.get("SHADOW_PCF_KERNEL", 1)
+    """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
+    shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter]) if casts else {}
+    needs = Variant(**light_features([light]), **shadow)
+    missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
+    kernel = needs.shadow_pcf_kernel
     if kernel > 1 and int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1 and "SHADOW_PCF_KERNEL" not in missing:
         missing.append(f"SHADOW_PCF_KERNEL {kernel}")
     return missing
@@ -270,52 +324,49 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     planner = Planner(scene, frames, settings, camera)
     shadowed = planner.shadowed_lights()
     side = planner.fit_budget(shadowed)
-    # SHADOWED_SLOTS: the fewest shadowed slots the light block holds (inert ones where a light is
-    # off); the main pass reads the number in use from the block's header, so a shadow a script
-    # adds takes one more slot without a recompile.
-    defines: dict[str, Any] = {"MAX_LIGHTS": light_block.MAX_LIGHTS, "SHADOWED_SLOTS": len(shadowed)}
+    fields: dict[str, Any] = {}
     # The first few lights of each group get indices the compiler knows (see shaders/surface.frag).
     # Lights scripts add later are shaded by the loop after them: no recompile.
     direct = sum(1 for light in scene.lights if light.kind != DOME)
-    defines["UNROLLED_SHADOWED"] = min(len(shadowed), light_block.UNROLLED_LIGHTS)
-    defines["UNROLLED_LIGHTS"] = min(max(direct - len(shadowed), 0), light_block.UNROLLED_LIGHTS)
-    if (settings.specular_model or scene.specular_model) == PHONG:
-        defines["SPECULAR_PHONG"] = ""
-    defines.update(light_features(scene.lights))
+    fields["unrolled_shadowed"] = min(len(shadowed), UNROLLED_LIGHTS)
+    fields["unrolled_lights"] = min(max(direct - len(shadowed), 0), UNROLLED_LIGHTS)
+    fields["specular_phong"] = (settings.specular_model or scene.specular_model) == PHONG
+    fields.update(light_features(scene.lights))
+    # shadowed_slots: the fewest shadowed slots the light block holds (inert ones where a light is
+    # off); the main pass reads the number in use from the block's header, so a shadow a script
+    # adds takes one more slot without a recompile.
+    fields["shadowed_slots"] = len(shadowed)
     if shadowed or settings.script_shadows:
         shadows = [scene.lights[s.index].shadow for s in shadowed]
         filters = [s.filter for s in shadowed]
         if settings.script_shadows:
             shadows, filters = shadows + [_EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
-        defines.update(shadow_features(shadows, filters))
-        defines["SHADOWED_SLOTS"] = max(len(shadowed), 1)  # the do-while shades one slot at least
+        fields.update(shadow_features(shadows, filters))
+        fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
         if "shadow" in settings.aovs and shadowed:
-            defines["SHADOW_AOV_TARGETS"] = max(1, math.ceil(len(shadowed) / 4))
+            fields["shadow_aov_targets"] = max(1, math.ceil(len(shadowed) / 4))
     else:
         planner.left_out.append("shadow code, shadow atlas and depth passes: no light casts shadows")
     domes = [light for light in scene.lights if needs_sh(light)]
     if domes:
-        defines["SH_LIGHTING"] = ""
-        defines["SH_ORDER"] = max(d.dome.order for d in domes)
+        fields["sh_order"] = max(d.dome.order for d in domes)
         per_vertex = settings.sh_per_vertex if settings.sh_per_vertex is not None else \
             any(d.dome.per_vertex for d in domes)
-        if per_vertex:
-            defines["SH_PER_VERTEX"] = ""
+        fields["sh_per_vertex"] = bool(per_vertex)
         if any(d.dome.shadowed for d in domes):
-            defines["SH_SHADOWED"] = ""  # transfer vectors are order 2 (renderer/sh_transfer.py)
-            defines["SH_ORDER"] = max(int(defines["SH_ORDER"]), 2)
+            fields["sh_shadowed"] = True  # transfer vectors are order 2 (renderer/sh_transfer.py)
+            fields["sh_order"] = max(int(fields["sh_order"]), 2)
     else:
         planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
+    fields["geometry_aov"] = bool({"Z", "N"} & set(settings.aovs))
+    variant = Variant(**fields)
     geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)
     pixels = settings.width * settings.height
-    if {"Z", "N"} & set(settings.aovs):
-        defines["GEOMETRY_AOV_LOCATION"] = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0))
-    targets = 1 + int(defines.get("SHADOW_AOV_TARGETS", 0)) + int("GEOMETRY_AOV_LOCATION" in defines)
     memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
-              "framebuffer": pixels * (16 * targets + 4), "light_block": light_block.block_size(),
-              "sh_block": 16 * (int(defines["SH_ORDER"]) + 1) ** 2 if domes else 0}
+              "framebuffer": pixels * (16 * variant.color_targets + 4), "light_block": LIGHT_BLOCK_BYTES,
+              "sh_block": 16 * (variant.sh_order + 1) ** 2 if variant.sh_order is not None else 0}
     work = planner.frame_work(shadowed)
-    return Plan(defines, shadowed, work, side, memory, planner.left_out, planner.warnings)
+    return Plan(variant, shadowed, work, side, memory, planner.left_out, planner.warnings)
 
 
 def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
@@ -340,7 +391,8 @@ def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
     total = {"shadow_renders": sum(len(w.shadow_renders) for w in plan.frames),
              "shadow_reuses": sum(len(w.shadow_reuses) for w in plan.frames),
              "shadow_tiles_drawn": sum(shadowed[i].tiles for w in plan.frames for i in w.shadow_renders)}
-    return {"scene": scene.source, "variant": {k: plan.defines[k] for k in sorted(plan.defines)},
+    defines = plan.variant.defines()
+    return {"scene": scene.source, "variant": {k: defines[k] for k in sorted(defines)},
             "programs": ["surface"] + (["depth"] if plan.shadowed else []),
             "lights": lights, "frames": frames, "totals": total,
             "memory_bytes": dict(plan.memory), "atlas_side": plan.atlas_side,
