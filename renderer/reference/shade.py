@@ -13,6 +13,7 @@ import numpy as np
 
 from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Evaluated, Scene
 from ..scene.radiometry import emission
+from ..scene.shading import surface_terms
 from .raycast import Hits, RayScene
 
 
@@ -45,18 +46,6 @@ class Reference:
     beauty: np.ndarray
     visibility: dict[str, np.ndarray]
     hits: Hits
-
-
-def surface_terms(material: Evaluated) -> tuple[np.ndarray, np.ndarray, float]:
-    """(k_d, k_s, Blinn-Phong/Phong exponent n) of a UsdPreviewSurface, as docs/radiometry.md."""
-    base = np.asarray(material.diffuse_color, dtype=np.float64)
-    if material.use_specular_workflow:
-        k_d, k_s = base, np.asarray(material.specular_color, dtype=np.float64)
-    else:
-        metallic = float(material.metallic)
-        k_d, k_s = base * (1.0 - metallic), 0.04 + (base - 0.04) * metallic
-    alpha = min(max(float(material.roughness) ** 2, 1e-3), 1.0)
-    return k_d, k_s, 2.0 / alpha ** 2 - 2.0
 
 
 def cone_factor(light: Evaluated, cos_theta: np.ndarray) -> np.ndarray:
