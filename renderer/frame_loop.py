@@ -402,7 +402,7 @@ class Renderer:
             self.transfer_ubo.bind_to_uniform_block(3)
         # The plan's slots at least (the unrolled shadowed prefix reads them), more where scripts added shadows.
         slot_count = max(len(slots), int(self.plan.defines["SHADOWED_SLOTS"]))
-        block = light_block.pack([(light.values, slot) for light, slot in lights], shadowed_slots=slot_count)
+        block = light_block.pack(lights, shadowed_slots=slot_count)
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(0)

@@ -24,9 +24,7 @@ layout(location = 4) in vec3 in_transfer2;
 layout(location = 5) in vec3 in_transfer_back0;
 layout(location = 6) in vec3 in_transfer_back1;
 layout(location = 7) in vec3 in_transfer_back2;
-layout(std140) uniform SHRadianceBlock {
-    vec4 sh_radiance[9];
-};
+#include "generated/SHRadianceBlock.glsl"
 uniform bool u_has_transfer;
 out vec3 v_transfer_irradiance;
 out vec3 v_transfer_irradiance_back;

@@ -1,36 +1,65 @@
 """The light block's layout (no GL): the plan's shadowed lights first, in a fixed number of slots
 (an inert record where one is off this frame), then the lights without a shadow map, so that the
-main pass knows where each group starts at compile time (shaders/surface.frag)."""
+main pass knows where each group starts at compile time (shaders/surface.frag). Records are made
+from the frame's LightStates, with the emission they already resolved."""
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import renderer
-from renderer.gl.light_block import FLOATS_PER_LIGHT, HEADER_BYTES, ShadowSlot, inert_record, light_record, pack
+from renderer.gl.blocks import LIGHT_BLOCK
+from renderer.gl.light_block import NO_SHADOW, ShadowSlot, inert_record, light_record, pack
+from renderer.scene.frame import evaluate_light
+from renderer.scene.radiometry import Emission
 
-COURTYARD = Path(__file__).resolve().parents[1] / "scenes" / "courtyard.usda"
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+COURTYARD = SCENES / "courtyard.usda"
+
+
+def courtyard_states():
+    """The courtyard's sun, two spots and lamp at t = 1, each with a shadow state."""
+    return [evaluate_light(i, light, {}, True, True, 1.0) for i, light in enumerate(renderer.load(COURTYARD).lights)]
 
 
 def test_shadowed_lights_fill_their_slots_first_and_the_header_says_where_they_end():
-    lights = renderer.load(COURTYARD).at(1.0).lights  # sun, two spots, lamp
+    lights = courtyard_states()
     slots = [ShadowSlot(first_tile=0), ShadowSlot(), ShadowSlot(first_tile=1), ShadowSlot()]
-    block = pack(zip(lights, slots), shadowed_slots=3, max_lights=8)
-    end, shadowed_slots = np.frombuffer(block[:HEADER_BYTES], dtype=np.int32)[:2]
-    assert (end, shadowed_slots) == (5, 3)
-    records = np.frombuffer(block[HEADER_BYTES:], dtype=np.float32).reshape(9, FLOATS_PER_LIGHT)  # 8 and a zero one
-    expected = [light_record(lights[i], slots[i]) for i in (0, 2)]  # order kept within each group
-    np.testing.assert_array_equal(records[:2], np.asarray(expected, dtype=np.float32))
-    np.testing.assert_array_equal(records[2], inert_record().astype(np.float32))
-    assert not records[2, :21].any() and records[2, 21] == -1.0  # no emission, no shadow AOV channel
-    expected = [light_record(lights[i], slots[i]) for i in (1, 3)]
-    np.testing.assert_array_equal(records[3:5], np.asarray(expected, dtype=np.float32))
-    assert not records[5:].any()
+    block = np.frombuffer(pack(zip(lights, slots), shadowed_slots=3, max_lights=8), LIGHT_BLOCK.dtype(MAX_LIGHTS=8))[0]
+    assert tuple(block["light_count"]) == (5, 3, 0, 0)
+    records = block["lights"]  # 8 and a zero one
+
+    def expected(*indices: int) -> bytes:
+        return b"".join(light_record(lights[i], slots[i]).tobytes() for i in indices)
+
+    assert records[:2].tobytes() == expected(0, 2)  # order kept within each group
+    assert records[2].tobytes() == inert_record().tobytes()
+    assert records[2]["shadow_info"][1] == -1.0  # no shadow AOV channel
+    assert not any(np.any(records[2][name]) for name in records.dtype.names if name != "shadow_info")
+    assert records[3:5].tobytes() == expected(1, 3)
+    assert not np.frombuffer(records[5:].tobytes(), np.uint8).any()
+
+
+def test_a_record_takes_the_emission_its_state_resolved():
+    state = replace(courtyard_states()[1], emission=Emission(np.array([1.5, 2.5, 3.5]), 0.0))
+    record = light_record(state)
+    assert tuple(record["color_diffuse"][:3]) == (1.5, 2.5, 3.5)
+    assert record["cone"][3] == -1.0 and record["shadow_info"][1] == -1.0  # NO_SHADOW: no tile, no AOV
+
+
+def test_domes_are_not_in_the_block():
+    scene = renderer.load(SCENES / "spot_table.usda")  # a sphere light and a dome
+    states = [evaluate_light(i, light, {}, True, None, 1.0) for i, light in enumerate(scene.lights)]
+    block = np.frombuffer(pack([(s, NO_SHADOW) for s in states], max_lights=8), LIGHT_BLOCK.dtype(MAX_LIGHTS=8))[0]
+    assert [s.kind for s in states] == ["sphere", "dome"]
+    assert block["light_count"][0] == 1
+    assert block["lights"][0].tobytes() == light_record(states[0]).tobytes()
 
 
 def test_more_shadowed_lights_than_slots_is_refused():
-    lights = renderer.load(COURTYARD).at(1.0).lights
+    lights = courtyard_states()
     with pytest.raises(ValueError, match="shadowed slots"):
         pack([(lights[0], ShadowSlot(first_tile=0))], shadowed_slots=0)

@@ -1,10 +1,11 @@
-"""Packs evaluated lights into the std140 ``LightBlock`` of shaders/include/lights.glsl.
+"""Packs the frame's light states into the std140 ``LightBlock`` (declared in renderer/gl/blocks.py).
 
 Lights with a shadow map come first, in a fixed number of slots (the plan's shadowed lights, an
 inert record where one is off this frame), then the lights without one. So the main pass knows at
 compile time where each group starts: it shades the two groups in two loops, an unshadowed light
 pays for no shadow lookup (a CPU rasterizer runs both sides of a branch), and the first lights of
 each group get constant indices, which a CPU rasterizer reads once per draw instead of per pixel.
+Records are written by the declaration's field names; emission comes resolved in the LightState.
 """
 from __future__ import annotations
 
@@ -14,19 +15,18 @@ from typing import Iterable
 
 import numpy as np
 
-from ..scene import DISK, DISTANT, DOME, RECT, Evaluated
-from ..scene.radiometry import emission
 from ..limits import MAX_LIGHTS
+from ..scene import DISK, DISTANT, DOME, RECT
+from ..scene.frame import LightState
+from .blocks import LIGHT_BLOCK
 
 UNROLLED_LIGHTS = 4  # at most this many lights of each group get compile-time indices
-FLOATS_PER_LIGHT = 24  # six vec4
-HEADER_BYTES = 16
 HARD_CONE_SCALE = 1e30
 
 
 def block_size(max_lights: int = MAX_LIGHTS) -> int:
     """Bytes of the block: the header, ``max_lights`` records and one zero record after them."""
-    return HEADER_BYTES + (max_lights + 1) * FLOATS_PER_LIGHT * 4
+    return LIGHT_BLOCK.dtype(MAX_LIGHTS=max_lights).itemsize
 
 
 @dataclass(frozen=True)
@@ -39,53 +39,59 @@ class ShadowSlot:
 
 
 NO_SHADOW = ShadowSlot()
+RECORD = LIGHT_BLOCK.dtype(MAX_LIGHTS=MAX_LIGHTS)["lights"].base  # one Light struct
 
 
-def light_record(light: Evaluated, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray:
-    """The 24 floats of one light (see the struct in lights.glsl)."""
-    m = np.asarray(light.transform, dtype=np.float64)
+def light_record(light: LightState, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray:
+    """One light's ``Light`` struct (renderer/gl/blocks.py), a 0-d record filled by field name.
+
+    The values are worked out in float64 and rounded once, when stored. A light without a shadow
+    state keeps zero shadow colour, distance and falloff: it is in the unshadowed group, which
+    never reads them."""
+    m = light.transform
     axis = -m[:3, 2]
     axis = axis / max(np.linalg.norm(axis), 1e-300)
     if light.kind == DISTANT:
         axis = -axis  # distant lights store the direction towards the light
-    emitted = emission(light).rgb
-    cone = float(light.cone_angle)
+    cone = light.cone_angle
     # The cone's smoothstep as clamp((cos - cos_outer) * scale): no division per pixel. No cone:
     # every cosine is inside; a hard edge: a scale so steep that it is a step at float precision.
     if cone < 90.0 and light.kind != DISTANT:
         outer = math.radians(max(cone, 0.0))
         cos_outer = math.cos(outer)
-        cos_inner = math.cos(outer * (1.0 - min(max(float(light.cone_softness), 0.0), 1.0)))
+        cos_inner = math.cos(outer * (1.0 - min(max(light.cone_softness, 0.0), 1.0)))
         cone_scale = 1.0 / (cos_inner - cos_outer) if cos_inner - cos_outer > 1e-12 else HARD_CONE_SCALE
     else:
         cos_outer, cone_scale = -2.0, 1.0
-    record = np.empty(FLOATS_PER_LIGHT, dtype=np.float64)
-    # Homogeneous position: a point (w = 1), or for a distant light the unit direction towards it
-    # (w = 0), so that one branch-free formula lights both (shaders/include/lights.glsl).
-    record[0:4] = (*axis, 0.0) if light.kind == DISTANT else (*m[:3, 3], 1.0)
-    record[4:8] = (*axis, cos_outer)
-    record[8:12] = (*emitted, float(light.diffuse))
     # Focus exponent; Rect and Disk lights, one-sided cosine emitters, add one power of cos (to the axis).
-    focus = 0.0 if light.kind == DISTANT else max(float(light.focus), 0.0)
+    focus = 0.0 if light.kind == DISTANT else max(light.focus, 0.0)
     if light.kind in (RECT, DISK):
         focus += 1.0
-    record[12:16] = (cone_scale, focus, float(light.specular), shadow.first_tile)
-    record[16:20] = (*np.asarray(light.shadow.color, dtype=np.float64), float(light.shadow.falloff_gamma))
-    record[20:24] = (float(shadow.cube), shadow.aov_channel, float(light.shadow.distance),
-                     float(light.shadow.falloff))
+    record = np.zeros((), RECORD)
+    # Homogeneous position: a point (w = 1), or for a distant light the unit direction towards it
+    # (w = 0), so that one branch-free formula lights both (shaders/include/lights.glsl).
+    record["position"] = (*axis, 0.0) if light.kind == DISTANT else (*m[:3, 3], 1.0)
+    record["axis_cos_outer"] = (*axis, cos_outer)
+    record["color_diffuse"] = (*light.emission.rgb, light.diffuse)
+    record["cone"] = (cone_scale, focus, light.specular, shadow.first_tile)
+    s = light.shadow
+    if s is not None:
+        record["shadow_color"] = (*s.color, s.falloff_gamma)
+    record["shadow_info"] = (float(shadow.cube), shadow.aov_channel, s.distance if s else 0.0,
+                             s.falloff if s else 0.0)
     return record
 
 
 def inert_record() -> np.ndarray:
     """A shadowed slot with no light this frame: no emission, a valid tile index, no AOV channel."""
-    record = np.zeros(FLOATS_PER_LIGHT, dtype=np.float64)
-    record[21] = -1.0
+    record = np.zeros((), RECORD)
+    record["shadow_info"][1] = -1.0
     return record
 
 
-def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], shadowed_slots: int = 0,
+def pack(lights: Iterable[tuple[LightState, ShadowSlot]], shadowed_slots: int = 0,
          max_lights: int = MAX_LIGHTS) -> bytes:
-    """std140 bytes of the block for (light, shadow slot) pairs; domes are not in the block.
+    """std140 bytes of the block for (light state, shadow slot) pairs; domes are not in the block.
 
     The header is (end of the lights in use, ``shadowed_slots``, 0, 0). Past the end the block is
     zeros: the main pass shades a few entries past it unguarded, and a zero record adds exactly 0."""
@@ -97,9 +103,9 @@ def pack(lights: Iterable[tuple[Evaluated, ShadowSlot]], shadowed_slots: int = 0
     end = shadowed_slots + len(unshadowed)
     if end > max_lights:
         raise ValueError(f"{end} lights exceed the light block's {max_lights}")
+    block = LIGHT_BLOCK.zeros(MAX_LIGHTS=max_lights)
+    block["light_count"] = (end, shadowed_slots, 0, 0)
     records = shadowed + [inert_record()] * (shadowed_slots - len(shadowed)) + unshadowed
-    header = np.array([end, shadowed_slots, 0, 0], dtype=np.int32).tobytes()
-    body = np.zeros((max_lights + 1, FLOATS_PER_LIGHT), dtype=np.float32)
     if records:
-        body[:end] = np.asarray(records, dtype=np.float32)
-    return header + body.tobytes()
+        block["lights"][:end] = records
+    return block.tobytes()

@@ -10,7 +10,6 @@ import ctypes
 from typing import Callable
 
 import moderngl
-import numpy as np
 
 from ..errors import RenderError
 from ..limits import MAX_SHADOW_TILES
@@ -19,13 +18,13 @@ from ..shadow_frusta import ShadowView
 # The pure parts, importable from here as before (renderer/plan.py, renderer/frame_loop.py):
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, Tile, pack_tiles
 from ..shadows.settings import FILTERS, MAX_SHADOW_RESOLUTION, MAX_SOFT_TEXELS, validate_settings
+from .blocks import SHADOW_BLOCK
 from .entry_points import gl_function
 
 __all__ = ["BYTES_PER_TEXEL", "DEFAULT_BUDGET_BYTES", "FILTERS", "MAX_SHADOW_RESOLUTION", "MAX_SHADOW_TILES",
            "MAX_SOFT_TEXELS", "SLOPE_CLAMP_TEXELS", "ShadowAtlas", "Tile", "pack_tiles", "polygon_offset_clamp",
            "slope_clamp_depth", "validate_settings"]
 
-FLOATS_PER_TILE = 32  # mat4 + four vec4
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
 # (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
 # makes up for it at steep angles (shaders/include/shadows.glsl, docs/shadows.md "Bias").
@@ -75,8 +74,8 @@ class ShadowAtlas:
         self.raw = ctx.sampler(texture=self.texture, filter=(moderngl.NEAREST, moderngl.NEAREST),
                                compare_func="", repeat_x=False, repeat_y=False)
         self.fbo = ctx.framebuffer(depth_attachment=self.texture)
-        self.block = ctx.buffer(reserve=MAX_SHADOW_TILES * FLOATS_PER_TILE * 4)
-        self.records = np.zeros((MAX_SHADOW_TILES, FLOATS_PER_TILE), dtype=np.float32)
+        self.records = SHADOW_BLOCK.zeros(MAX_SHADOW_TILES=MAX_SHADOW_TILES)
+        self.block = ctx.buffer(reserve=self.records.nbytes)
         self.offset_clamp = polygon_offset_clamp(ctx) if slope_clamp else None
 
     @property
@@ -84,15 +83,15 @@ class ShadowAtlas:
         return self.side * self.side * BYTES_PER_TEXEL
 
     def set_tile(self, index: int, view: ShadowView, settings: ShadowSettings, soft_size: float) -> None:
-        """Fill one tile's record (the ShadowTile struct of shaders/include/shadows.glsl)."""
+        """Fill one tile's ``ShadowTile`` record (declared in renderer/gl/blocks.py) by field name."""
         tile, inv = self.tiles[index], 1.0 / self.side
-        rec = self.records[index]
-        rec[0:16] = view.view_projection.T.reshape(-1)
-        rec[16:20] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
-        rec[20:24] = (FILTERS[settings.filter], int(settings.kernel), 0.0, float(settings.normal_offset))
-        rec[24:28] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
+        rec = self.records["tiles"][index]
+        rec["view_projection"] = view.view_projection.T  # GLSL's mat4 is stored column by column
+        rec["rect"] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
+        rec["filter_params"] = (FILTERS[settings.filter], int(settings.kernel), 0.0, float(settings.normal_offset))
+        rec["projection"] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         clamped = SLOPE_CLAMP_TEXELS if self.offset_clamp is not None else 0.0  # its floor for perspective maps
-        rec[28:32] = (soft_size, view.extent, clamped, 0.0)
+        rec["soft"] = (soft_size, view.extent, clamped, 0.0)
 
     def render_tile(self, index: int, view: ShadowView, draw_casters, bias: float) -> None:
         """Depth-only pass of ``draw_casters(view_projection)`` into one tile."""

@@ -1,18 +1,6 @@
-// The light block: one std140 struct per light, packed by renderer/gl/light_block.py
-// (SHADOWED_SLOTS lights with a shadow map first, then the lights without one).
-struct Light {
-    vec4 position;         // w 1: xyz world position (m); w 0 (distant): xyz unit direction towards the light
-    vec4 axis_cos_outer;   // xyz unit emission axis (distant: unit direction towards the light), w cos(cone angle)
-    vec4 color_diffuse;    // rgb J (point-like) or E (distant), a inputs:diffuse
-    vec4 cone;             // x cone scale 1 / (cos inner - cos outer angle), y focus (+1 for rect/disk), z inputs:specular, w first shadow tile (-1: none)
-    vec4 shadow_color;     // rgb ShadowAPI shadow:color, a shadow:falloffGamma
-    vec4 shadow_info;      // x 1 = six cube tiles, y shadow AOV channel (-1: none), z shadow:distance, w shadow:falloff
-};
-
-layout(std140) uniform LightBlock {
-    ivec4 light_count;     // x end of the lights in use, y SHADOWED_SLOTS
-    Light lights[MAX_LIGHTS + 1];  // the last one always zeros: the main pass may read one past the end
-};
+// The light block: one std140 struct per light, declared in renderer/gl/blocks.py and packed by
+// renderer/gl/light_block.py (SHADOWED_SLOTS lights with a shadow map first, then the rest).
+#include "generated/LightBlock.glsl"
 
 // Irradiance at normal incidence arriving from light `i` at point `p`, and the unit direction to it.
 // Members are read one by one: copying the whole struct out of the block costs a CPU rasterizer dearly.

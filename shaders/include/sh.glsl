@@ -1,9 +1,7 @@
 // Spherical-harmonics irradiance of the dome: E(n) = sum_lm E_lm Y_lm(n), bands 0..SH_ORDER.
 // The block holds E_lm already multiplied by Y_lm's normalisation (renderer/environment.py), so
 // the shader only runs the associated-Legendre recurrence of renderer/sh.py:basis.
-layout(std140) uniform SHBlock {
-    vec4 sh_coefficients[(SH_ORDER + 1) * (SH_ORDER + 1)];
-};
+#include "generated/SHBlock.glsl"
 
 vec3 sh_irradiance(vec3 n) {
     vec3 sum = vec3(0.0);

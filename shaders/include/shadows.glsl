@@ -5,18 +5,8 @@ const int FILTER_PCF = 1;
 const int FILTER_PCSS = 2;
 const float PCF_TAP_DIAGONAL = 1.41421356;  // texels from a hardware PCF tap's point to its farthest texel centre
 
-struct ShadowTile {
-    mat4 view_projection;  // world -> clip of this tile's light camera
-    vec4 rect;             // atlas uv offset (xy) and scale (zw)
-    vec4 filter_params;    // x filter, y PCF taps per axis, z depth bias, w normal offset (texels)
-    vec4 projection;       // x near, y far, z 1 = orthographic, w texel world size (ortho) or per metre (persp)
-    vec4 soft;             // x light size for PCSS (m, or tan(angle/2) for distant), y extent,
-                           // z texels the casters' slope offset is clamped to (0: unclamped), w unused
-};
-
-layout(std140) uniform ShadowBlock {
-    ShadowTile tiles[MAX_SHADOW_TILES];
-};
+// The ShadowBlock of ShadowTile records, declared in renderer/gl/blocks.py:
+#include "generated/ShadowBlock.glsl"
 
 uniform sampler2DShadow u_shadow_compare;  // the atlas with hardware depth compare (PCF)
 uniform sampler2D u_shadow_depth;          // the same atlas, raw depths (PCSS blocker search)
