@@ -82,15 +82,15 @@ class LambertFloor:
         registry = ShaderRegistry(r.ctx, folder=ROOT / "benchmarks" / "shaders")
         self.prog = registry.program("floor_lambert")
         self.vaos = [r.ctx.vertex_array(self.prog, [(m.buffers[0], "3f 3f", "in_position", "in_normal")],
-                                        index_buffer=m.buffers[1], index_element_size=4) for m in r.meshes]
+                                        index_buffer=m.buffers[1], index_element_size=4) for m in r.geometry.meshes]
         self.prog["u_light_position"].write(np.array([[-6, 8, 6], [6, 8, 6], [5, 3, 0], [0, 10, 5]], "f4"))
         self.prog["u_light_intensity"].write(np.full((4, 3), 50.0, "f4"))
         self.prog["u_albedo"].value = (0.5, 0.5, 0.5)
 
     def draw(self, state) -> None:
         r = self.r
-        self.prog["u_view_projection"].write(r.main_view_projection.T.astype("f4").tobytes())
-        with r.main_pass_target():
+        self.prog["u_view_projection"].write(r.main_pass.main_view_projection.T.astype("f4").tobytes())
+        with r.main_pass.target():
             r.ctx.enable(moderngl.CULL_FACE)
             for inst, data in zip(state.instances, r.scene.instances):
                 self.prog["u_model"].write(np.asarray(inst.transform).T.astype("f4").tobytes())
@@ -154,7 +154,7 @@ def bench(width: int, height: int, runs: int) -> list[str]:
               "| light | type | map size | ms per pass (median) |", "|---|---|---|---|"]
     for size in (512, 1024, 2048):
         r = Renderer(renderer.load(SCENE), RenderSettings(width, height, shadow_resolution=size), ctx, [1.0])
-        state = r.scene.at(1.0)
+        state = r.frame_state(1.0)
         work = r.work_for(1.0)
         for shadowed in r.plan.shadowed:
             views = work.views[shadowed.index]
@@ -162,8 +162,8 @@ def bench(width: int, height: int, runs: int) -> list[str]:
 
             def passes() -> None:
                 for face, view in enumerate(views):
-                    r.atlas.render_tile(shadowed.first_tile + face, view,
-                                        lambda vp: r.draw_casters(vp, state, light), 1.0)
+                    r.atlas.render_tile(shadowed.first_tile + face, view, lambda vp: r.shadow_pass.draw_casters(
+                        vp, state, light.shadow.shadow_link), 1.0)
             kind = "cube (6 faces)" if shadowed.cube else ("ortho" if light.kind == "distant" else "spot")
             lines.append(f"| {shadowed.path} | {kind} | {size} | {median_ms(passes, ctx, runs):.1f} |")
         r.release()
@@ -174,15 +174,15 @@ def bench(width: int, height: int, runs: int) -> list[str]:
     plain = Renderer(without_shadows(renderer.load(SCENE)), RenderSettings(width, height), ctx, frames)
     plain_state = plain.prepare(1.0)
     r = Renderer(renderer.load(SCENE), RenderSettings(width, height, shadow_reuse=False), ctx, frames)
-    state = r.scene.at(1.0)
+    state = r.frame_state(1.0)
     work = r.work_for(1.0)
 
     def plain_main() -> None:
-        plain.light_ubo.bind_to_uniform_block(0)  # the shadowed renderer's frame binds its own block
+        plain.main_pass.light_ubo.bind_to_uniform_block(0)  # the shadowed renderer's frame binds its own block
         plain.draw_main(plain_state)
 
     depth_only, plain_ms, shadowed_frame = paired_ms(
-        [lambda: r.draw_shadows(work, state), plain_main, lambda: r.frame(1.0)], ctx, runs)
+        [lambda: r.shadow_pass.draw_shadows(work, state), plain_main, lambda: r.frame(1.0)], ctx, runs)
     r.prepare(1.0)
     shadowed_main = median_ms(lambda: r.draw_main(state), ctx, runs)
     r.release()

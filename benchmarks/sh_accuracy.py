@@ -301,7 +301,7 @@ def measure_scene(name: str, layout: Layout, ctx, folder: Path, runs: int) -> tu
             for per_vertex in (False, True):
                 r = Renderer(scene, RenderSettings(sh_per_vertex=per_vertex, **settings), ctx=ctx)
                 image = r.frame(1.0)[..., :3].astype(np.float64)
-                points, normals, kept = analytic_hits(layout, *pixel_rays(r.view_projection, SIZE, SIZE))
+                points, normals, kept = analytic_hits(layout, *pixel_rays(r.main_pass.view_projection, SIZE, SIZE))
                 if file == "sun_sky.exr":
                     found, _ = sh.extract_sun(envmap.read_latlong(ENV / file))
                     kept &= ~sun_shaded(layout, points, normals, found.direction)

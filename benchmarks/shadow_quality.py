@@ -134,9 +134,9 @@ def measure(name: str, ctx, ref, width: int, height: int, label: str, filt: str,
     for k, s in enumerate(r.plan.shadowed):
         mismatch = mismatch + visibility_mismatch(pixels[..., 4 + k], ref.visibility[s.path])
     rmse = relative_rmse(pixels, ref.beauty)
-    work, state = r.work_for(1.0), scene.at(1.0)
+    work, state = r.work_for(1.0), r.frame_state(1.0)
     tiles = sum(s.tiles for s in r.plan.shadowed)
-    ms_pass = _median_ms(lambda: r.draw_shadows(work, state), ctx, runs) / tiles
+    ms_pass = _median_ms(lambda: r.shadow_pass.draw_shadows(work, state), ctx, runs) / tiles
     ms_frame = _median_ms(lambda: r.frame(1.0), ctx, runs)
     r.release()
     return Row(name, label, size, mismatch, rmse, ms_pass, ms_frame)

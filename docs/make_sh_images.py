@@ -80,7 +80,7 @@ def panel(folder: Path, name: str, lines: list[str], ctx) -> np.ndarray:
     r.release()
     covered = pixels[..., 3] > 0
     rgb = pixels[..., :3].astype(np.float64)
-    _, directions = pixel_rays(r.view_projection, WIDTH, HEIGHT)
+    _, directions = pixel_rays(r.main_pass.view_projection, WIDTH, HEIGHT)
     rgb[~covered] = background(scene, directions)[~covered]
     exposure = math.log2(0.25 / float(np.median(rgb[covered] @ sh.LUMA)))
     return to_display(rgb, exposure=exposure, curve="filmic")

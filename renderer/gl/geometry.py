@@ -1,0 +1,80 @@
+"""The scene's geometry on the GPU: each mesh uploaded once, with the vertex arrays the main and
+depth programs draw it through, and the per-instance transfer buffers of shadowed SH.
+
+Uploaded before the first frame and never touched again: a frame only picks which vertex array
+draws an instance.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import moderngl
+import numpy as np
+
+from ..scene import Scene
+
+
+@dataclass
+class GpuMesh:
+    vao: moderngl.VertexArray
+    buffers: list[moderngl.Buffer]  # interleaved positions and normals, then triangle indices
+    depth_vao: moderngl.VertexArray | None = None
+
+
+class SceneGeometry:
+    """Every mesh of ``scene`` in GL buffers; ``transfers`` (renderer/sh_transfer.py) adds the
+    per-vertex transfer vectors of the instances that have them."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene, program: moderngl.Program,
+                 depth_program: moderngl.Program | None, transfers: Any = None) -> None:
+        self.ctx, self.scene = ctx, scene
+        self.bytes_uploaded = 0
+        self.meshes = [self._upload(mesh, program, depth_program) for mesh in scene.meshes]
+        self.transfer_vaos: dict[int, tuple[moderngl.VertexArray, moderngl.Buffer]] = {}
+        for index, transfer in (transfers.per_instance.items() if transfers is not None else ()):
+            mesh = self.meshes[scene.instances[index].mesh]
+            vbo = ctx.buffer(np.ascontiguousarray(transfer, dtype=np.float32).tobytes())
+            self.bytes_uploaded += vbo.size
+            vao = ctx.vertex_array(
+                program, [(mesh.buffers[0], "3f 3f", "in_position", "in_normal"),
+                          (vbo, "3f 3f 3f 3f 3f 3f", "in_transfer0", "in_transfer1", "in_transfer2",
+                           "in_transfer_back0", "in_transfer_back1", "in_transfer_back2")],
+                index_buffer=mesh.buffers[1], index_element_size=4)
+            self.transfer_vaos[index] = (vao, vbo)
+
+    def _upload(self, mesh: Any, program: moderngl.Program, depth_program: moderngl.Program | None) -> GpuMesh:
+        interleaved = np.hstack([mesh.points, mesh.normals]).astype(np.float32)
+        vbo = self.ctx.buffer(interleaved.tobytes())
+        ibo = self.ctx.buffer(mesh.triangles.astype(np.uint32).tobytes())
+        self.bytes_uploaded += vbo.size + ibo.size
+        vao = self.ctx.vertex_array(program, [(vbo, "3f 3f", "in_position", "in_normal")],
+                                    index_buffer=ibo, index_element_size=4)
+        depth_vao = None
+        if depth_program is not None:
+            depth_vao = self.ctx.vertex_array(depth_program, [(vbo, "3f 12x", "in_position")],
+                                              index_buffer=ibo, index_element_size=4)
+        return GpuMesh(vao, [vbo, ibo], depth_vao)
+
+    def main_vao(self, index: int) -> tuple[moderngl.VertexArray, bool]:
+        """The vertex array the main pass draws instance ``index`` with, and whether it carries
+        transfer vectors."""
+        transfer = self.transfer_vaos.get(index)
+        if transfer is not None:
+            return transfer[0], True
+        return self.meshes[self.scene.instances[index].mesh].vao, False
+
+    def depth_vao(self, index: int) -> moderngl.VertexArray:
+        """The depth program's vertex array of instance ``index`` (a shadow caster)."""
+        return self.meshes[self.scene.instances[index].mesh].depth_vao
+
+    def release(self) -> None:
+        for mesh in self.meshes:
+            mesh.vao.release()
+            for buf in mesh.buffers:
+                buf.release()
+            if mesh.depth_vao is not None:
+                mesh.depth_vao.release()
+        for vao, vbo in self.transfer_vaos.values():
+            vao.release()
+            vbo.release()

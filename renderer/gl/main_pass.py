@@ -1,0 +1,225 @@
+"""The main pass: the surface program, its blocks and uniforms, the draw order, and the
+framebuffer (colour targets and depth) it draws into.
+
+The light block's header carries the shadowed-slot count, so a shadow a script adds needs no
+recompile here. Per-draw uniforms are kept while an instance's transform and material stay the
+same, so a static scene pays for the matrix inverse and the material terms once.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
+
+import moderngl
+import numpy as np
+
+from .. import sh
+from ..environment import needs_sh, shader_coefficients, world_radiance_sh
+from ..errors import RenderError
+from ..plan import Variant
+from ..scene import Light, Scene
+from ..scene.camera import fitted_clipping_range, projection_matrix, view_matrix
+from ..scene.frame import FrameState, LightState
+from ..scene.shading import surface_terms
+from .counters import Counters
+from .depth import MainDepth
+from .geometry import SceneGeometry
+from .light_block import block_size
+from .shadows import ShadowAtlas
+
+if TYPE_CHECKING:
+    from ..frame_loop import RenderSettings
+
+# Uniform block bindings of shaders/surface.*
+LIGHT_BINDING, SHADOW_BINDING, SH_BINDING, TRANSFER_BINDING = 0, 1, 2, 3
+
+
+def _f4(value: Any) -> bytes:
+    """float32 bytes, as the GL reads uniforms."""
+    return np.asarray(value, dtype=np.float32).tobytes()
+
+
+def _pad(coeffs: np.ndarray, count: int) -> np.ndarray:
+    """SH coefficients extended with zeros (or cut) to ``count`` rows."""
+    out = np.zeros((count, 3))
+    n = min(count, len(coeffs))
+    out[:n] = coeffs[:n]
+    return out
+
+
+class MainPass:
+    """Draws every visible instance, lit by the light block (and the shadow atlas and SH blocks
+    where the variant has them), into its own framebuffer."""
+
+    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, variant: Variant, scene: Scene,
+                 geometry: SceneGeometry, settings: RenderSettings, counters: Counters) -> None:
+        self.ctx, self.program, self.variant, self.scene = ctx, program, variant, scene
+        self.geometry, self.settings, self.counters = geometry, settings, counters
+        self._uniform_cache: dict[tuple, dict[str, Any]] = {}
+        self.light_ubo = ctx.buffer(reserve=block_size())
+        program["LightBlock"].binding = LIGHT_BINDING
+        if variant.shadows:
+            program["ShadowBlock"].binding = SHADOW_BINDING
+        self.sh_ubo: moderngl.Buffer | None = None
+        if variant.sh_order is not None:
+            self.sh_ubo = ctx.buffer(reserve=16 * (variant.sh_order + 1) ** 2)
+            program["SHBlock"].binding = SH_BINDING
+        self.transfer_ubo: moderngl.Buffer | None = None
+        if variant.sh_shadowed:
+            self.transfer_ubo = ctx.buffer(reserve=16 * 9)
+            program["SHRadianceBlock"].binding = TRANSFER_BINDING
+        w, h = settings.width * settings.supersample, settings.height * settings.supersample
+        limit = ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
+        if max(w, h) > limit:
+            raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
+        self.color_targets = [ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(variant.color_targets)]
+        self.depth = MainDepth(ctx, (w, h), settings.reversed_depth)
+        self.fbo = ctx.framebuffer(color_attachments=self.color_targets, depth_attachment=self.depth.renderbuffer)
+        self.view_projection = self.main_view_projection = np.eye(4)
+        self.eye = np.zeros(3)
+
+    # -- per frame, before drawing ---------------------------------------------------------------
+    def upload_lights(self, block: bytes) -> None:
+        """This frame's light block (renderer/gl/light_block.py's bytes)."""
+        self.light_ubo.write(block)
+        self.counters.bytes_uploaded += len(block)
+        self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
+
+    def upload_environment(self, ambient: np.ndarray, domes: list[tuple[LightState, Light]]) -> None:
+        """The ambient term and the SH blocks from this frame's dome lights (with their registered
+        sources): a dome with an environment adds its radiance SH, one without adds to ambient."""
+        ambient = np.asarray(ambient, dtype=np.float64).copy()
+        radiance_sh = np.zeros((25, 3))
+        for light, source in domes:
+            if needs_sh(source):
+                radiance_sh += _pad(world_radiance_sh(light.values, source), 25)
+            else:
+                ambient += light.emission.rgb * light.diffuse
+        if self.sh_ubo is not None:
+            count = (self.variant.sh_order + 1) ** 2
+            data = shader_coefficients(sh.convolve_lambert(radiance_sh[:count])).tobytes()
+            self.sh_ubo.write(data)
+            self.sh_ubo.bind_to_uniform_block(SH_BINDING)
+            self.counters.bytes_uploaded += len(data)
+        if self.transfer_ubo is not None:
+            block = np.zeros((9, 4), dtype=np.float32)
+            block[:, :3] = radiance_sh[:9]
+            self.transfer_ubo.write(block.tobytes())
+            self.transfer_ubo.bind_to_uniform_block(TRANSFER_BINDING)
+        self.program["u_ambient"].value = tuple(ambient)
+
+    def bind_atlas(self, atlas: ShadowAtlas) -> None:
+        atlas.bind(self.program, SHADOW_BINDING, compare_unit=1, raw_unit=2)
+
+    def set_camera(self, cam: Any, state: FrameState) -> None:
+        """The evaluated camera ``cam``, its clipping range fitted to what this frame draws."""
+        w, h = self.settings.width, self.settings.height
+        view = view_matrix(cam)
+        near, far = fitted_clipping_range(cam, w / h, self._camera_boxes(state, view))
+        self.view_projection = projection_matrix(cam, w / h, near, far) @ view  # GL's convention
+        self.main_view_projection = self.depth.clip_matrix(self.view_projection)  # as the depth buffer needs
+        prog = self.program
+        prog["u_view_projection"].write(self.main_view_projection.T.astype(np.float32).tobytes())
+        self.eye = np.asarray(cam.transform, dtype=np.float64)[:3, 3]
+        prog["u_eye"].value = tuple(self.eye)
+        if self.variant.geometry_aov:
+            forward = -np.asarray(cam.transform, dtype=np.float64)[:3, 2]
+            prog["u_view_forward"].value = tuple(forward / np.linalg.norm(forward))
+
+    def _camera_boxes(self, state: FrameState, view: np.ndarray) -> list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]:
+        """Bounds and object-to-camera matrices of the instances the main pass draws."""
+        boxes = []
+        for inst, data in zip(state.instances, self.scene.instances):
+            model = np.asarray(inst.transform, dtype=np.float64)
+            det = float(np.linalg.det(model[:3, :3]))
+            if inst.visible and det != 0.0 and np.isfinite(det):  # as draw skips
+                boxes.append((self.scene.meshes[data.mesh].bounds, view @ model))
+        return boxes
+
+    # -- drawing -----------------------------------------------------------------------------------
+    def draw(self, state: FrameState) -> None:
+        """Every visible instance, nearest first, into the cleared framebuffer."""
+        with self.target():
+            self._draw_instances(state)
+        self.ctx.front_face = "ccw"
+        self.counters.main_passes += 1
+
+    @contextmanager
+    def target(self) -> Iterator[None]:
+        """The framebuffer, cleared, with its depth state (anything drawn with
+        ``main_view_projection`` inside lands as the main pass's own triangles would)."""
+        self.fbo.use()
+        k = self.settings.supersample
+        self.fbo.viewport = (0, 0, self.settings.width * k, self.settings.height * k)
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=self.depth.clear_value)
+        with self.depth.state():
+            yield
+
+    def _draw_instances(self, state: FrameState) -> None:
+        prog = self.program
+        for index in self._front_to_back(state):
+            inst = state.instances[index]
+            uniforms = self._draw_uniforms(inst, state.materials[inst.material])
+            if uniforms is None:
+                continue  # zero scale: nothing to see
+            det = uniforms.pop("det")
+            for name, value in uniforms.items():
+                prog[name].write(value)
+            if inst.double_sided:
+                self.ctx.disable(moderngl.CULL_FACE)
+            else:
+                self.ctx.enable(moderngl.CULL_FACE)
+                self.ctx.front_face = "cw" if det < 0 else "ccw"
+            vao, has_transfer = self.geometry.main_vao(index)
+            if self.transfer_ubo is not None:
+                prog["u_has_transfer"].value = has_transfer
+            vao.render(moderngl.TRIANGLES)
+
+    def _front_to_back(self, state: FrameState) -> list[int]:
+        """Visible instances nearest first (by their bounds' centre), so early depth testing skips
+        the shading of what later, farther surfaces would have drawn underneath."""
+        order = []
+        for index, inst in enumerate(state.instances):
+            if inst.visible:
+                lo, hi = self.scene.meshes[self.scene.instances[index].mesh].bounds
+                m = np.asarray(inst.transform, dtype=np.float64)
+                centre = m[:3, :3] @ ((lo + hi) / 2) + m[:3, 3]
+                order.append((float(np.sum((centre - self.eye) ** 2)), index))
+        return [index for _, index in sorted(order)]
+
+    def _draw_uniforms(self, inst: Any, material: Any) -> dict[str, Any] | None:
+        """The per-draw uniforms as bytes (and the transform's determinant), or None for a zero or
+        non-finite scale; kept from the last frame while the transform and material are the same."""
+        key = (np.asarray(inst.transform, dtype=np.float64).tobytes(), bool(inst.double_sided),
+               tuple((name, value.tobytes() if isinstance(value, np.ndarray) else value)
+                     for name, value in material.items()))
+        cached = self._uniform_cache.get(key)
+        if cached is None:
+            model = np.asarray(inst.transform, dtype=np.float64)
+            det = float(np.linalg.det(model[:3, :3]))
+            if det == 0.0 or not np.isfinite(det):
+                return None
+            kd, ks, exponent = surface_terms(material)
+            # Inverse transpose (column-major bytes of the inverse), scaled to stretch by at most 1:
+            # the shader normalizes it anyway, and its test for normals that cancel out stays
+            # meaningful at any scene scale.
+            normal_matrix = np.linalg.inv(model[:3, :3])
+            normal_matrix /= np.linalg.norm(normal_matrix, 2)
+            cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(normal_matrix),
+                      "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
+                      "u_emissive": _f4(material.emissive_color),
+                      "u_double_sided": np.int32(bool(inst.double_sided)).tobytes()}
+            if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
+                self._uniform_cache.clear()  # animated scenes: keep memory flat
+            self._uniform_cache[key] = cached
+        return dict(cached)
+
+    def release(self) -> None:
+        self.fbo.release()
+        self.depth.renderbuffer.release()
+        for target in self.color_targets:
+            target.release()
+        for ubo in (self.light_ubo, self.sh_ubo, self.transfer_ubo):
+            if ubo is not None:
+                ubo.release()
