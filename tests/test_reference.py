@@ -8,7 +8,7 @@ import pytest
 
 from renderer.reference import RayScene, render, sphere_directions
 from renderer.scene import (DISTANT, PHONG, RECT, SPHERE, Camera, Instance, Light, Material, Mesh,
-                            Scene, ShadowSettings, Track)
+                            Scene, ShadowSettings, Track, evaluate)
 from renderer.scene.camera import look_at
 
 W, H = 64, 48  # 4:3, the camera's aperture aspect, so the fit keeps the vertical aperture
@@ -418,3 +418,28 @@ def test_culled_back_face_is_seen_through_yet_still_casts_its_shadow():
     vis = ref.visibility["/sun"].ravel()[h.pixels]
     assert np.count_nonzero(under < 0.5 - EDGE) > 20
     assert np.all(vis[under < 0.5 - EDGE] == 0.0) and np.all(vis[under > 0.5 + EDGE] == 1.0)
+
+
+@pytest.mark.parametrize("metallic", [0.7, 1.0, 1.5])
+def test_a_metallic_material_renders_as_the_reference(gl_ctx, metallic):
+    """A coloured metallic-workflow floor under a point light, its highlight in view: the rasterizer
+    is the reference within 1e-3 of the peak (the stress suite's interior tolerance), both shading
+    with renderer/scene/shading.py's mapping. 1.5, outside UsdPreviewSurface's 0..1 (which the
+    loaders reject, a Scene built in Python does not), shades as metallic 1 on both sides."""
+    from renderer.frame_loop import Renderer, RenderSettings
+    from renderer.scene.shading import surface_terms
+
+    cam = camera((0.0, 3.0, 4.0), (0.0, 0.0, 0.0))
+    mat = Material("metal", diffuse_color=Track.constant((0.9, 0.6, 0.2)), metallic=Track.constant(metallic),
+                   roughness=Track.constant(0.35))
+    light = point((0.2, 1.2, 0.9), intensity=Track.constant(20.0), specular=Track.constant(0.8))
+    sc = scene([quad(40.0)], [light], cam, materials=[mat])
+    r = Renderer(sc, RenderSettings(width=W, height=H), ctx=gl_ctx)
+    image = r.frame(1.0)
+    r.release()
+    ref = render(sc, 1.0, W, H)
+    peak = float(np.max(ref.beauty[..., :3]))
+    assert np.max(np.abs(image[..., :3] - ref.beauty[..., :3])) <= 1e-3 * peak
+    k_d, k_s, _ = surface_terms(evaluate(mat, 1.0))
+    assert np.all(k_d >= 0.0) and np.allclose(k_s, 0.04 + (np.array([0.9, 0.6, 0.2]) - 0.04) * min(metallic, 1.0))
+    assert peak > 2.0 * float(np.median(ref.beauty[..., :3]))  # the highlight is in view
