@@ -23,7 +23,7 @@ import renderer  # noqa: E402
 from benchmarks.doc_sections import write_section  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.exr import read_exr  # noqa: E402
-from renderer.quality import plot, reference_frames, relative_rmse, run_sweep  # noqa: E402
+from renderer.tools.quality import plot, reference_frames, relative_rmse, run_sweep  # noqa: E402
 
 SCENES = {"courtyard.usda": [1.0, 24.0, 48.0], "shadow_box.usda": [1.0], "pillar_ring.usda": [1.0],
           "spot_table.usda": [1.0]}

@@ -17,7 +17,7 @@ import renderer  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.scene import Camera, Track  # noqa: E402
 from renderer.scene.camera import look_at  # noqa: E402
-from renderer.tonemap import to_display, write_png  # noqa: E402
+from renderer.tools.tonemap import to_display, write_png  # noqa: E402
 
 OUT = ROOT / "docs" / "images"
 SCENE = ROOT / "scenes" / "courtyard.usda"

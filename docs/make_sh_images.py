@@ -6,7 +6,7 @@ Four Lambertian spheres (albedo 0.8 white, red, green, blue) on a grey ground, r
 luces:sh:extractSun (the sun becomes a shadowed DistantLight) and the Grace Cathedral preset. The
 background is the environment itself along each pixel's ray (the map, bilinear, or for the preset its
 9-coefficient radiance), which Luces does not draw. Each panel is exposed so that its
-median covered pixel maps to 0.25 before the filmic curve (renderer/tonemap.py).
+median covered pixel maps to 0.25 before the filmic curve (renderer/tools/tonemap.py).
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ from benchmarks.sh_accuracy import (Ball, camera_prim, dome_prim, ground_prim, m
 from renderer import envmap, sh  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
-from renderer.tonemap import to_display  # noqa: E402
+from renderer.tools.tonemap import to_display  # noqa: E402
 
 OUT = ROOT / "docs" / "images" / "sh-spheres.png"
 ENV = ROOT / "scenes" / "env"
@@ -51,7 +51,7 @@ def stage(folder: Path, name: str, dome_lines: list[str]) -> Path:
 
 
 def latlong_lookup(image: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """Bilinear lookup of a lat-long map along ``directions`` (renderer/sh.py conventions: pixel
+    """Bilinear lookup of a lat-long map along ``directions`` (renderer/lighting/sh.py conventions: pixel
     centres at (i + 1/2, j + 1/2); columns wrap round, rows clamp at the poles)."""
     h, w = image.shape[:2]
     theta = np.arccos(np.clip(directions[..., 1], -1.0, 1.0))

@@ -6,7 +6,7 @@
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from .version import __version__
 
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,7 @@ def load_with_settings(path: str | Path, camera: str | None = None,
     """(Scene, the file's render settings) — settings from a JSON scene's ``render`` object or a
     render job; None for USD stages, whose settings are the CLI's. Either way the Scene has passed
     renderer/scene/checks.py. ``strict``: USD composition errors are SceneErrors, not warnings."""
-    from .environment import prepare_environment
+    from .lighting.environment import prepare_environment
     from .scene.checks import check_scene
 
     path = Path(path)

@@ -24,7 +24,7 @@ from typing import Any, Callable
 import moderngl
 import numpy as np
 
-from .environment import needs_sh, prepare_environment
+from .lighting.environment import needs_sh, prepare_environment
 from .errors import RenderError, UsageError
 from .frames import output_paths
 from .gl import light_block
@@ -44,7 +44,7 @@ from .progress import progress
 from .scene import DOME, Light, Scene, ShadowSettings, evaluate
 from .scene.frame import FrameState, frame_state
 from .scene.radiometry import Emission
-from .sh_transfer import compute_transfer
+from .lighting.sh_transfer import compute_transfer
 from .shadows.atlas import DEFAULT_BUDGET_BYTES
 from .shadows.settings import MAX_SHADOW_RESOLUTION
 

@@ -1,6 +1,6 @@
 """Writes the small procedural environment maps in scenes/env/ (run: python scenes/make_envmaps.py).
 
-Three 256x128 lat-long maps (renderer/sh.py conventions: +Y up, centre column looks along +Z),
+Three 256x128 lat-long maps (renderer/lighting/sh.py conventions: +Y up, centre column looks along +Z),
 half-float RGB EXR with zip compression, made from closed forms so that no download is needed:
 
 * ``sky.exr``    a smooth sky: ground (0.25, 0.22, 0.20) below, horizon (0.90, 0.95, 1.00) rising
@@ -22,7 +22,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from renderer.sh import latlong_directions  # noqa: E402
+from renderer.lighting.sh import latlong_directions  # noqa: E402
 
 WIDTH, HEIGHT = 256, 128
 SUN_DIRECTION = np.array([math.cos(math.radians(40)) * math.sin(math.radians(30)), math.sin(math.radians(40)),

@@ -12,9 +12,9 @@ import OpenImageIO
 import pytest
 
 from renderer.cli import main
-from renderer.diff import Thresholds, diff_sequences, find_sequence
+from renderer.tools.diff import Thresholds, diff_sequences, find_sequence
 from renderer.io.exr import write_exr
-from renderer.tonemap import to_display
+from renderer.tools.tonemap import to_display
 
 W, H = 32, 24
 RGBA = ["R", "G", "B", "A"]

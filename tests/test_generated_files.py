@@ -77,3 +77,10 @@ def test_reliability_limits_table_is_current():
     run = subprocess.run([sys.executable, str(ROOT / "docs" / "make_reliability.py"), "--check"],
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
+
+
+def test_architecture_module_table_is_current():
+    """docs/architecture.md lists every module of renderer/ with its docstring's first line."""
+    run = subprocess.run([sys.executable, str(ROOT / "docs" / "make_architecture.py"), "--check"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr

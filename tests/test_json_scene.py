@@ -18,7 +18,7 @@ from pxr import Gf, Usd, UsdGeom
 
 import renderer
 from renderer.cli import main
-from renderer.environment import pole_rotation
+from renderer.lighting.environment import pole_rotation
 from renderer.io.json_scene import compose_trs, load_job, load_json, schemas
 from renderer.io.usd import load_usd
 from renderer.io.usd_write import write_usd
@@ -134,8 +134,8 @@ NOT_PROPERTIES = {
     "mesh": "a mesh name", "material": "a material name", "transform": "the transform object",
     "source": "the file", "meshes": "list", "materials": "list", "instances": "list", "lights": "list",
     "cameras": "list", "warnings": "loader output", "environment_stats": "renderer output",
-    "radiance_sh": "computed by renderer/environment.py", "stage_up": "the file's up_axis",
-    "extracted_from": "set by renderer/environment.py for suns cut out of a dome",
+    "radiance_sh": "computed by renderer/lighting/environment.py", "stage_up": "the file's up_axis",
+    "extracted_from": "set by renderer/lighting/environment.py for suns cut out of a dome",
     "render_defaults": "render.samples (as a stage's luces:supersample)",
 }
 

@@ -10,8 +10,8 @@ import pytest
 
 from renderer.cli import main
 from renderer.io.exr import write_exr
-from renderer.preview import LABEL_HEIGHT, SHEET_BACKGROUND, SHEET_GAP, terminal_image, terminal_size
-from renderer.tonemap import filmic, resize, srgb_encode, to_display
+from renderer.tools.preview import LABEL_HEIGHT, SHEET_BACKGROUND, SHEET_GAP, terminal_image, terminal_size
+from renderer.tools.tonemap import filmic, resize, srgb_encode, to_display
 
 W, H = 32, 24
 ANSI = re.compile(r"\x1b\[[0-9;]*m")

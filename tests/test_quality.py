@@ -9,7 +9,7 @@ import numpy as np
 import renderer
 from renderer.cli import main
 from renderer.io.exr import read_exr
-from renderer.quality import (QualityResult, QualitySetting, cheapest_within, mark_pareto, reference_frames,
+from renderer.tools.quality import (QualityResult, QualitySetting, cheapest_within, mark_pareto, reference_frames,
                               relative_rmse)
 
 DEMO = "scenes/courtyard.usda"

@@ -1,4 +1,4 @@
-"""Spherical harmonics (renderer/sh.py) and environment maps (renderer/envmap.py) against closed forms.
+"""Spherical harmonics (renderer/lighting/sh.py) and environment maps (renderer/lighting/envmap.py) against closed forms.
 
 Run with -s to see the measured errors (they are quoted in docs/sh.md).
 """

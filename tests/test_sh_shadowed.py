@@ -10,7 +10,7 @@ import pytest
 import renderer
 from renderer.reference.raycast import RayScene, sphere_directions
 from renderer.frame_loop import Renderer, RenderSettings
-from renderer.sh_transfer import _inset, compute_transfer
+from renderer.lighting.sh_transfer import _inset, compute_transfer
 
 CUP = """#usda 1.0
 (

@@ -26,7 +26,7 @@ from renderer.reference import render as reference
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import SPHERE, Light, Track, evaluate
 from renderer.scene.camera import look_at
-from renderer.shadow_frusta import box_corners, cube_views, spot_view
+from renderer.shadows.frusta import box_corners, cube_views, spot_view
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # the metric lives with the benchmark that reports it, benchmarks/shadow_quality.py

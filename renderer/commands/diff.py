@@ -15,7 +15,7 @@ from rich.table import Table
 
 from ..errors import UsageError
 from ..io.exr import check_writable
-from ..diff import STATUS, SequenceDiff, Thresholds, diff_sequences, metadata_summary
+from ..tools.diff import STATUS, SequenceDiff, Thresholds, diff_sequences, metadata_summary
 
 _STYLE = {"ok": "green", "warn": "yellow", "fail": "red", "size": "magenta", "missing": "magenta"}
 
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
                             hard_warn=args.hardwarn, warn_relative=args.warnrelative)
     report = None
     if args.report is not None:
-        from ..diff_report import Report
+        from ..tools.diff_report import Report
 
         check_writable(args.report, UsageError, hint="--report takes a folder name, e.g. --report diff-report")
         report = Report(args.report)

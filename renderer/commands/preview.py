@@ -11,9 +11,9 @@ import shutil
 import sys
 
 from ..frames import expand_pattern, frame_label, parse_frames
-from ..preview import (PREVIEW_SHADOW_RESOLUTION, PREVIEW_WIDTH, contact_sheet, is_scene, read_frames,
+from ..tools.preview import (PREVIEW_SHADOW_RESOLUTION, PREVIEW_WIDTH, contact_sheet, is_scene, read_frames,
                        render_frames, terminal_display, terminal_image, write_animation)
-from ..tonemap import CURVES, to_display, write_png
+from ..tools.tonemap import CURVES, to_display, write_png
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

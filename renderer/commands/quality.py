@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     import renderer
     from ..errors import UsageError
     from ..io.usd_overrides import override_layer
-    from ..quality import cheapest_within, default_sweep, plot, run_sweep
+    from ..tools.quality import cheapest_within, default_sweep, plot, run_sweep
 
     scene = renderer.load(args.scene, camera=args.camera)
     if args.frames:

@@ -190,7 +190,7 @@ SHADOW_BLOCK = Block("ShadowBlock", (
 
 SH_BLOCK = Block("SHBlock", (
     Field("sh_coefficients", "vec4", "(SH_ORDER + 1) * (SH_ORDER + 1)",
-          comment="rgb E_lm times Y_lm's normalisation (renderer/environment.py)"),
+          comment="rgb E_lm times Y_lm's normalisation (renderer/lighting/environment.py)"),
 ), comment="The dome's SH irradiance, bands 0..SH_ORDER.")
 
 SH_RADIANCE_BLOCK = Block("SHRadianceBlock", (

@@ -14,6 +14,6 @@ class Counters:
     shadow_passes: int = 0  # tiles drawn
     shadow_reuses: int = 0  # lights whose maps were reused on a frame
     bytes_uploaded: int = 0
-    sh_projections: int = 0  # environment maps reduced to SH for this scene (renderer/environment.py)
+    sh_projections: int = 0  # environment maps reduced to SH for this scene (renderer/lighting/environment.py)
     sh_cache_hits: int = 0  # ... of which came from the disk cache
     light_evaluations: int = 0  # lights evaluated (tracks, overrides, emission): one per light per frame

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from ..plan import Plan
 from ..scene import Camera, Scene, evaluate
 from ..scene.camera import projection_matrix, view_matrix

@@ -23,7 +23,7 @@ class GpuMesh:
 
 
 class SceneGeometry:
-    """Every mesh of ``scene`` in GL buffers; ``transfers`` (renderer/sh_transfer.py) adds the
+    """Every mesh of ``scene`` in GL buffers; ``transfers`` (renderer/lighting/sh_transfer.py) adds the
     per-vertex transfer vectors of the instances that have them."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, program: moderngl.Program,

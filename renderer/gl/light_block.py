@@ -20,7 +20,6 @@ from ..scene import DISK, DISTANT, DOME, RECT
 from ..scene.frame import LightState
 from .blocks import LIGHT_BLOCK
 
-UNROLLED_LIGHTS = 4  # at most this many lights of each group get compile-time indices
 HARD_CONE_SCALE = 1e30
 
 

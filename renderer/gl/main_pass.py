@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 import numpy as np
 
-from .. import sh
-from ..environment import needs_sh, shader_coefficients, world_radiance_sh
+from ..lighting import sh
+from ..lighting.environment import needs_sh, shader_coefficients, world_radiance_sh
 from ..errors import RenderError
 from ..plan import Variant
 from ..scene import Light, Scene

@@ -18,7 +18,7 @@ from ..errors import RenderError
 from ..plan import FrameWork, Plan, PlanSettings, Planner, ShadowedLight
 from ..scene import Scene, in_shadow_link
 from ..scene.frame import FrameState
-from ..shadow_frusta import uses_cube
+from ..shadows.frusta import uses_cube
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from . import light_block
 from .counters import Counters

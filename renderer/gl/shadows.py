@@ -14,7 +14,7 @@ import moderngl
 from ..errors import RenderError
 from ..limits import MAX_SHADOW_TILES
 from ..scene import ShadowSettings
-from ..shadow_frusta import ShadowView
+from ..shadows.frusta import ShadowView
 # The pure parts, importable from here as before (renderer/plan.py, renderer/frame_loop.py):
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, Tile, pack_tiles
 from ..shadows.settings import FILTERS, MAX_SHADOW_RESOLUTION, MAX_SOFT_TEXELS, validate_settings

@@ -25,7 +25,7 @@ from ..errors import SceneError, UsageError
 from ..frames import MAX_FRAMES, expand_pattern, parse_frames
 from ..limits import FLOAT32_MAX
 from ..resources import schemas_dir
-from .. import sh
+from ..lighting import sh
 from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
 from ..scene import inputs
 from ..scene.camera import look_at

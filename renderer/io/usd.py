@@ -514,7 +514,7 @@ class _Loader:
 
     def read_dome(self, prim: Usd.Prim) -> DomeSettings:
         """Texture, pole axis and the ``luces:sh:*`` settings of a DomeLight."""
-        from .. import sh
+        from ..lighting import sh
 
         where = str(prim.GetPath())
         dome = DomeSettings()

@@ -20,9 +20,9 @@ from .raycast import Hits, RayScene
 def dome_irradiance(light: Evaluated, normals: np.ndarray) -> np.ndarray:
     """Irradiance from a DomeLight at ``normals`` (unoccluded): brute-force integration of its
     whole lat-long map (the sun included) when it has one, else its SH coefficients exactly."""
-    from .. import sh
-    from ..envmap import read_latlong
-    from ..environment import pole_rotation
+    from ..lighting import sh
+    from ..lighting.envmap import read_latlong
+    from ..lighting.environment import pole_rotation
     from ..scene.radiometry import emitted_radiance
 
     m = np.asarray(light.transform, dtype=np.float64)[:3, :3]

@@ -91,7 +91,7 @@ def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     return m
 
 
-# The six faces of a box whose corners are numbered 4x + 2y + z (as shadow_frusta.box_corners
+# The six faces of a box whose corners are numbered 4x + 2y + z (as shadows.frusta.box_corners
 # orders them), each as a cycle of corners.
 _BOX_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
 _CLIP_MARGIN = 0.01  # the fitted range is widened by 1 %: vertices are transformed in float32

@@ -5,8 +5,8 @@ overrides layered over them (like a USD session layer over the animation), its e
 by renderer/scene/radiometry.py and its shadow state. The shadow pass, the light-block packer and
 the frame's error checks read these frozen records; nothing downstream re-evaluates a light.
 
-``LightState.values`` is the evaluated light the records were made from: the plan's shadow views
-and ``light_block.light_record`` still read that form.
+``LightState.values`` is the evaluated light the records were made from: the plan's shadow views and
+the SH dome projection read that form (light_block.light_record reads the records themselves).
 """
 from __future__ import annotations
 

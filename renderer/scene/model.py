@@ -102,7 +102,7 @@ class DomeSettings:
     """What a DomeLight lights with: a lat-long texture or SH coefficients (``luces:sh:*``).
 
     Neither given: a constant dome of the light's colour (the ambient term, no SH code).
-    ``radiance_sh`` is filled by renderer/environment.py: radiance coefficients of the
+    ``radiance_sh`` is filled by renderer/lighting/environment.py: radiance coefficients of the
     environment at unit intensity in the dome's local frame.
     """
 
@@ -146,7 +146,7 @@ class Light:
     # collection:shadowLink as (includes, excludes, includeRoot); None: every caster
     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None = None
     dome: DomeSettings | None = None  # DomeLights only
-    extracted_from: str | None = None  # a sun cut out of this DomeLight's map (renderer/environment.py)
+    extracted_from: str | None = None  # a sun cut out of this DomeLight's map (renderer/lighting/environment.py)
 
     @property
     def is_spot(self) -> bool:
@@ -171,7 +171,7 @@ class Scene:
     warnings: list[str] = field(default_factory=list)
     up_axis: str = "Y"  # the file's up axis (the Scene itself is always +Y up)
     render_defaults: dict[str, Any] = field(default_factory=dict)  # e.g. supersample, from the file
-    environment_stats: Any = None  # renderer/environment.py: projections done, cache hits, suns
+    environment_stats: Any = None  # renderer/lighting/environment.py: projections done, cache hits, suns
 
     def camera(self, path: str | None = None) -> Camera:
         if path is None:

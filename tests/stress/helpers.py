@@ -26,7 +26,7 @@ from renderer.reference import surface_terms
 from renderer.frame_loop import Renderer, RenderSettings, render_sequence
 from renderer.scene import DISTANT, DOME, Scene
 from renderer.scene.radiometry import emission
-from renderer.shadow_frusta import world_box
+from renderer.shadows.frusta import world_box
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "scenes" / "stress"

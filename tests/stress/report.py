@@ -96,7 +96,7 @@ def draw(case: str, size: int, ctx, suffix: str = "", **settings: Any) -> Path:
     sys.path.insert(0, str(HERE))
     from helpers import aov, load_case, render_frames
     from renderer.reference import render as reference
-    from renderer.tonemap import srgb_encode
+    from renderer.tools.tonemap import srgb_encode
 
     scene = load_case(case)
     t = float(scene.start)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from .errors import RenderError, UsageError
+from ..errors import RenderError, UsageError
 
 CURVES = ("filmic", "srgb")
 NONFINITE_COLOUR = (255, 0, 255)

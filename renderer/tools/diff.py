@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 import numpy as np
-from .errors import RenderError, UsageError
-from .frames import frame_label, pattern_regex
-from .io.exr import read_exr
-from .progress import progress
+from ..errors import RenderError, UsageError
+from ..frames import frame_label, pattern_regex
+from ..io.exr import read_exr
+from ..progress import progress
 
 OK, WARN, FAIL, SIZE, MISSING = 0, 1, 2, 3, 4
 STATUS = {OK: "ok", WARN: "warn", FAIL: "fail", SIZE: "size", MISSING: "missing"}

@@ -2,7 +2,7 @@
 
 Runs after loading (``renderer.load``), so the plan, ``luces inspect`` and the renderer all see
 the same lights: an extracted sun becomes an ordinary shadowed DistantLight that turns with the
-dome. Projections are cached on disk by content hash (renderer/sh.py).
+dome. Projections are cached on disk by content hash (renderer/lighting/sh.py).
 """
 from __future__ import annotations
 
@@ -13,11 +13,11 @@ import numpy as np
 
 from . import sh
 from .envmap import read_latlong
-from .errors import SceneError
-from .limits import FLOAT32_MAX
-from .scene import DISTANT, DOME, Light, Scene, Track, evaluate
-from .scene.checks import sample_times
-from .scene.radiometry import emitted_radiance
+from ..errors import SceneError
+from ..limits import FLOAT32_MAX
+from ..scene import DISTANT, DOME, Light, Scene, Track, evaluate
+from ..scene.checks import sample_times
+from ..scene.radiometry import emitted_radiance
 
 # +90 degrees about X: takes the map's pole (+Y of its own frame) to +Z.
 _POLE_TO_Z = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
@@ -106,7 +106,7 @@ def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
 
 def _peak_radiance(scene: Scene, dome: Light) -> np.ndarray:
     """Per channel, the most radiance or irradiance the dome's scaled SH can give at any of its
-    sampled times (renderer/sh.py's bound), inf where that leaves float64 or is NaN."""
+    sampled times (renderer/lighting/sh.py's bound), inf where that leaves float64 or is NaN."""
     bound = sh.peak_bound(dome.dome.radiance_sh)
     with np.errstate(over="ignore", invalid="ignore"):  # the caller compares the result with a limit
         peaks = [bound * np.abs(emitted_radiance(s) * float(s.diffuse))

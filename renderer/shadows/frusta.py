@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import DISTANT, Evaluated
+from ..scene import DISTANT, Evaluated
 
 CUBE_MARGIN_TEXELS = 6  # extra texels around each cube face: the widest filter that stays seamless
 # +X, -X, +Y, -Y, +Z, -Z: the axis each face looks along, and its up vector (OpenGL cube convention).

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from . import sh
-from .errors import SceneError
-from .scene import Scene
+from ..errors import SceneError
+from ..scene import Scene
 
 SAMPLES = 1024  # directions per vertex: the Fibonacci lattice of renderer/reference
 ORDER = 2
@@ -70,7 +70,7 @@ def _key(scene: Scene, statics: list[int]) -> hashlib._Hash:
 def compute_transfer(scene: Scene) -> TransferSet:
     """Transfer vectors of every static, visible instance (cached by geometry hash)."""
     try:
-        from .reference.raycast import RayScene, sphere_directions
+        from ..reference.raycast import RayScene, sphere_directions
     except ImportError as exc:  # embreex is an optional extra
         raise SceneError("luces:sh:shadowed needs the ray caster of the reference extra",
                          hint="pip install 'luces[reference]' (embreex)") from exc

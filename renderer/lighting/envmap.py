@@ -2,7 +2,7 @@
 
 Why a module of its own: every image format is read through OpenImageIO, 8-bit and 16-bit files are
 display-encoded and must be decoded to scene-linear radiance before any lighting maths, and bad
-files must fail with a message that names them. The lat-long conventions are those of renderer/sh.py.
+files must fail with a message that names them. The lat-long conventions are those of renderer/lighting/sh.py.
 
 Non-finite pixels (NaN, inf) are **rejected**, not sanitised: a map with them is broken, and
 replacing them by a guess would silently change the lighting.
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from .errors import SceneError
+from ..errors import SceneError
 from .sh import check_latlong
 
 _INTEGER_TYPES = {oiio.UINT8, oiio.INT8, oiio.UINT16, oiio.INT16}
@@ -59,6 +59,6 @@ def read_image(path: str | Path, where: str | None = None) -> np.ndarray:
 
 
 def read_latlong(path: str | Path, where: str | None = None) -> np.ndarray:
-    """A lat-long environment map, linear RGB float64 (H, W, 3), checked as renderer.sh expects:
+    """A lat-long environment map, linear RGB float64 (H, W, 3), checked as renderer.lighting.sh expects:
     2:1, at least 4x2 pixels, no NaN or inf (each a SceneError naming the file)."""
     return check_latlong(read_image(path, where), file=str(path), where=where)

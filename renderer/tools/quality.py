@@ -16,10 +16,10 @@ from typing import Any, Callable
 import moderngl
 import numpy as np
 
-from .errors import UsageError
-from .gl.context import create_context
-from .frame_loop import Renderer, RenderSettings
-from .scene import DOME, Scene
+from ..errors import UsageError
+from ..gl.context import create_context
+from ..frame_loop import Renderer, RenderSettings
+from ..scene import DOME, Scene
 
 REFERENCE_SAMPLES = 4  # per pixel side: as fine as the finest supersampling swept
 
@@ -80,7 +80,7 @@ def default_sweep(scene: Scene) -> list[QualitySetting]:
 
 
 def _scene_for(scene: Scene, setting: QualitySetting) -> Scene:
-    from .environment import prepare_environment
+    from ..lighting.environment import prepare_environment
 
     out = copy.deepcopy(scene)
     for light in out.lights:
@@ -99,7 +99,7 @@ def reference_frames(scene: Scene, frames: list[float], width: int, height: int,
                      samples: int = REFERENCE_SAMPLES) -> dict[float, tuple[np.ndarray, dict[str, np.ndarray]]]:
     """Exact beauty and visibility per frame, box-filtered from ``samples`` x ``samples`` rays a pixel."""
     try:
-        from .reference.shade import render as reference_render
+        from ..reference.shade import render as reference_render
     except ImportError as exc:
         raise UsageError("luces quality needs the exact reference (embreex)",
                          hint="pip install 'luces[reference]'") from exc

@@ -1,9 +1,9 @@
 """The render plan: what this scene needs, decided once over the whole frame range, before any GL.
 
-It is how Luces leaves out what a scene does not use: shader variants (feature #defines), which
-lights cast shadows, which shadow maps must be re-rendered on each frame and which are reused,
-and how much GPU memory all of it takes. ``luces inspect`` prints it; the renderer follows it and
-its counters are checked against it in tests.
+It is how Luces leaves out what a scene does not use: the shader variant (renderer/plan/variant.py),
+which lights cast shadows, which shadow maps must be re-rendered on each frame and which are
+reused, and how much GPU memory all of it takes. ``luces inspect`` prints it (report.py); the
+renderer follows it and its counters are checked against it in tests.
 """
 from __future__ import annotations
 
@@ -14,18 +14,18 @@ from typing import Any
 
 import numpy as np
 
-from .limits import MAX_LIGHTS, MAX_SHADOW_TILES
-from .shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
-from .shadows.settings import MAX_SOFT_TEXELS, validate_settings
-from .scene import DISK, DOME, PHONG, RECT, Evaluated, Light, Scene, ShadowSettings, Track, evaluate, in_shadow_link
-from .scene.camera import projection_matrix, view_matrix
-from .environment import needs_sh
-from .errors import SceneError
-from .scene.radiometry import emission
-from .shadow_frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
-                            world_box)
+from ..errors import SceneError
+from ..lighting.environment import needs_sh
+from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
+from ..scene import DISTANT, DOME, PHONG, Evaluated, Scene, evaluate, in_shadow_link
+from ..scene.camera import projection_matrix, view_matrix
+from ..scene.radiometry import emission
+from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
+from ..shadows.frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
+                              world_box)
+from ..shadows.settings import validate_settings
+from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
-DISTANT_KIND = "distant"
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
 # The light block's size (renderer/gl/light_block.py, shaders/include/lights.glsl): a 16-byte header,
 # then MAX_LIGHTS records of six vec4 and one zero record after them; tests/test_layers.py checks it.
@@ -73,55 +73,6 @@ class FrameWork:
     shadow_reuses: list[int]  # ... whose maps from an earlier frame are still right
     views: dict[int, list[ShadowView]] = field(default_factory=dict)
     keys: dict[int, str] = field(default_factory=dict)  # what each map depends on (views, casters)
-
-
-@dataclass(frozen=True)
-class Variant:
-    """The main pass's shader variant: every switch the plan decides, typed. ``defines()`` is its
-    ``#define`` set, which the registry compiles (and keys its program cache by)."""
-
-    shadowed_slots: int = 0  # fewest shadowed slots in the light block (the header says how many are used)
-    unrolled_shadowed: int = 0  # shadowed lights with compile-time indices
-    unrolled_lights: int = 0  # ... and unshadowed ones
-    specular_phong: bool = False  # Phong lobe instead of Blinn-Phong
-    light_area: bool = False  # rect and disk emitters
-    light_cones: bool = False  # ShapingAPI cones
-    light_focus: bool = False  # ShapingAPI focus
-    shadows: bool = False  # the shadow atlas, its lookups and the depth pass
-    shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
-    shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
-    shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
-    shadow_distance: bool = False  # UsdLux shadow:distance and falloff
-    shadow_aov_targets: int = 0  # colour targets of four shadow AOV channels each
-    sh_order: int | None = None  # SH lighting of this order; None: no SH code
-    sh_per_vertex: bool = False  # SH evaluated per vertex
-    sh_shadowed: bool = False  # per-vertex transfer vectors (renderer/sh_transfer.py)
-    geometry_aov: bool = False  # one colour target of N and Z after the shadow ones
-
-    @property
-    def color_targets(self) -> int:
-        """Colour attachments of the main pass: beauty, the shadow AOVs, the geometry AOV."""
-        return 1 + self.shadow_aov_targets + int(self.geometry_aov)
-
-    def defines(self) -> dict[str, Any]:
-        """The ``#define``s of shaders/surface.*: a name with "" for a switch, with a number for a count."""
-        out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
-                               "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
-        switches = {"SPECULAR_PHONG": self.specular_phong, "LIGHT_AREA": self.light_area,
-                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
-                    "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
-                    "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
-                    "SH_SHADOWED": self.sh_shadowed,
-                    **{f"SHADOW_FILTER_{filt.upper()}": True for filt in self.shadow_filters}}
-        out.update({name: "" for name, on in switches.items() if on})
-        counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,
-                  "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS if self.shadows else 0,
-                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
-                  "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
-        out.update({name: value for name, value in counts.items() if value})
-        if self.sh_order is not None:
-            out["SH_ORDER"] = self.sh_order
-        return out
 
 
 @dataclass
@@ -237,7 +188,7 @@ class Planner:
                    if b is not None and inst.cast_shadows and in_shadow_link(light.shadow_link, inst.path)
                    and np.linalg.det(np.asarray(state.instances[i].transform)[:3, :3]) != 0.0]
         caster_boxes = [boxes[i] for i in casters]
-        if light.kind == DISTANT_KIND:
+        if light.kind == DISTANT:
             cam = evaluate(self.camera, state.time)
             aspect = self.settings.width / self.settings.height
             cam_vp = projection_matrix(cam, aspect) @ view_matrix(cam)
@@ -279,46 +230,6 @@ class Planner:
         return out
 
 
-def light_features(lights: list[Light]) -> dict[str, bool]:
-    """The Variant's light switches: cone, focus and area-emitter code only for scenes with such lights."""
-    features: dict[str, bool] = {}
-    for light in lights:
-        if light.kind in (RECT, DISK):
-            features["light_area"] = True
-        if light.kind != DOME and light.kind != DISTANT_KIND and np.any(light.cone_angle.values < 90.0):
-            features["light_cones"] = True
-        if light.kind != DOME and np.any(light.focus.values > 0.0):
-            features["light_focus"] = True
-    return features
-
-
-def shadow_features(shadows: list[ShadowSettings], filters: list[str]) -> dict[str, Any]:
-    """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in ``filters``."""
-    kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
-    return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
-            # the widest PCF kernel: 1 compiles the single tap without a loop
-            "shadow_pcf_kernel": max(max(kernels), 1) if kernels else 0,
-            "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
-                                         for s, filt in zip(shadows, filters)),
-            "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
-
-
-# What a script may add to any shadow when the render compiles every shadow filter in.
-_EVERY_SHADOW = ShadowSettings(distance=Track.constant(1.0), kernel=8)
-_ALWAYS_DEFINED = frozenset(Variant().defines())  # the light block layout, in every variant
-
-
-def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None) -> list[str]:
-    """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
-    shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter]) if casts else {}
-    needs = Variant(**light_features([light]), **shadow)
-    missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
-    kernel = needs.shadow_pcf_kernel
-    if kernel > 1 and int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1 and "SHADOW_PCF_KERNEL" not in missing:
-        missing.append(f"SHADOW_PCF_KERNEL {kernel}")
-    return missing
-
-
 def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> Plan:
     """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
     planner = Planner(scene, frames, settings, camera)
@@ -340,7 +251,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         shadows = [scene.lights[s.index].shadow for s in shadowed]
         filters = [s.filter for s in shadowed]
         if settings.script_shadows:
-            shadows, filters = shadows + [_EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
+            shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
         fields.update(shadow_features(shadows, filters))
         fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
         if "shadow" in settings.aovs and shadowed:
@@ -354,7 +265,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
             any(d.dome.per_vertex for d in domes)
         fields["sh_per_vertex"] = bool(per_vertex)
         if any(d.dome.shadowed for d in domes):
-            fields["sh_shadowed"] = True  # transfer vectors are order 2 (renderer/sh_transfer.py)
+            fields["sh_shadowed"] = True  # transfer vectors are order 2 (renderer/lighting/sh_transfer.py)
             fields["sh_order"] = max(int(fields["sh_order"]), 2)
     else:
         planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
@@ -367,33 +278,3 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
               "sh_block": 16 * (variant.sh_order + 1) ** 2 if variant.sh_order is not None else 0}
     work = planner.frame_work(shadowed)
     return Plan(variant, shadowed, work, side, memory, planner.left_out, planner.warnings)
-
-
-def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
-    """The plan as stable, JSON-ready data (``luces inspect --json``)."""
-    shadowed = plan.shadowed_by_index()
-    lights = []
-    for i, light in enumerate(scene.lights):
-        s = shadowed.get(i)
-        entry: dict[str, Any] = {"path": light.path, "kind": light.kind, "spot": light.is_spot,
-                                 "animated": light.transform.is_animated or light.intensity.is_animated,
-                                 "shadowed": s is not None}
-        if s is not None:
-            entry["shadow"] = {"map": "cube" if s.cube else ("orthographic" if light.kind == DISTANT_KIND
-                                                              else "perspective"),
-                               "resolution": s.resolution, "tiles": s.tiles, "filter": s.filter,
-                               "bias": light.shadow.bias, "normal_offset": light.shadow.normal_offset,
-                               "kernel": light.shadow.kernel}
-        lights.append(entry)
-    frames = [{"time": w.time, "lights_on": [scene.lights[i].path for i in w.lights_on],
-               "shadow_renders": [scene.lights[i].path for i in w.shadow_renders],
-               "shadow_reuses": [scene.lights[i].path for i in w.shadow_reuses]} for w in plan.frames]
-    total = {"shadow_renders": sum(len(w.shadow_renders) for w in plan.frames),
-             "shadow_reuses": sum(len(w.shadow_reuses) for w in plan.frames),
-             "shadow_tiles_drawn": sum(shadowed[i].tiles for w in plan.frames for i in w.shadow_renders)}
-    defines = plan.variant.defines()
-    return {"scene": scene.source, "variant": {k: defines[k] for k in sorted(defines)},
-            "programs": ["surface"] + (["depth"] if plan.shadowed else []),
-            "lights": lights, "frames": frames, "totals": total,
-            "memory_bytes": dict(plan.memory), "atlas_side": plan.atlas_side,
-            "left_out": list(plan.left_out), "warnings": list(plan.warnings)}

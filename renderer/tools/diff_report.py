@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .diff import STATUS, FrameDiff, FramePixels, SequenceDiff, metadata_summary
-from .errors import RenderError
+from ..errors import RenderError
 from .tonemap import resize, rgb_of, to_display, write_png
 
 THUMB_WIDTH = 256

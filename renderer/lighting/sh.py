@@ -35,9 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
-from .scene.radiometry import _REC709_LUMA as LUMA
-from .limits import FLOAT32_MAX, MAX_SH_ORDER
+from ..errors import SceneError
+from ..scene.radiometry import _REC709_LUMA as LUMA
+from ..limits import FLOAT32_MAX, MAX_SH_ORDER
 
 MAX_ORDER = MAX_SH_ORDER
 

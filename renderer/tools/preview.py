@@ -15,10 +15,10 @@ import numpy as np
 import OpenImageIO as oiio
 
 from .diff import find_sequence
-from .errors import RenderError, UsageError
-from .frames import frame_label
-from .io.exr import read_exr
-from .progress import progress
+from ..errors import RenderError, UsageError
+from ..frames import frame_label
+from ..io.exr import read_exr
+from ..progress import progress
 from .tonemap import resize, rgb_of, to_display
 
 SCENE_SUFFIXES = (".usda", ".usdc", ".usdz", ".usd", ".json")

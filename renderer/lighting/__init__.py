@@ -1,0 +1,1 @@
+"""Environment lighting: spherical harmonics, environment maps and their preparation, SH transfer."""

@@ -1,0 +1,37 @@
+"""The plan as stable, JSON-ready data: what ``luces inspect`` prints and pipelines read."""
+from __future__ import annotations
+
+from typing import Any
+
+from ..scene import DISTANT, Scene
+from .planner import Plan
+
+
+def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
+    """The plan as stable, JSON-ready data (``luces inspect --json``)."""
+    shadowed = plan.shadowed_by_index()
+    lights = []
+    for i, light in enumerate(scene.lights):
+        s = shadowed.get(i)
+        entry: dict[str, Any] = {"path": light.path, "kind": light.kind, "spot": light.is_spot,
+                                 "animated": light.transform.is_animated or light.intensity.is_animated,
+                                 "shadowed": s is not None}
+        if s is not None:
+            entry["shadow"] = {"map": "cube" if s.cube else ("orthographic" if light.kind == DISTANT
+                                                              else "perspective"),
+                               "resolution": s.resolution, "tiles": s.tiles, "filter": s.filter,
+                               "bias": light.shadow.bias, "normal_offset": light.shadow.normal_offset,
+                               "kernel": light.shadow.kernel}
+        lights.append(entry)
+    frames = [{"time": w.time, "lights_on": [scene.lights[i].path for i in w.lights_on],
+               "shadow_renders": [scene.lights[i].path for i in w.shadow_renders],
+               "shadow_reuses": [scene.lights[i].path for i in w.shadow_reuses]} for w in plan.frames]
+    total = {"shadow_renders": sum(len(w.shadow_renders) for w in plan.frames),
+             "shadow_reuses": sum(len(w.shadow_reuses) for w in plan.frames),
+             "shadow_tiles_drawn": sum(shadowed[i].tiles for w in plan.frames for i in w.shadow_renders)}
+    defines = plan.variant.defines()
+    return {"scene": scene.source, "variant": {k: defines[k] for k in sorted(defines)},
+            "programs": ["surface"] + (["depth"] if plan.shadowed else []),
+            "lights": lights, "frames": frames, "totals": total,
+            "memory_bytes": dict(plan.memory), "atlas_side": plan.atlas_side,
+            "left_out": list(plan.left_out), "warnings": list(plan.warnings)}

@@ -1,0 +1,101 @@
+"""The main pass's shader variant: every switch the plan decides, typed, and the light and shadow
+features a scene (or a light a script adds) needs compiled in."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
+from ..scene import DISK, DISTANT, DOME, RECT, Light, ShadowSettings, Track
+from ..shadows.settings import MAX_SOFT_TEXELS
+
+
+@dataclass(frozen=True)
+class Variant:
+    """The main pass's shader variant: every switch the plan decides, typed. ``defines()`` is its
+    ``#define`` set, which the registry compiles (and keys its program cache by)."""
+
+    shadowed_slots: int = 0  # fewest shadowed slots in the light block (the header says how many are used)
+    unrolled_shadowed: int = 0  # shadowed lights with compile-time indices
+    unrolled_lights: int = 0  # ... and unshadowed ones
+    specular_phong: bool = False  # Phong lobe instead of Blinn-Phong
+    light_area: bool = False  # rect and disk emitters
+    light_cones: bool = False  # ShapingAPI cones
+    light_focus: bool = False  # ShapingAPI focus
+    shadows: bool = False  # the shadow atlas, its lookups and the depth pass
+    shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
+    shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
+    shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
+    shadow_distance: bool = False  # UsdLux shadow:distance and falloff
+    shadow_aov_targets: int = 0  # colour targets of four shadow AOV channels each
+    sh_order: int | None = None  # SH lighting of this order; None: no SH code
+    sh_per_vertex: bool = False  # SH evaluated per vertex
+    sh_shadowed: bool = False  # per-vertex transfer vectors (renderer/lighting/sh_transfer.py)
+    geometry_aov: bool = False  # one colour target of N and Z after the shadow ones
+
+    @property
+    def color_targets(self) -> int:
+        """Colour attachments of the main pass: beauty, the shadow AOVs, the geometry AOV."""
+        return 1 + self.shadow_aov_targets + int(self.geometry_aov)
+
+    def defines(self) -> dict[str, Any]:
+        """The ``#define``s of shaders/surface.*: a name with "" for a switch, with a number for a count."""
+        out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
+                               "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
+        switches = {"SPECULAR_PHONG": self.specular_phong, "LIGHT_AREA": self.light_area,
+                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
+                    "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
+                    "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
+                    "SH_SHADOWED": self.sh_shadowed,
+                    **{f"SHADOW_FILTER_{filt.upper()}": True for filt in self.shadow_filters}}
+        out.update({name: "" for name, on in switches.items() if on})
+        counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,
+                  "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS if self.shadows else 0,
+                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
+                  "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
+        out.update({name: value for name, value in counts.items() if value})
+        if self.sh_order is not None:
+            out["SH_ORDER"] = self.sh_order
+        return out
+
+
+def light_features(lights: list[Light]) -> dict[str, bool]:
+    """The Variant's light switches: cone, focus and area-emitter code only for scenes with such lights."""
+    features: dict[str, bool] = {}
+    for light in lights:
+        if light.kind in (RECT, DISK):
+            features["light_area"] = True
+        if light.kind != DOME and light.kind != DISTANT and np.any(light.cone_angle.values < 90.0):
+            features["light_cones"] = True
+        if light.kind != DOME and np.any(light.focus.values > 0.0):
+            features["light_focus"] = True
+    return features
+
+
+def shadow_features(shadows: list[ShadowSettings], filters: list[str]) -> dict[str, Any]:
+    """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in ``filters``."""
+    kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
+    return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
+            # the widest PCF kernel: 1 compiles the single tap without a loop
+            "shadow_pcf_kernel": max(max(kernels), 1) if kernels else 0,
+            "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
+                                         for s, filt in zip(shadows, filters)),
+            "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
+
+
+# What a script may add to any shadow when the render compiles every shadow filter in.
+EVERY_SHADOW = ShadowSettings(distance=Track.constant(1.0), kernel=8)
+_ALWAYS_DEFINED = frozenset(Variant().defines())  # the light block layout, in every variant
+
+
+def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None) -> list[str]:
+    """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
+    shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter]) if casts else {}
+    needs = Variant(**light_features([light]), **shadow)
+    missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
+    kernel = needs.shadow_pcf_kernel
+    if kernel > 1 and int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1 and "SHADOW_PCF_KERNEL" not in missing:
+        missing.append(f"SHADOW_PCF_KERNEL {kernel}")
+    return missing

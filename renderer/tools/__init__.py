@@ -1,0 +1,1 @@
+"""Tools around rendered sequences: diffs and their reports, quality sweeps, previews, tone mapping."""
