@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
 from benchmarks.doc_sections import write_section  # noqa: E402
-from renderer import envmap, sh  # noqa: E402
+from renderer.lighting import envmap, sh  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.scene import DISTANT  # noqa: E402

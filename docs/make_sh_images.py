@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 import renderer  # noqa: E402
 from benchmarks.sh_accuracy import (Ball, camera_prim, dome_prim, ground_prim, material_prim, pixel_rays,  # noqa: E402
                                     sphere_prim, write_stage)
-from renderer import envmap, sh  # noqa: E402
+from renderer.lighting import envmap, sh  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.tools.tonemap import to_display  # noqa: E402

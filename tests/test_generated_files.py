@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from content import content_difference
-from renderer import envmap
+from renderer.lighting import envmap
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"

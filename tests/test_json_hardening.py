@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import renderer
-from renderer import limits, sh
+from renderer import limits
+from renderer.lighting import sh
 from renderer.commands.validate import load_any
 from renderer.errors import SceneError
 from renderer.io.json_errors import JsonError

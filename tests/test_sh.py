@@ -12,7 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from renderer import envmap, sh
+from renderer.lighting import envmap, sh
 from renderer.errors import SceneError
 
 ROOT = Path(__file__).resolve().parents[1]

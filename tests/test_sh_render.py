@@ -18,7 +18,8 @@ import OpenImageIO as oiio
 import pytest
 
 from conftest import assert_close, attr, camera, ground, light, material, mesh, pixel_rays, prim, write_stage
-from renderer import envmap, load, sh
+from renderer import load
+from renderer.lighting import envmap, sh
 from renderer.cli import main
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import DISTANT

@@ -150,7 +150,7 @@ class Planner:
                 return side
             biggest = max(shadowed, key=lambda s: s.resolution)
             if biggest.resolution <= 64:
-                from .errors import RenderError
+                from ..errors import RenderError
                 raise RenderError("shadow maps do not fit the shadow memory budget even at 64x64",
                                   hint="raise --shadow-budget or disable some lights' shadows")
             self.warnings.append(f"{biggest.path}: shadow map lowered from {biggest.resolution} to "
