@@ -46,7 +46,7 @@ from .scene.frame import FrameState, frame_state
 from .scene.radiometry import Emission
 from .lighting.sh_transfer import compute_transfer
 from .shadows.atlas import DEFAULT_BUDGET_BYTES
-from .shadows.settings import MAX_SHADOW_RESOLUTION
+from .shadows.settings import MAX_SHADOW_RESOLUTION, MIN_SHADOW_RESOLUTION
 
 
 @dataclass
@@ -79,8 +79,8 @@ class RenderSettings:
                 raise UsageError(f"{name} {value!r} is outside 1..{MAX_RESOLUTION}",
                                  hint=f"use a resolution of at most {MAX_RESOLUTION}x{MAX_RESOLUTION}")
         res = self.shadow_resolution
-        if res is not None and (not isinstance(res, int) or not 16 <= res <= MAX_SHADOW_RESOLUTION):
-            raise UsageError(f"shadow resolution {res!r} is not an integer in 16..{MAX_SHADOW_RESOLUTION}",
+        if res is not None and (not isinstance(res, int) or not MIN_SHADOW_RESOLUTION <= res <= MAX_SHADOW_RESOLUTION):
+            raise UsageError(f"shadow resolution {res!r} is not an integer in {MIN_SHADOW_RESOLUTION}..{MAX_SHADOW_RESOLUTION}",
                              hint="use a power of two such as 1024")
         if not isinstance(self.supersample, int) or not 1 <= self.supersample <= 8:
             raise UsageError(f"supersample {self.supersample!r} is not an integer in 1..8",

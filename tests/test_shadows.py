@@ -19,7 +19,7 @@ import pytest
 from conftest import attr, box_mesh, camera, ground, light, material, mesh, prim, translate, write_stage, xform
 from renderer.cli import main
 from renderer.errors import RenderError, SceneError
-from renderer.gl.shadows import MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
+from renderer.limits import MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
 from renderer.io.usd import load_usd
 from renderer.plan import PlanSettings, make_plan
 from renderer.reference import render as reference

@@ -31,7 +31,7 @@ from ..resources import shaders_dir
 from ..scene import DOME, SPHERE, Light, ShadowSettings, Track
 from ..scene.frame import LightState, evaluate_light
 from .blocks import INCLUDES
-from .shadows import validate_settings
+from ..shadows.settings import validate_settings
 
 GLSL_VERSION = "#version 410 core"
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')

@@ -15,15 +15,10 @@ from ..errors import RenderError
 from ..limits import MAX_SHADOW_TILES
 from ..scene import ShadowSettings
 from ..shadows.frusta import ShadowView
-# The pure parts, importable from here as before (renderer/plan.py, renderer/frame_loop.py):
-from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, Tile, pack_tiles
-from ..shadows.settings import FILTERS, MAX_SHADOW_RESOLUTION, MAX_SOFT_TEXELS, validate_settings
+from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
+from ..shadows.settings import FILTERS
 from .blocks import SHADOW_BLOCK
 from .entry_points import gl_function
-
-__all__ = ["BYTES_PER_TEXEL", "DEFAULT_BUDGET_BYTES", "FILTERS", "MAX_SHADOW_RESOLUTION", "MAX_SHADOW_TILES",
-           "MAX_SOFT_TEXELS", "SLOPE_CLAMP_TEXELS", "ShadowAtlas", "Tile", "pack_tiles", "polygon_offset_clamp",
-           "slope_clamp_depth", "validate_settings"]
 
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
 # (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
