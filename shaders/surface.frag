@@ -110,11 +110,13 @@ void main() {
 #endif
     float n_dot_v = dot(n, to_eye);
     vec3 diffuse = vec3(0.0), specular = vec3(0.0);
+#ifdef SHADOWS
     // The shadowed slots end at light_count.y, read at run time: a shadow a script creates on a
     // light moves that light into the shadowed group without a recompile.
     int shadowed_end = light_count.y;
-#ifdef SHADOWS
     add_lights(0, UNROLLED_SHADOWED, shadowed_end, true, n, to_eye, n_dot_v, diffuse, specular);
+#else
+    const int shadowed_end = 0;  // no shadow code, no shadowed slot: the unshadowed indices stay constant
 #endif
     add_lights(shadowed_end, UNROLLED_LIGHTS, light_count.x, false, n, to_eye, n_dot_v, diffuse, specular);
     color += u_kd * (diffuse / PI) + u_ks * specular;
