@@ -50,7 +50,7 @@ from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.scene import DISTANT  # noqa: E402
 from renderer.scene.camera import look_at  # noqa: E402
-from renderer.scene.radiometry import emitted_radiance  # noqa: E402
+from renderer.scene.frame import frame_state  # noqa: E402
 
 ACCURACY = ROOT / "docs" / "ACCURACY.md"
 PLOT = ROOT / "docs" / "images" / "sh_accuracy.png"
@@ -257,13 +257,13 @@ def fenced_ms(renderers: list[Renderer], runs: int) -> list[float]:
 def promised_irradiance(scene, normals: np.ndarray) -> np.ndarray:
     """What the SH series (and the extracted sun) give at ``normals``, in numpy: the floor's reference."""
     out = np.zeros(normals.shape[:-1] + (3,))
-    state = scene.at(1.0)
+    state = frame_state(scene, 1.0)
     for light, values in zip(scene.lights, state.lights):
         if light.dome is not None and light.dome.radiance_sh is not None:
             out += sh.irradiance(light.dome.radiance_sh, normals)
         elif light.kind == DISTANT:
             towards = np.asarray(values.transform)[:3, 2]
-            out += np.maximum(normals @ towards, 0.0)[..., None] * emitted_radiance(values)
+            out += np.maximum(normals @ towards, 0.0)[..., None] * values.emission.rgb
     return out
 
 

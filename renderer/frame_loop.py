@@ -41,7 +41,7 @@ from .io.sequence_lock import SequenceLock, lock_path
 from .limits import FLOAT32_MAX, MAX_RESOLUTION
 from .plan import FrameWork, Plan, PlanSettings, make_plan
 from .progress import progress
-from .scene import DOME, Light, Scene, ShadowSettings, evaluate
+from .scene import DOME, Light, Scene, ShadowSettings
 from .scene.frame import FrameState, frame_state
 from .scene.radiometry import Emission
 from .lighting.sh_transfer import compute_transfer
@@ -170,7 +170,7 @@ class Renderer:
         self._check_scene_unchanged()
         lights = self.registry.light_states(t)
         self.counters.light_evaluations += len(lights)
-        return frame_state(self.scene, lights, t)
+        return frame_state(self.scene, t, lights)
 
     def _check_scene_unchanged(self) -> None:
         """Scripts change lights through the registry; an edit of the Scene's lights would
@@ -219,7 +219,7 @@ class Renderer:
             slots = self.shadow_pass.draw_shadows(self.work_for(t), state)
         lights = [(light, slots.get(light.id, light_block.NO_SHADOW)) for light in state.lights
                   if light.enabled and light.visible]
-        domes = [(light, self.registry.lights[light.id].source) for light, _ in lights if light.kind == DOME]
+        domes = [light for light, _ in lights if light.kind == DOME]
         self.main_pass.upload_environment(state.ambient, domes)
         # The plan's slots at least (the unrolled shadowed prefix reads them), more where scripts added shadows.
         slot_count = max(len(slots), self.plan.variant.shadowed_slots)
@@ -227,7 +227,7 @@ class Renderer:
         self.main_pass.upload_lights(block)
         if self.shadow_pass is not None:
             self.main_pass.bind_atlas(self.shadow_pass.atlas)
-        self.main_pass.set_camera(evaluate(self.camera, t), state)
+        self.main_pass.set_camera(state.camera(self.camera.path), state)
         return state
 
     def draw_main(self, state: FrameState) -> None:

@@ -18,8 +18,8 @@ import pytest
 from renderer.gl.context import create_context
 from renderer.io.usd import load_usd
 from renderer.frame_loop import Renderer, RenderSettings
-from renderer.scene import evaluate
 from renderer.scene.camera import look_at, projection_matrix, view_matrix
+from renderer.scene.frame import camera_state
 
 SIZE = 64  # default image size: every test render stays within 64..128 pixels
 
@@ -190,7 +190,7 @@ def pixel_rays(renderer: Renderer, t: float = 1.0) -> tuple[np.ndarray, np.ndarr
     """World-space origin and unit direction of each pixel-centre ray, (H, W, 3), top row first,
     from renderer/scene/camera.py's matrices."""
     w, h = renderer.settings.width, renderer.settings.height
-    cam = evaluate(renderer.camera, t)
+    cam = camera_state(renderer.camera, t)
     inv = np.linalg.inv(projection_matrix(cam, w / h) @ view_matrix(cam))
     x = (np.arange(w) + 0.5) / w * 2.0 - 1.0
     y = 1.0 - (np.arange(h) + 0.5) / h * 2.0

@@ -8,16 +8,16 @@ import math
 
 import numpy as np
 
-from renderer.scene import evaluate
 from renderer.scene.camera import fitted_clipping_range, look_at, vertical_fov, view_matrix
 from renderer.scene.model import Camera
 from renderer.scene.track import Track
+from renderer.scene.frame import camera_state
 
 UNIT = (np.array([-0.5, -0.5, -0.5]), np.array([0.5, 0.5, 0.5]))
 
 
 def _camera(eye, target, near=1e-4, far=1e5):
-    return evaluate(Camera("/cam", Track.constant(look_at(eye, target)), near=near, far=far), 1.0)
+    return camera_state(Camera("/cam", Track.constant(look_at(eye, target)), near=near, far=far), 1.0)
 
 
 def _box(cam, translate, scale=(1.0, 1.0, 1.0)):

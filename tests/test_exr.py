@@ -20,8 +20,8 @@ from renderer.gl.context import renderer_string
 from renderer.io.exr import BackgroundWriter, read_exr, write_exr
 from renderer.io.usd import load_usd
 from renderer.frame_loop import Renderer, RenderSettings, render_sequence
-from renderer.scene import evaluate
 from renderer.scene.camera import projection_matrix, view_matrix
+from renderer.scene.frame import camera_state
 
 HALF_EPS = 2.0 ** -11  # half's unit roundoff (11-bit significand)
 RGBA = ["R", "G", "B", "A"]
@@ -145,7 +145,7 @@ def test_rendered_sequence_round_trip(tmp_path, gl_ctx, half):
     expected = direct.astype(np.float16).astype(np.float32) if half else direct
     assert back.shape == (48, 64, 4) and np.array_equal(back, expected)
 
-    cam = evaluate(scene.camera(), 2.0)
+    cam = camera_state(scene.camera(), 2.0)
     view = view_matrix(cam)
     check_metadata(spec, {
         "worldToCamera": view, "worldToNDC": projection_matrix(cam, 64 / 48) @ view, "luces:frame": 2.0,

@@ -23,9 +23,10 @@ from renderer.io.json_scene import compose_trs, load_job, load_json, schemas
 from renderer.io.usd import load_usd
 from renderer.io.usd_write import write_usd
 from renderer.scene import (Camera, DomeSettings, Instance, Light, Material, Scene, ShadowSettings, Track,
-                            evaluate, shapes)
+                            shapes)
 from renderer.scene.camera import look_at
-from renderer.scene.radiometry import axis_scales, emission
+from renderer.scene.radiometry import axis_scales
+from renderer.scene.frame import scene_light
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "scenes").glob("*.json"))
@@ -116,7 +117,7 @@ def test_example_scenes_validate_and_render(path: Path, gl_ctx) -> None:
 def test_lambert_plane_is_albedo_over_pi_times_irradiance(tmp_path: Path) -> None:
     """E = intensity (angle 0), rho = 0.5, straight down: every pixel is rho/pi * E = 0.5."""
     scene, settings = load_json(ROOT / "scenes" / "lambert_plane.json")
-    (E,) = {float(e) for e in emission(evaluate(scene.lights[0], 1.0)).rgb}
+    (E,) = {float(e) for e in scene_light(0, scene.lights[0], 1.0).emission.rgb}
     assert E == pytest.approx(math.pi, rel=1e-7)  # pi at float32 precision
     w, h = settings["resolution"]
     renderer.render(scene, frames=[1], output=str(tmp_path / "lambert.####.exr"), width=w, height=h,
@@ -307,6 +308,16 @@ def test_sphere_and_cube_closed_forms() -> None:
 
 # -- JSON and USD are the same scene ------------------------------------------------------------
 
+def _inputs_at(obj, t: float) -> dict:
+    """Every authored input of a Scene object at ``t`` (nested settings too), as plain values to compare."""
+    values = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        values[f.name] = value.at(t) if isinstance(value, Track) else \
+            _inputs_at(value, t) if dataclasses.is_dataclass(value) else value
+    return values
+
+
 def _assert_same(a, b, where: str, exact: bool = True) -> None:
     if isinstance(a, dict):
         for key in a:
@@ -331,13 +342,13 @@ def assert_same_scene(a: Scene, b: Scene) -> None:
         _assert_same(ma.points, mb.points, ia.path, exact=False)
         _assert_same(ma.normals, mb.normals, ia.path, exact=False)
     for t in np.arange(a.start, a.end + 0.5, 0.5):
-        fa, fb = a.at(t), b.at(t)
-        _assert_same(fa.ambient, fb.ambient, f"t={t} ambient")
+        _assert_same(a.ambient.at(t), b.ambient.at(t), f"t={t} ambient")
         for group in ("instances", "lights", "cameras"):
-            for i, (x, y) in enumerate(zip(getattr(fa, group), getattr(fb, group))):
-                _assert_same(x, y, f"t={t} {group}[{i}]")
-        for x, y in zip(fa.instances, fb.instances):  # material indices differ; their contents do not
-            _assert_same(fa.materials[x.material], fb.materials[y.material], f"t={t} material of {x.path}")
+            for i, (x, y) in enumerate(zip(getattr(a, group), getattr(b, group))):
+                _assert_same(_inputs_at(x, t), _inputs_at(y, t), f"t={t} {group}[{i}]")
+        for x, y in zip(a.instances, b.instances):  # material indices differ; their contents do not
+            _assert_same(_inputs_at(a.materials[x.material], t), _inputs_at(b.materials[y.material], t),
+                         f"t={t} material of {x.path}")
     for la, lb in zip(a.lights, b.lights):  # the written stage is Y up: the pole axis is restated
         if la.dome is not None:
             np.testing.assert_array_equal(pole_rotation(la.dome.pole_axis, la.dome.stage_up),

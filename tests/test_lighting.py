@@ -14,8 +14,9 @@ import pytest
 
 from conftest import (assert_close, attr, camera, ground, light, material, plane_points, point_irradiance, prim, render,
                       translate, write_stage)
-from renderer.scene import SPHERE, Light, Track, evaluate
+from renderer.scene import SPHERE, Light, Track
 from renderer.scene.camera import look_at, projection_matrix, view_matrix
+from renderer.scene.frame import camera_state
 
 RHO = 0.5
 LAMBERT = RHO / math.pi
@@ -178,7 +179,7 @@ def test_highlight_at_the_mirror_point(tmp_path, gl_ctx, model):
     mirror_light = HIGHLIGHT_LIGHT * np.array([1.0, -1.0, 1.0])
     s = EYE[1] / (EYE[1] - mirror_light[1])
     mirror = EYE + s * (mirror_light - EYE)
-    cam = evaluate(r.camera, 1.0)
+    cam = camera_state(r.camera, 1.0)
     clip = projection_matrix(cam, 1.0) @ view_matrix(cam) @ np.append(mirror, 1.0)
     ndc = clip[:2] / clip[3]
     col, row = (ndc[0] + 1) / 2 * 96 - 0.5, (1 - ndc[1]) / 2 * 96 - 0.5
@@ -253,8 +254,8 @@ def test_64_lights_in_one_frame(tmp_path, gl_ctx):
 
 def _script_light(position, intensity: float):
     """A light made without USD, as a script drives the registry."""
-    return evaluate(Light("/script", SPHERE, Track.constant(translate(position)), intensity=Track.constant(intensity),
-                          normalize=True), 1.0)
+    return Light("/script", SPHERE, Track.constant(translate(position)), intensity=Track.constant(intensity),
+                 normalize=True)
 
 
 def test_registry_script_light_create_update_disable_enable_delete(tmp_path, gl_ctx):

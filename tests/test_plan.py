@@ -31,8 +31,9 @@ from renderer.io.json_scene import load_json
 from renderer.io.usd import load_usd
 from renderer.plan import Plan, PlanSettings, make_plan, plan_report
 from renderer.frame_loop import Renderer, RenderSettings
-from renderer.scene import Track, evaluate
+from renderer.scene import Track
 from renderer.scene.camera import look_at
+from renderer.scene.frame import scene_light
 
 ROOT = Path(__file__).resolve().parents[1]
 COURTYARD = ROOT / "scenes" / "courtyard.usda"
@@ -449,7 +450,7 @@ def test_a_transform_authored_past_the_end_is_held_at_its_last_sample_like_usd()
     stage_ = Usd.Stage.Open(str(COURTYARD))
     usd = UsdGeom.Xformable(stage_.GetPrimAtPath(LAMP)).ComputeLocalToWorldTransform(100.0)
     expected = np.array(usd.ExtractTranslation())  # (5, 3, 0): a full turn
-    assert np.allclose(np.asarray(evaluate(lamp_light, 100.0).transform)[:3, 3], expected, atol=1e-6)
+    assert np.allclose(np.asarray(scene_light(0, lamp_light, 100.0).transform)[:3, 3], expected, atol=1e-6)
 
 
 # -- bad input ---------------------------------------------------------------------------------

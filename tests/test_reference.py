@@ -8,8 +8,9 @@ import pytest
 
 from renderer.reference import RayScene, render, sphere_directions
 from renderer.scene import (DISTANT, PHONG, RECT, SPHERE, Camera, Instance, Light, Material, Mesh,
-                            Scene, ShadowSettings, Track, evaluate)
+                            Scene, ShadowSettings, Track)
 from renderer.scene.camera import look_at
+from renderer.scene.frame import material_state
 
 W, H = 64, 48  # 4:3, the camera's aperture aspect, so the fit keeps the vertical aperture
 FOCAL, V_APERTURE = 20.0, 15.0
@@ -440,6 +441,6 @@ def test_a_metallic_material_renders_as_the_reference(gl_ctx, metallic):
     ref = render(sc, 1.0, W, H)
     peak = float(np.max(ref.beauty[..., :3]))
     assert np.max(np.abs(image[..., :3] - ref.beauty[..., :3])) <= 1e-3 * peak
-    k_d, k_s, _ = surface_terms(evaluate(mat, 1.0))
+    k_d, k_s, _ = surface_terms(material_state(mat, 1.0))
     assert np.all(k_d >= 0.0) and np.allclose(k_s, 0.04 + (np.array([0.9, 0.6, 0.2]) - 0.04) * min(metallic, 1.0))
     assert peak > 2.0 * float(np.median(ref.beauty[..., :3]))  # the highlight is in view

@@ -19,6 +19,8 @@ from conftest import SIZE, attr, camera, ground, light, material, prim, translat
 from renderer.errors import UsageError
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.io.usd import load_usd
+from renderer.plan import PlanSettings, make_plan
+from renderer.reference import RayScene
 from renderer.reference import render as reference
 from renderer.scene import SPHERE, Light, Track
 from renderer.scene.camera import look_at
@@ -208,6 +210,25 @@ def test_each_light_is_evaluated_once_per_frame(tmp_path, gl_ctx):
         r.frame(t)
         assert r.frame_counters["light_evaluations"] == 3
     assert CountingTrack.calls == 3 * len(FRAMES)
+
+
+def test_the_plan_and_the_reference_evaluate_each_light_once_per_frame(tmp_path, gl_ctx):
+    """The plan and the ray-cast reference build their light states through the registry's one
+    light evaluation (renderer/scene/frame.py): once per light per frame, the same records."""
+    scene = load_usd(stage(tmp_path / "s", lamp(), spot()))
+    for source in scene.lights:
+        source.intensity = CountingTrack(source.intensity.times, source.intensity.values)
+    CountingTrack.calls = 0
+    make_plan(scene, FRAMES, PlanSettings(width=SIZE, height=SIZE), scene.camera())
+    assert CountingTrack.calls == len(scene.lights) * len(FRAMES)
+    CountingTrack.calls = 0
+    reference(scene, FRAMES[0], SIZE, SIZE)
+    assert CountingTrack.calls == len(scene.lights)
+    r = Renderer(scene, RenderSettings(width=SIZE, height=SIZE), ctx=gl_ctx, frames=FRAMES)
+    for t in FRAMES:
+        ours, registry = RayScene(scene, t).state.lights, r.frame_state(t).lights
+        assert [(a.path, a.emission.rgb.tolist(), a.transform.tolist()) for a in ours] == \
+            [(b.path, b.emission.rgb.tolist(), b.transform.tolist()) for b in registry]
 
 
 def test_editing_the_live_scene_is_an_error(tmp_path, gl_ctx):

@@ -23,7 +23,7 @@ from renderer.lighting import envmap, sh
 from renderer.cli import main
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import DISTANT
-from renderer.scene.radiometry import emitted_radiance
+from renderer.scene.frame import frame_state
 
 ENV = Path(__file__).resolve().parents[1] / "scenes" / "env"
 SIZE = 96
@@ -320,9 +320,9 @@ def test_extracted_sun_turns_and_scales_with_the_dome(tmp_path):
     scene = load(sphere_stage(tmp_path, dome(*lines, intensity=2.0)))
     found, _ = sh.extract_sun(envmap.read_latlong(sun_sky))
     (sun,) = [light for light in scene.lights if light.kind == DISTANT]
-    state = scene.at(1.0).lights[scene.lights.index(sun)]
+    state = frame_state(scene, 1.0).lights[scene.lights.index(sun)]
     assert np.allclose(np.asarray(state.transform)[:3, 2], rotation_y(90.0) @ found.direction, atol=1e-9)
-    assert np.allclose(emitted_radiance(state), 2.0 * found.irradiance, rtol=1e-6)
+    assert np.allclose(state.emission.rgb, 2.0 * found.irradiance, rtol=1e-6)
     assert math.isclose(float(state.angle), found.angle, rel_tol=1e-6)
 
 

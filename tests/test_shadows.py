@@ -24,7 +24,8 @@ from renderer.io.usd import load_usd
 from renderer.plan import PlanSettings, make_plan
 from renderer.reference import render as reference
 from renderer.frame_loop import Renderer, RenderSettings
-from renderer.scene import SPHERE, Light, Track, evaluate
+from renderer.scene import SPHERE, Light, Track
+from renderer.scene.frame import scene_light
 from renderer.scene.camera import look_at
 from renderer.shadows.frusta import box_corners, cube_views, spot_view
 
@@ -521,10 +522,10 @@ def test_shadow_near_planes_clip_no_caster(kind):
     boxes = [(np.array([-0.5, 1.0, -0.5]), np.array([0.5, 2.0, 0.5])), (np.array([-5.0, -0.01, -5.0]),
                                                                           np.array([5.0, 0.0, 5.0]))]
     if kind == "point":
-        views = cube_views(evaluate(Light("/Lamp", SPHERE, Track.constant(translate(eye))), 1.0), boxes, 1024)
+        views = cube_views(scene_light(0, Light("/Lamp", SPHERE, Track.constant(translate(eye))), 1.0), boxes, 1024)
     else:
         lamp = Light("/Spot", SPHERE, Track.constant(look_at(eye, (0.0, 1.5, 0.0))), cone_angle=Track.constant(80.0))
-        views = [spot_view(evaluate(lamp, 1.0), boxes, 1024)]
+        views = [spot_view(scene_light(0, lamp, 1.0), boxes, 1024)]
     assert sum(_clipped_by_near(view, box) for view in views for box in boxes) == 0
 
 

@@ -12,8 +12,9 @@ import numpy as np
 
 from ..version import __version__
 from ..plan import Plan
-from ..scene import Camera, Scene, evaluate
+from ..scene import Camera, Scene
 from ..scene.camera import projection_matrix, view_matrix
+from ..scene.frame import camera_state
 from .main_pass import MainPass
 
 if TYPE_CHECKING:
@@ -98,7 +99,7 @@ class FrameOutput:
 
     def metadata(self, t: float, counters: dict[str, Any], extra: dict[str, Any] | None = None) -> dict[str, Any]:
         """The EXR metadata of frame ``t``; ``counters`` goes into ``luces:counters``."""
-        cam = evaluate(self.camera, t)
+        cam = camera_state(self.camera, t)
         w, h = self.settings.width, self.settings.height
         view = view_matrix(cam)
         return {

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import fields
 from typing import TYPE_CHECKING, Any
 
 import moderngl
@@ -18,9 +19,9 @@ from ..lighting import sh
 from ..lighting.environment import needs_sh, shader_coefficients, world_radiance_sh
 from ..errors import RenderError
 from ..plan import Variant
-from ..scene import Light, Scene
+from ..scene import Scene
 from ..scene.camera import fitted_clipping_range, projection_matrix, view_matrix
-from ..scene.frame import FrameState, LightState
+from ..scene.frame import CameraState, FrameState, InstanceState, LightState, MaterialState
 from ..scene.shading import surface_terms
 from .counters import Counters
 from .depth import MainDepth
@@ -86,14 +87,14 @@ class MainPass:
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
 
-    def upload_environment(self, ambient: np.ndarray, domes: list[tuple[LightState, Light]]) -> None:
-        """The ambient term and the SH blocks from this frame's dome lights (with their registered
-        sources): a dome with an environment adds its radiance SH, one without adds to ambient."""
+    def upload_environment(self, ambient: np.ndarray, domes: list[LightState]) -> None:
+        """The ambient term and the SH blocks from this frame's dome lights: a dome with an
+        environment adds its radiance SH, one without adds to ambient."""
         ambient = np.asarray(ambient, dtype=np.float64).copy()
         radiance_sh = np.zeros((25, 3))
-        for light, source in domes:
-            if needs_sh(source):
-                radiance_sh += _pad(world_radiance_sh(light.values, source), 25)
+        for light in domes:
+            if needs_sh(light):
+                radiance_sh += _pad(world_radiance_sh(light), 25)
             else:
                 ambient += light.emission.rgb * light.diffuse
         if self.sh_ubo is not None:
@@ -112,8 +113,8 @@ class MainPass:
     def bind_atlas(self, atlas: ShadowAtlas) -> None:
         atlas.bind(self.program, SHADOW_BINDING, compare_unit=1, raw_unit=2)
 
-    def set_camera(self, cam: Any, state: FrameState) -> None:
-        """The evaluated camera ``cam``, its clipping range fitted to what this frame draws."""
+    def set_camera(self, cam: CameraState, state: FrameState) -> None:
+        """The camera ``cam``, its clipping range fitted to what this frame draws."""
         w, h = self.settings.width, self.settings.height
         view = view_matrix(cam)
         near, far = fitted_clipping_range(cam, w / h, self._camera_boxes(state, view))
@@ -121,17 +122,17 @@ class MainPass:
         self.main_view_projection = self.depth.clip_matrix(self.view_projection)  # as the depth buffer needs
         prog = self.program
         prog["u_view_projection"].write(self.main_view_projection.T.astype(np.float32).tobytes())
-        self.eye = np.asarray(cam.transform, dtype=np.float64)[:3, 3]
+        self.eye = cam.transform[:3, 3]
         prog["u_eye"].value = tuple(self.eye)
         if self.variant.geometry_aov:
-            forward = -np.asarray(cam.transform, dtype=np.float64)[:3, 2]
+            forward = -cam.transform[:3, 2]
             prog["u_view_forward"].value = tuple(forward / np.linalg.norm(forward))
 
     def _camera_boxes(self, state: FrameState, view: np.ndarray) -> list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]:
         """Bounds and object-to-camera matrices of the instances the main pass draws."""
         boxes = []
         for inst, data in zip(state.instances, self.scene.instances):
-            model = np.asarray(inst.transform, dtype=np.float64)
+            model = inst.transform
             det = float(np.linalg.det(model[:3, :3]))
             if inst.visible and det != 0.0 and np.isfinite(det):  # as draw skips
                 boxes.append((self.scene.meshes[data.mesh].bounds, view @ model))
@@ -183,20 +184,20 @@ class MainPass:
         for index, inst in enumerate(state.instances):
             if inst.visible:
                 lo, hi = self.scene.meshes[self.scene.instances[index].mesh].bounds
-                m = np.asarray(inst.transform, dtype=np.float64)
+                m = inst.transform
                 centre = m[:3, :3] @ ((lo + hi) / 2) + m[:3, 3]
                 order.append((float(np.sum((centre - self.eye) ** 2)), index))
         return [index for _, index in sorted(order)]
 
-    def _draw_uniforms(self, inst: Any, material: Any) -> dict[str, Any] | None:
+    def _draw_uniforms(self, inst: InstanceState, material: MaterialState) -> dict[str, Any] | None:
         """The per-draw uniforms as bytes (and the transform's determinant), or None for a zero or
         non-finite scale; kept from the last frame while the transform and material are the same."""
-        key = (np.asarray(inst.transform, dtype=np.float64).tobytes(), bool(inst.double_sided),
-               tuple((name, value.tobytes() if isinstance(value, np.ndarray) else value)
-                     for name, value in material.items()))
+        key = (inst.transform.tobytes(), inst.double_sided,
+               tuple(value.tobytes() if isinstance(value, np.ndarray) else value
+                     for value in (getattr(material, f.name) for f in fields(material))))
         cached = self._uniform_cache.get(key)
         if cached is None:
-            model = np.asarray(inst.transform, dtype=np.float64)
+            model = inst.transform
             det = float(np.linalg.det(model[:3, :3]))
             if det == 0.0 or not np.isfinite(det):
                 return None
@@ -209,7 +210,7 @@ class MainPass:
             cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(normal_matrix),
                       "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
                       "u_emissive": _f4(material.emissive_color),
-                      "u_double_sided": np.int32(bool(inst.double_sided)).tobytes()}
+                      "u_double_sided": np.int32(inst.double_sided).tobytes()}
             if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
                 self._uniform_cache.clear()  # animated scenes: keep memory flat
             self._uniform_cache[key] = cached

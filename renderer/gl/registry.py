@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import RenderError, ShaderError, UsageError
 from ..plan import missing_features
 from ..resources import shaders_dir
-from ..scene import DOME, SPHERE, Light, ShadowSettings, Track
+from ..scene import DOME, Light, ShadowSettings, Track
 from ..scene.frame import LightState, evaluate_light
 from .blocks import INCLUDES
 from ..shadows.settings import validate_settings
@@ -140,28 +140,6 @@ class RegisteredLight:
         return self.own or bool(self.overrides)
 
 
-def as_light(values: Any) -> Light:
-    """A Light from a Light or from an evaluated light (its values become constant tracks)."""
-    if isinstance(values, Light):
-        return values
-    template = Light("/", SPHERE, Track.constant(np.eye(4)))
-
-    def build(cls: type, data: Any, defaults: Any) -> Any:
-        kw = {}
-        for f in fields(cls):
-            if f.name not in data:
-                continue
-            value = data[f.name]
-            if isinstance(getattr(defaults, f.name), Track):
-                value = Track.constant(value)
-            elif f.name == "shadow":
-                value = build(ShadowSettings, value, defaults.shadow)
-            kw[f.name] = value
-        return cls(**kw)
-
-    return build(Light, values, template)
-
-
 def _constants(settings: dict[str, Any], defaults: Any) -> dict[str, Any]:
     """Keyword values as a dataclass holds them: constant tracks where its fields are tracks."""
     return {k: Track.constant(v) if isinstance(getattr(defaults, k), Track) else v for k, v in settings.items()}
@@ -211,18 +189,16 @@ class ShaderRegistry:
         casts = light.kind != DOME and bool(np.any(light.shadow.enable.values))
         return self._add(RegisteredLight(light, shadow_enabled=True if casts else None))
 
-    def create_light(self, values: Any, enabled: bool = True) -> int:
-        """A scripted light (a Light, or an evaluated light as constants); no shadow until
-        ``create_shadow``."""
-        light = as_light(values)
+    def create_light(self, light: Light, enabled: bool = True) -> int:
+        """A scripted light (its tracks are its animation); no shadow until ``create_shadow``."""
         self._check_variant(light, casts=False)
         light_id = self._add(RegisteredLight(light, enabled, own=True))
         self._changed(light_id)
         return light_id
 
-    def update_light(self, light_id: int, values: Any = None, /, **inputs: Any) -> None:
+    def update_light(self, light_id: int, light: Light | None = None, /, **inputs: Any) -> None:
         """Override ``inputs`` (Light field names) on every later frame, over the light's animation,
-        until ``clear_override``; ``values`` (a Light or evaluated light) replaces the animation itself."""
+        until ``clear_override``; ``light`` replaces the animation itself."""
         entry = self._light(light_id)
         unknown = sorted(set(inputs) - set(LIGHT_INPUTS))
         if unknown:
@@ -231,11 +207,11 @@ class ShaderRegistry:
         if "transform" in inputs:
             inputs["transform"] = _matrix(inputs["transform"], entry.source.path)
         source = entry.source
-        if values is not None:
-            source = dataclass_replace(as_light(values), shadow=entry.source.shadow)
+        if light is not None:
+            source = dataclass_replace(light, shadow=entry.source.shadow)
         self._check_variant(dataclass_replace(source, **_constants({**entry.overrides, **inputs}, source)),
                             casts=entry.shadow_enabled is not None)
-        entry.source, entry.own = source, entry.own or values is not None
+        entry.source, entry.own = source, entry.own or light is not None
         entry.overrides.update(inputs)
         self._changed(light_id)
 

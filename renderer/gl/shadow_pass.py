@@ -9,14 +9,13 @@ from the same digest, so its map is redrawn exactly when what it depends on chan
 from __future__ import annotations
 
 from dataclasses import replace as dataclass_replace
-from typing import Any
 
 import moderngl
 import numpy as np
 
 from ..errors import RenderError
 from ..plan import FrameWork, Plan, PlanSettings, Planner, ShadowedLight
-from ..scene import Scene, in_shadow_link
+from ..scene import Camera, Scene, in_shadow_link
 from ..scene.frame import FrameState
 from ..shadows.frusta import uses_cube
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
@@ -29,7 +28,7 @@ from .shadows import ShadowAtlas
 class ShadowPass:
     """Owns the shadow atlas and draws the tiles of the lights that cast on a frame."""
 
-    def __init__(self, ctx: moderngl.Context, scene: Scene, plan: Plan, settings: PlanSettings, camera: Any,
+    def __init__(self, ctx: moderngl.Context, scene: Scene, plan: Plan, settings: PlanSettings, camera: Camera,
                  light_ids: list[int], depth_program: moderngl.Program, geometry: SceneGeometry,
                  counters: Counters, slope_clamp: bool = True) -> None:
         """``light_ids``: the registry's id of each scene light; ``slope_clamp``: clamp the
@@ -53,7 +52,7 @@ class ShadowPass:
             if light.shadow is None or (planned is None and not light.scripted):
                 continue  # a scene light the plan leaves unshadowed (off on every frame, or past the limit)
             if light.scripted:
-                wanted[light.id] = (light, uses_cube(light.values),
+                wanted[light.id] = (light, uses_cube(light),
                                     int(self.settings.shadow_resolution or light.shadow.resolution))
             else:
                 wanted[light.id] = (light, planned.cube, planned.resolution)
@@ -94,7 +93,7 @@ class ShadowPass:
                 continue
             if light.scripted:  # the plan's views are of the scene's light, not this one
                 boxes = self.planner.instance_boxes(state) if boxes is None else boxes
-                views, key = self.planner.light_work(light.values, shadowed.cube, shadowed.resolution, state, boxes)
+                views, key = self.planner.light_work(light, shadowed.cube, shadowed.resolution, state, boxes)
             elif shadowed.index in work.views:
                 views, key = work.views[shadowed.index], work.keys[shadowed.index]
             else:
@@ -121,13 +120,14 @@ class ShadowPass:
         self.atlas.upload()
         return slots
 
-    def draw_casters(self, view_projection: np.ndarray, state: FrameState, shadow_link: Any) -> None:
+    def draw_casters(self, view_projection: np.ndarray, state: FrameState,
+                     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None) -> None:
         """The depth pass of one tile: every visible caster the light's ``shadow_link`` admits."""
         self.depth_program["u_light_view_projection"].write(view_projection.T.astype(np.float32).tobytes())
         for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
             if not inst.visible or not data.cast_shadows or not in_shadow_link(shadow_link, data.path):
                 continue
-            model = np.asarray(inst.transform, dtype=np.float64)
+            model = inst.transform
             det = float(np.linalg.det(model[:3, :3]))
             if det == 0.0 or not np.isfinite(det):
                 continue  # zero scale: nothing there to cast, as in the main pass

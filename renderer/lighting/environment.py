@@ -15,9 +15,9 @@ from . import sh
 from .envmap import read_latlong
 from ..errors import SceneError
 from ..limits import FLOAT32_MAX
-from ..scene import DISTANT, DOME, Light, Scene, Track, evaluate
+from ..scene import DISTANT, DOME, Light, Scene, Track
 from ..scene.checks import sample_times
-from ..scene.radiometry import emitted_radiance
+from ..scene.frame import LightState, scene_light
 
 # +90 degrees about X: takes the map's pole (+Y of its own frame) to +Z.
 _POLE_TO_Z = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
@@ -30,7 +30,7 @@ class EnvironmentStats:
     suns: int = 0
 
 
-def needs_sh(light: Light) -> bool:
+def needs_sh(light: Light | LightState) -> bool:
     return light.kind == DOME and light.dome is not None and (
         light.dome.texture is not None or light.dome.coefficients is not None or light.dome.shadowed)
 
@@ -109,8 +109,8 @@ def _peak_radiance(scene: Scene, dome: Light) -> np.ndarray:
     sampled times (renderer/lighting/sh.py's bound), inf where that leaves float64 or is NaN."""
     bound = sh.peak_bound(dome.dome.radiance_sh)
     with np.errstate(over="ignore", invalid="ignore"):  # the caller compares the result with a limit
-        peaks = [bound * np.abs(emitted_radiance(s) * float(s.diffuse))
-                 for s in (evaluate(dome, t) for t in sample_times(scene, dome))]
+        peaks = [bound * np.abs(s.emission.rgb * s.diffuse)
+                 for s in (scene_light(0, dome, t) for t in sample_times(scene, dome))]
     peak = np.max(peaks, axis=0)
     return np.where(np.isnan(peak), np.inf, peak)
 
@@ -120,13 +120,13 @@ def _cache_size() -> int:
     return len(list(folder.glob("*.npy"))) if folder.is_dir() else 0
 
 
-def world_radiance_sh(light_values, dome: Light) -> np.ndarray:
+def world_radiance_sh(dome: LightState) -> np.ndarray:
     """Radiance coefficients in world space for one frame: rotated by the dome's transform and
-    scaled by its intensity, exposure, colour, colour temperature and ``inputs:diffuse``."""
-    m = np.asarray(light_values.transform, dtype=np.float64)[:3, :3]
+    scaled by its emitted radiance (intensity, exposure, colour, colour temperature) and ``inputs:diffuse``."""
+    m = dome.transform[:3, :3]
     u, _, vt = np.linalg.svd(m)
     rotation = u @ vt @ pole_rotation(dome.dome.pole_axis, dome.dome.stage_up)  # no scale
-    scale = emitted_radiance(light_values) * float(light_values.diffuse)
+    scale = dome.emission.rgb * dome.diffuse
     return sh.rotate(dome.dome.radiance_sh * scale[None, :], rotation)
 
 

@@ -17,9 +17,9 @@ import numpy as np
 from ..errors import SceneError
 from ..lighting.environment import needs_sh
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
-from ..scene import DISTANT, DOME, PHONG, Evaluated, Scene, evaluate, in_shadow_link
+from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
 from ..scene.camera import projection_matrix, view_matrix
-from ..scene.radiometry import emission
+from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
 from ..shadows.frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
                               world_box)
@@ -101,14 +101,12 @@ def _mesh_bounds(scene: Scene) -> list[tuple[np.ndarray, np.ndarray]]:
 class Planner:
     """Shadow views, keys and per-frame work; the renderer asks it for lights scripts changed."""
 
-    def __init__(self, scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> None:
+    def __init__(self, scene: Scene, frames: list[float], settings: PlanSettings, camera: Camera) -> None:
         self.scene, self.frames, self.settings, self.camera = scene, frames, settings, camera
+        self.states = [frame_state(scene, t) for t in frames]  # the scene evaluated once per planned frame
         self.bounds = _mesh_bounds(scene)
         self.warnings: list[str] = []
         self.left_out: list[str] = []
-
-    def light_on(self, light: Evaluated) -> bool:
-        return bool(light.visible) and float(np.max(np.abs(emission(light).rgb))) > 0.0
 
     def shadowed_lights(self) -> list[ShadowedLight]:
         out: list[ShadowedLight] = []
@@ -117,11 +115,11 @@ class Planner:
         for i, light in enumerate(self.scene.lights):
             if light.kind == DOME:
                 continue
-            states = [evaluate(light, t) for t in self.frames]
-            if not any(self.light_on(s) for s in states):
+            states = [frame.lights[i] for frame in self.states]
+            if not any(s.shines for s in states):
                 self.left_out.append(f"{light.path}: light is off on every frame (no light data, no shadow pass)")
                 continue
-            if not any(bool(s.shadow.enable) for s in states):
+            if not any(s.shadow.enabled for s in states):
                 self.left_out.append(f"{light.path}: shadow:enable is false on every frame (no shadow map)")
                 continue
             try:
@@ -159,37 +157,37 @@ class Planner:
             biggest.resolution //= 2
 
     # -- per frame -----------------------------------------------------------------------------
-    def instance_boxes(self, state: Any) -> list[tuple[np.ndarray, np.ndarray] | None]:
+    def instance_boxes(self, state: FrameState) -> list[tuple[np.ndarray, np.ndarray] | None]:
         boxes = []
         for inst, data in zip(state.instances, self.scene.instances):
             if not inst.visible:
                 boxes.append(None)
                 continue
-            boxes.append(world_box(self.bounds[data.mesh], np.asarray(inst.transform, dtype=np.float64)))
+            boxes.append(world_box(self.bounds[data.mesh], inst.transform))
         return boxes
 
-    def light_work(self, light: Evaluated, cube: bool, resolution: int, state: Any,
+    def light_work(self, light: LightState, cube: bool, resolution: int, state: FrameState,
                    boxes: list) -> tuple[list[ShadowView], str]:
         """The light's shadow views this frame and the key of its map: a digest of everything the
         map depends on (views, the casters they see and where, resolution, depth bias), so a map
         is reused exactly when it would be drawn the same."""
         views, casters = self.views_for(light, cube, resolution, state, boxes)
-        digest = hashlib.sha1(f"{resolution}:{float(light.shadow.bias)!r}".encode())
+        digest = hashlib.sha1(f"{resolution}:{light.shadow.bias!r}".encode())
         for v in views:
             digest.update(v.view_projection.tobytes())
         for i in casters:
-            digest.update(str(i).encode() + np.asarray(state.instances[i].transform).tobytes())
+            digest.update(str(i).encode() + state.instances[i].transform.tobytes())
         return views, digest.hexdigest()
 
-    def views_for(self, light: Evaluated, cube: bool, resolution: int, state: Any,
+    def views_for(self, light: LightState, cube: bool, resolution: int, state: FrameState,
                   boxes: list) -> tuple[list[ShadowView], list[int]]:
         """The light's shadow views this frame and the casters they can see."""
         casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow_link, inst.path)
-                   and np.linalg.det(np.asarray(state.instances[i].transform)[:3, :3]) != 0.0]
+                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow.shadow_link, inst.path)
+                   and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
         caster_boxes = [boxes[i] for i in casters]
         if light.kind == DISTANT:
-            cam = evaluate(self.camera, state.time)
+            cam = state.camera(self.camera.path)
             aspect = self.settings.width / self.settings.height
             cam_vp = projection_matrix(cam, aspect) @ view_matrix(cam)
             seen = [b for b in boxes if b is not None and box_in_frustum(b, cam_vp)]
@@ -208,14 +206,13 @@ class Planner:
     def frame_work(self, shadowed: list[ShadowedLight]) -> list[FrameWork]:
         out: list[FrameWork] = []
         last: dict[int, tuple] = {}
-        for t in self.frames:
-            state = self.scene.at(t)
+        for state in self.states:
             boxes = self.instance_boxes(state)
-            on = [i for i, light in enumerate(state.lights) if self.light_on(light)]
-            work = FrameWork(t, on, [], [])
+            on = [i for i, light in enumerate(state.lights) if light.shines]
+            work = FrameWork(state.time, on, [], [])
             for s in shadowed:
                 light = state.lights[s.index]
-                if s.index not in on or not light.shadow.enable:
+                if s.index not in on or not light.shadow.enabled:
                     last.pop(s.index, None)
                     continue
                 views, key = self.light_work(light, s.cube, s.resolution, state, boxes)
@@ -230,7 +227,7 @@ class Planner:
         return out
 
 
-def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Any) -> Plan:
+def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Camera) -> Plan:
     """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
     planner = Planner(scene, frames, settings, camera)
     shadowed = planner.shadowed_lights()

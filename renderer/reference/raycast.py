@@ -16,7 +16,8 @@ import numpy as np
 
 from ..errors import RenderError, SceneError
 from ..scene.camera import vertical_fov
-from ..scene.model import Evaluated, Scene, in_shadow_link
+from ..scene.frame import CameraState, frame_state
+from ..scene.model import Scene, in_shadow_link
 
 try:
     from embreex import mesh_construction, rtcore_scene
@@ -68,14 +69,14 @@ class RayScene:
             raise RenderError("the exact reference needs Embree, which is not installed",
                               hint="pip install 'luces[reference]' (the embreex package)")
         self.scene = scene
-        self.state = scene.at(t)
+        self.state = frame_state(scene, t)
         verts, norms, tris, owner, flip = [], [], [], [], []
         base = 0
         for index, inst in enumerate(self.state.instances):
             if not inst.visible:
                 continue
             mesh = scene.meshes[inst.mesh]
-            m = np.asarray(inst.transform, dtype=np.float64)
+            m = inst.transform
             linear = m[:3, :3]
             det = float(np.linalg.det(linear))
             if det == 0.0 or not math.isfinite(det):  # as the rasterizer: nothing to hit
@@ -129,7 +130,7 @@ class RayScene:
 
     # -- camera rays -------------------------------------------------------------------------
 
-    def primary(self, camera: Evaluated, width: int, height: int, *, cull_back_faces: bool = True) -> Hits:
+    def primary(self, camera: CameraState, width: int, height: int, *, cull_back_faces: bool = True) -> Hits:
         """Nearest hit through each pixel centre of a pinhole camera, clipped to near/far like
         the rasterizer (the camera looks down its -Z; vertical FOV as in renderer/scene/camera.py).
 
@@ -138,7 +139,7 @@ class RayScene:
         """
         if width <= 0 or height <= 0:
             raise RenderError(f"image size {width}x{height} is empty", hint="give a positive width and height")
-        if float(camera.focal_length) <= 0.0 or float(camera.vertical_aperture) <= 0.0:
+        if camera.focal_length <= 0.0 or camera.vertical_aperture <= 0.0:
             raise SceneError("camera focal length and vertical aperture must be positive", where=camera.path,
                              file=self.scene.source, hint=f"focal length {camera.focal_length}, "
                              f"vertical aperture {camera.vertical_aperture}")
@@ -148,10 +149,10 @@ class RayScene:
         y = (1.0 - (np.arange(height) + 0.5) * (2.0 / height)) * tan_y
         xx, yy = np.meshgrid(x, y)
         local = np.stack([xx.ravel(), yy.ravel(), -np.ones(xx.size)], axis=1)  # camera-space z = -1
-        c2w = np.asarray(camera.transform, dtype=np.float64)
+        c2w = camera.transform
         dirs = local @ c2w[:3, :3].T
         eye = c2w[:3, 3].copy()
-        near, far = float(camera.near), float(camera.far)
+        near, far = camera.near, camera.far
         origins = eye + near * dirs  # start on the near plane; t then counts depth beyond it
         culled = self._single_sided if cull_back_faces else np.zeros(len(self.triangles), dtype=bool)
         n = len(origins)

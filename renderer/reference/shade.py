@@ -11,21 +11,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Evaluated, Scene
-from ..scene.radiometry import emission
+from ..scene.frame import LightState
+from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene
 from ..scene.shading import surface_terms
 from .raycast import Hits, RayScene
 
 
-def dome_irradiance(light: Evaluated, normals: np.ndarray) -> np.ndarray:
+def dome_irradiance(light: LightState, normals: np.ndarray) -> np.ndarray:
     """Irradiance from a DomeLight at ``normals`` (unoccluded): brute-force integration of its
     whole lat-long map (the sun included) when it has one, else its SH coefficients exactly."""
     from ..lighting import sh
     from ..lighting.envmap import read_latlong
     from ..lighting.environment import pole_rotation
-    from ..scene.radiometry import emitted_radiance
 
-    m = np.asarray(light.transform, dtype=np.float64)[:3, :3]
+    m = light.transform[:3, :3]
     u, _, vt = np.linalg.svd(m)
     rotation = u @ vt @ pole_rotation(light.dome.pole_axis, light.dome.stage_up)
     local = normals @ rotation  # R^T n: the normal in the map's own frame
@@ -33,7 +32,7 @@ def dome_irradiance(light: Evaluated, normals: np.ndarray) -> np.ndarray:
         e = sh.brute_force_irradiance(read_latlong(light.dome.texture), local)
     else:
         e = sh.irradiance(light.dome.radiance_sh, local)
-    return e * emitted_radiance(light)[None, :]
+    return e * light.emission.rgb[None, :]
 
 
 @dataclass
@@ -48,13 +47,13 @@ class Reference:
     hits: Hits
 
 
-def cone_factor(light: Evaluated, cos_theta: np.ndarray) -> np.ndarray:
+def cone_factor(light: LightState, cos_theta: np.ndarray) -> np.ndarray:
     """UsdLuxShapingAPI cone times focus at angle theta off the light's -Z axis."""
-    out = np.power(np.maximum(cos_theta, 0.0), float(light.focus))
-    angle = float(light.cone_angle)
+    out = np.power(np.maximum(cos_theta, 0.0), light.focus)
+    angle = light.cone_angle
     if angle < 90.0:
         lo = math.cos(math.radians(angle))
-        hi = math.cos(math.radians(angle * (1.0 - float(light.cone_softness))))
+        hi = math.cos(math.radians(angle * (1.0 - light.cone_softness)))
         if hi > lo:
             x = np.clip((cos_theta - lo) / (hi - lo), 0.0, 1.0)
             out = out * x * x * (3.0 - 2.0 * x)
@@ -72,13 +71,13 @@ def _axis(transform: np.ndarray, column: int, sign: float) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _incidence(light: Evaluated, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _incidence(light: LightState, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(unit direction to the light, distance, J-to-irradiance factor) per point: 1 for distant
     lights, cone * focus * [cos(theta_e) for rect/disk] / d^2 for the point-like ones."""
     if light.kind == DISTANT:
         ld = np.broadcast_to(_axis(light.transform, 2, 1.0), p.shape)
         return ld, np.full(len(p), np.inf), np.ones(len(p))
-    to = np.asarray(light.transform, dtype=np.float64)[:3, 3] - p
+    to = light.transform[:3, 3] - p
     dist = np.linalg.norm(to, axis=1)
     safe = np.where(dist > 0.0, dist, 1.0)
     ld = to / safe[:, None]
@@ -89,7 +88,7 @@ def _incidence(light: Evaluated, p: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     return ld, dist, np.where(dist > 0.0, factor, 0.0)
 
 
-def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, dist: np.ndarray,
+def _visibility(rays: RayScene, light: LightState, hits: Hits, ld: np.ndarray, dist: np.ndarray,
                 live: np.ndarray) -> np.ndarray:
     """Shadow-ray visibility of ``light`` at the hits selected by ``live``, with UsdLux
     ``shadow:distance`` (occluders farther are ignored) and ``shadow:falloff``, the size of the
@@ -98,17 +97,17 @@ def _visibility(rays: RayScene, light: Evaluated, hits: Hits, ld: np.ndarray, di
     occluder at x casts full shadow up to distance - falloff, then strength
     ((distance - x) / falloff)^falloffGamma, none from distance on."""
     shadow = light.shadow
-    if not shadow.enable:
+    if shadow is None or not shadow.enabled:
         return np.ones(len(live))
-    rays = rays.linked(light.shadow_link)
+    rays = rays.linked(shadow.shadow_link)
     args = (hits.position[live], ld[live])
     normals = dict(normals=hits.geometric_normal[live], scale=hits.scale[live])
-    reach, zone = float(shadow.distance), min(float(shadow.falloff), float(shadow.distance))
+    reach, zone = shadow.distance, min(shadow.falloff, shadow.distance)
     tmax = np.minimum(dist[live], reach) if reach > 0.0 else dist[live]
     if reach > 0.0 and zone > 0.0:
         x = rays.occluder_distance(*args, tmax, **normals)
         ramp = np.clip((reach - x) / zone, 0.0, 1.0)
-        return 1.0 - np.where(ramp > 0.0, ramp, 1.0) ** float(shadow.falloff_gamma) * (ramp > 0.0)
+        return 1.0 - np.where(ramp > 0.0, ramp, 1.0) ** shadow.falloff_gamma * (ramp > 0.0)
     return np.where(rays.occluded(*args, tmax, **normals), 0.0, 1.0)
 
 
@@ -142,9 +141,9 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
     for light in state.lights:
         if light.kind == DOME:
             if light.visible and light.dome is not None and light.dome.radiance_sh is not None:
-                environment += dome_irradiance(light, n) * float(light.diffuse)
+                environment += dome_irradiance(light, n) * light.diffuse
             elif light.visible:
-                ambient += emission(light).rgb * float(light.diffuse)
+                ambient += light.emission.rgb * light.diffuse
             continue
         if light.extracted_from is not None:
             continue  # its energy is in the dome's full map, integrated exactly above
@@ -160,9 +159,9 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
                 half = ld[live] + view[live]
                 lobe = _dot(n[live], half / np.maximum(np.linalg.norm(half, axis=1, keepdims=True), 1e-300))
             lobe = np.power(np.maximum(lobe, 0.0), expo[live])
-            irradiance = emission(light).rgb * factor[live, None]
-            lit = irradiance * (float(light.diffuse) * k_d[live] / math.pi * cos_n[live, None]
-                                + float(light.specular) * k_s[live] * lobe[:, None])
+            irradiance = light.emission.rgb * factor[live, None]
+            lit = irradiance * (light.diffuse * k_d[live] / math.pi * cos_n[live, None]
+                                + light.specular * k_s[live] * lobe[:, None])
             shade = vis[live, None] + (1.0 - vis[live, None]) * np.asarray(light.shadow.color, dtype=np.float64)
             rgb[live] += lit * shade
         visibility[light.path] = _image(hits, vis[:, None], np.nan)[..., 0]

@@ -1,9 +1,8 @@
 """Plain-data scene model shared by the USD and JSON loaders (see DESIGN.md)."""
-from .model import (BLINN_PHONG, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, Camera, DomeSettings, Evaluated,
-                    FrameState, Instance, Light, Material, Mesh, Scene, ShadowSettings, evaluate,
-                    in_shadow_link)
+from .model import (BLINN_PHONG, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, Camera, DomeSettings,
+                    Instance, Light, Material, Mesh, Scene, ShadowSettings, in_shadow_link)
 from .track import HELD, LINEAR, Track
 
-__all__ = ["BLINN_PHONG", "DISK", "DISTANT", "DOME", "PHONG", "RECT", "SPHERE", "Camera", "DomeSettings", "Evaluated",
-           "FrameState", "Instance", "Light", "Material", "Mesh", "Scene", "ShadowSettings", "evaluate", "in_shadow_link",
+__all__ = ["BLINN_PHONG", "DISK", "DISTANT", "DOME", "PHONG", "RECT", "SPHERE", "Camera", "DomeSettings",
+           "Instance", "Light", "Material", "Mesh", "Scene", "ShadowSettings", "in_shadow_link",
            "HELD", "LINEAR", "Track"]

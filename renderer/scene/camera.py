@@ -10,14 +10,14 @@ import math
 import numpy as np
 
 from ..errors import SceneError
-from .model import Evaluated
+from .frame import CameraState
 
 
-def camera_problem(camera: Evaluated) -> str | None:
+def camera_problem(camera: CameraState) -> str | None:
     """Why no image can be made through this camera state, or None: the matrices below divide by
     the focal length, the apertures and far - near, and invert the transform."""
     for name in ("focal_length", "horizontal_aperture", "vertical_aperture"):
-        value = float(camera[name])
+        value = float(getattr(camera, name))
         if not (math.isfinite(value) and value > 0.0):
             return f"{name.replace('_', ' ')} is {value:g}, not above 0"
     near, far = float(camera.near), float(camera.far)
@@ -32,14 +32,14 @@ def camera_problem(camera: Evaluated) -> str | None:
     return None
 
 
-def _require(camera: Evaluated) -> None:
+def _require(camera: CameraState) -> None:
     problem = camera_problem(camera)
     if problem is not None:
-        raise SceneError(f"camera {problem}", where=str(camera.get("path", "")) or None,
+        raise SceneError(f"camera {problem}", where=camera.path or None,
                          hint="author a positive focal length and apertures, 0 < near < far, an invertible transform")
 
 
-def fitted_apertures(camera: Evaluated, aspect: float) -> tuple[float, float]:
+def fitted_apertures(camera: CameraState, aspect: float) -> tuple[float, float]:
     """(horizontal, vertical) aperture after conforming to ``aspect`` = width / height."""
     _require(camera)
     h, v = float(camera.horizontal_aperture), float(camera.vertical_aperture)
@@ -48,19 +48,19 @@ def fitted_apertures(camera: Evaluated, aspect: float) -> tuple[float, float]:
     return v * aspect, v
 
 
-def vertical_fov(camera: Evaluated, aspect: float) -> float:
+def vertical_fov(camera: CameraState, aspect: float) -> float:
     """Vertical field of view in radians."""
     _, v = fitted_apertures(camera, aspect)
     return 2.0 * math.atan(v / (2.0 * float(camera.focal_length)))
 
 
-def view_matrix(camera: Evaluated) -> np.ndarray:
+def view_matrix(camera: CameraState) -> np.ndarray:
     """World-to-camera (inverse of the camera's transform)."""
     _require(camera)
     return np.linalg.inv(np.asarray(camera.transform, dtype=np.float64))
 
 
-def projection_matrix(camera: Evaluated, aspect: float, near: float | None = None,
+def projection_matrix(camera: CameraState, aspect: float, near: float | None = None,
                       far: float | None = None) -> np.ndarray:
     """OpenGL perspective projection (camera space to clip space, NDC z in [-1, 1]); ``near`` and
     ``far`` replace the camera's clipping range (see ``fitted_clipping_range``)."""
@@ -68,7 +68,7 @@ def projection_matrix(camera: Evaluated, aspect: float, near: float | None = Non
     n = float(camera.near) if near is None else near
     fa = float(camera.far) if far is None else far
     if not 0.0 < n < fa:
-        raise SceneError(f"clipping range ({n:g}, {fa:g}) is not 0 < near < far", where=str(camera.get("path", "")),
+        raise SceneError(f"clipping range ({n:g}, {fa:g}) is not 0 < near < far", where=camera.path,
                          hint="author a positive near distance below the far one")
     return np.array([[f / aspect, 0, 0, 0],
                      [0, f, 0, 0],
@@ -123,7 +123,7 @@ def _visible_depths(side_planes: list[np.ndarray], corners: np.ndarray, eye_insi
     return depths
 
 
-def fitted_clipping_range(camera: Evaluated, aspect: float,
+def fitted_clipping_range(camera: CameraState, aspect: float,
                           boxes: list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]) -> tuple[float, float]:
     """The camera's clipping range narrowed to the depths where the boxes (object bounds and their
     object-to-camera matrices) can be seen, so that a tiny authored near plane does not spend the

@@ -12,10 +12,10 @@ import dataclasses
 import numpy as np
 
 from ..errors import SceneError
-from ..limits import MAX_LIGHTS
+from ..limits import FLOAT32_MAX, MAX_LIGHTS
 from .camera import camera_problem
-from .model import Scene, evaluate
-from .radiometry import check_emission
+from .frame import camera_state, scene_light
+from .model import Light, Scene
 from .track import Track
 
 
@@ -26,7 +26,7 @@ def check_scene(scene: Scene) -> None:
                          file=scene.source, hint=f"keep at most {MAX_LIGHTS} lights (dome lights included)")
     for camera in scene.cameras:
         for t in sample_times(scene, camera):
-            problem = camera_problem(evaluate(camera, t))
+            problem = camera_problem(camera_state(camera, t))
             if problem is not None:
                 raise SceneError(f"camera {problem} at time {t:g}", file=scene.source, where=camera.path,
                                  hint="author a positive focal length and apertures, 0 < near < far and an "
@@ -40,6 +40,22 @@ def check_scene(scene: Scene) -> None:
                                  f"{axis.tolist()})", file=scene.source, where=light.path,
                                  hint="lights emit along their -Z axis: do not scale a light to 0")
         check_emission(light, times, scene.source)
+
+
+def check_emission(light: Light, times: list[float], file: str | None = None) -> None:
+    """SceneError naming the light and the first of ``times`` where its emission, or the square of
+    its emitter size (the shaders square it), is not finite in 32-bit float: such a light would
+    turn whole frames inf or NaN on the GPU."""
+    for t in times:
+        out = scene_light(0, light, t).emission
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = {"emission": np.abs(out.rgb), "emitter size squared": np.float64(out.shadow_radius) ** 2}
+        for what, value in values.items():
+            if not np.all(np.isfinite(value) & (value <= FLOAT32_MAX)):
+                shown = ", ".join(f"{float(v):.3g}" for v in np.atleast_1d(value))
+                raise SceneError(f"{what} is {shown} at time {t:g}, past 32-bit float range (3.4e38)",
+                                 file=file, where=light.path,
+                                 hint="lower inputs:intensity, inputs:exposure or the light's size")
 
 
 def sample_times(scene: Scene, obj: object) -> list[float]:

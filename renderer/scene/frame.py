@@ -2,21 +2,26 @@
 
 Every light is evaluated here and nowhere else in the frame: its tracks at ``t``, the script's
 overrides layered over them (like a USD session layer over the animation), its emission resolved
-by renderer/scene/radiometry.py and its shadow state. The shadow pass, the light-block packer and
-the frame's error checks read these frozen records; nothing downstream re-evaluates a light.
-
-``LightState.values`` is the evaluated light the records were made from: the plan's shadow views and
-the SH dome projection read that form (light_block.light_record reads the records themselves).
+by renderer/scene/radiometry.py and its shadow state. Instances, materials and cameras become
+frozen records here too. The plan, the passes, the light-block packer, the ray-cast reference and
+``luces inspect`` read only these records; nothing downstream re-evaluates a light.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
-from .model import Evaluated, Light, Scene, evaluate
-from .radiometry import Emission, emission
+from .model import DOME, Camera, DomeSettings, Instance, Light, Material, Scene
+from .radiometry import Emission, LightInputs, emission
+from .track import Track
+
+
+def _at(obj: Any, t: float) -> dict[str, Any]:
+    """The dataclass ``obj``'s fields by name, each track replaced by its value at ``t``."""
+    return {f.name: value.at(t) if isinstance(value := getattr(obj, f.name), Track) else value
+            for f in fields(obj)}
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,7 @@ class LightState:
     """One light at time t, as every pass sees it. ``revision``: the registry's revision when a
     script last changed this light (0: never), ``scripted``: whether it differs from the scene's
     own animation (overrides, a script's shadow or a scripted light), so the plan's precomputed
-    views do not hold for it."""
+    views do not hold for it. ``dome``: a DomeLight's settings (None for other kinds)."""
 
     id: int
     path: str
@@ -53,12 +58,19 @@ class LightState:
     cone_angle: float
     cone_softness: float
     focus: float
+    radius: float
+    width: float
+    height: float
+    angle: float
+    treat_as_point: bool
+    normalize: bool
     visible: bool
     enabled: bool
     shadow: ShadowState | None
+    dome: DomeSettings | None
+    extracted_from: str | None
     revision: int
     scripted: bool
-    values: Evaluated
 
     @property
     def shines(self) -> bool:
@@ -72,38 +84,112 @@ class LightState:
 
 
 @dataclass(frozen=True)
+class InstanceState:
+    """One placement of a mesh at time t: ``mesh`` and ``material`` index the Scene's lists."""
+
+    path: str
+    mesh: int
+    material: int
+    transform: np.ndarray  # (4, 4) object-to-world
+    visible: bool
+    double_sided: bool
+    cast_shadows: bool
+
+
+@dataclass(frozen=True)
+class MaterialState:
+    """The UsdPreviewSurface inputs of one material at time t (renderer/scene/shading.py maps them)."""
+
+    name: str
+    diffuse_color: np.ndarray
+    specular_color: np.ndarray
+    use_specular_workflow: bool
+    metallic: float
+    roughness: float
+    emissive_color: np.ndarray
+    opacity: float
+
+
+@dataclass(frozen=True)
+class CameraState:
+    """A camera at time t: camera-to-world (looking down -Z), lens in mm, clipping range in metres."""
+
+    path: str
+    transform: np.ndarray
+    focal_length: float
+    horizontal_aperture: float
+    vertical_aperture: float
+    near: float
+    far: float
+
+
+@dataclass(frozen=True)
 class FrameState:
     """The scene at time ``time``: lights with their shadows, instances, materials and cameras."""
 
     time: float
     lights: tuple[LightState, ...]
-    instances: list[Evaluated]
-    materials: list[Evaluated]
-    cameras: list[Evaluated]
+    instances: tuple[InstanceState, ...]
+    materials: tuple[MaterialState, ...]
+    cameras: tuple[CameraState, ...]
     ambient: np.ndarray
+
+    def camera(self, path: str) -> CameraState:
+        """The camera at prim ``path`` (the Scene's ``camera(path)`` chose it)."""
+        return next(c for c in self.cameras if c.path == path)
 
 
 def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enabled: bool,
                    shadow_enabled: bool | None, t: float, revision: int = 0, scripted: bool = False) -> LightState:
     """The one evaluation of a light per frame: ``source``'s tracks at ``t``, then ``overrides``.
     ``shadow_enabled`` is the script's shadow switch, None for a light without a shadow state."""
-    values = evaluate(source, t)
-    values.update(overrides)
+    values = _at(source, t) | overrides
     shadow = None
     if shadow_enabled is not None:
-        s = values.shadow
-        shadow = ShadowState(bool(s.enable) and shadow_enabled, int(s.resolution), str(s.filter), int(s.kernel),
-                             float(s.bias), float(s.normal_offset),
-                             tuple(float(c) for c in np.asarray(s.color).reshape(3)), float(s.distance),
-                             float(s.falloff), float(s.falloff_gamma), values.shadow_link)
-    return LightState(light_id, source.path, source.kind, np.asarray(values.transform, dtype=np.float64),
-                      emission(values), float(values.diffuse), float(values.specular), float(values.cone_angle),
-                      float(values.cone_softness), float(values.focus), bool(values.visible), enabled,
-                      shadow, revision, scripted, values)
+        s = _at(source.shadow, t)
+        shadow = ShadowState(bool(s["enable"]) and shadow_enabled, int(s["resolution"]), str(s["filter"]),
+                             int(s["kernel"]), float(s["bias"]), float(s["normal_offset"]),
+                             tuple(float(c) for c in np.asarray(s["color"]).reshape(3)), float(s["distance"]),
+                             float(s["falloff"]), float(s["falloff_gamma"]), values["shadow_link"])
+    emitted = emission(LightInputs(**{f.name: values[f.name] for f in fields(LightInputs)}))
+    return LightState(light_id, source.path, source.kind, np.asarray(values["transform"], dtype=np.float64),
+                      emitted, float(values["diffuse"]), float(values["specular"]), float(values["cone_angle"]),
+                      float(values["cone_softness"]), float(values["focus"]), float(values["radius"]),
+                      float(values["width"]), float(values["height"]), float(values["angle"]),
+                      bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
+                      shadow, source.dome, source.extracted_from, revision, scripted)
 
 
-def frame_state(scene: Scene, lights: tuple[LightState, ...], t: float) -> FrameState:
-    """The frame at ``t`` around already evaluated ``lights`` (the scene's lights are not re-read)."""
-    return FrameState(t, lights, [evaluate(i, t) for i in scene.instances],
-                      [evaluate(m, t) for m in scene.materials], [evaluate(c, t) for c in scene.cameras],
-                      np.asarray(scene.ambient.at(t)))
+def scene_light(index: int, source: Light, t: float) -> LightState:
+    """A light as the scene alone has it at ``t`` (no script): every light but a dome has its shadow state."""
+    return evaluate_light(index, source, {}, True, None if source.kind == DOME else True, t)
+
+
+def instance_state(instance: Instance, t: float) -> InstanceState:
+    v = _at(instance, t)
+    return InstanceState(v["path"], int(v["mesh"]), int(v["material"]), np.asarray(v["transform"], dtype=np.float64),
+                         bool(v["visible"]), bool(v["double_sided"]), bool(v["cast_shadows"]))
+
+
+def material_state(material: Material, t: float) -> MaterialState:
+    v = _at(material, t)
+    colour = {k: np.asarray(v[k], dtype=np.float64) for k in ("diffuse_color", "specular_color", "emissive_color")}
+    return MaterialState(v["name"], colour["diffuse_color"], colour["specular_color"], bool(v["use_specular_workflow"]),
+                         float(v["metallic"]), float(v["roughness"]), colour["emissive_color"], float(v["opacity"]))
+
+
+def camera_state(camera: Camera, t: float) -> CameraState:
+    v = _at(camera, t)
+    return CameraState(v["path"], np.asarray(v["transform"], dtype=np.float64), float(v["focal_length"]),
+                       float(v["horizontal_aperture"]), float(v["vertical_aperture"]), float(v["near"]),
+                       float(v["far"]))
+
+
+def frame_state(scene: Scene, t: float, lights: tuple[LightState, ...] | None = None) -> FrameState:
+    """The frame at ``t``: around the registry's already evaluated ``lights`` (the scene's lights are
+    not re-read), or with the scene's own lights (``scene_light``) where no registry drives them."""
+    if lights is None:
+        lights = tuple(scene_light(i, light, t) for i, light in enumerate(scene.lights))
+    return FrameState(t, lights, tuple(instance_state(i, t) for i in scene.instances),
+                      tuple(material_state(m, t) for m in scene.materials),
+                      tuple(camera_state(c, t) for c in scene.cameras), np.asarray(scene.ambient.at(t)))

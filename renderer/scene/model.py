@@ -5,7 +5,6 @@ vectors (p' = M @ p); the loaders convert to these conventions once.
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -184,17 +183,6 @@ class Scene:
         known = ", ".join(c.path for c in self.cameras) or "none"
         raise SceneError(f"no camera at {path}", file=self.source, hint=f"cameras in the scene: {known}")
 
-    def at(self, t: float) -> "FrameState":
-        """The scene evaluated at time code ``t``."""
-        return FrameState(
-            time=t,
-            instances=[evaluate(i, t) for i in self.instances],
-            materials=[evaluate(m, t) for m in self.materials],
-            lights=[evaluate(light, t) for light in self.lights],
-            cameras=[evaluate(c, t) for c in self.cameras],
-            ambient=np.asarray(self.ambient.at(t)),
-        )
-
 
 def in_shadow_link(link: tuple[tuple[str, ...], tuple[str, ...], bool] | None, path: str) -> bool:
     """Whether the prim at ``path`` casts shadows for a light with this ``collection:shadowLink``."""
@@ -208,31 +196,3 @@ def in_shadow_link(link: tuple[tuple[str, ...], tuple[str, ...], bool] | None, p
     if under(excludes):
         return False
     return include_root or under(includes)
-
-
-class Evaluated(dict):
-    """A dataclass with every Track replaced by its value at one time (attribute access)."""
-
-    __getattr__ = dict.__getitem__
-
-
-def evaluate(obj: Any, t: float) -> Evaluated:
-    out = Evaluated()
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, Track):
-            value = value.at(t)
-        elif dataclasses.is_dataclass(value):
-            value = evaluate(value, t)
-        out[f.name] = value
-    return out
-
-
-@dataclass
-class FrameState:
-    time: float
-    instances: list[Evaluated]
-    materials: list[Evaluated]
-    lights: list[Evaluated]
-    cameras: list[Evaluated]
-    ambient: np.ndarray

@@ -12,9 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..errors import SceneError
-from ..limits import FLOAT32_MAX
-from .model import DISK, DISTANT, DOME, RECT, SPHERE, Evaluated, Light, evaluate
+from .model import DISK, DISTANT, DOME, RECT, SPHERE
 
 # Linear Rec.709/sRGB from CIE XYZ.
 _XYZ_TO_RGB = np.array([[3.2404542, -1.5371385, -0.4985314],
@@ -49,9 +47,29 @@ def color_temperature_rgb(kelvin: float) -> tuple[float, float, float]:
     return tuple(float(c) for c in rgb / float(_REC709_LUMA @ rgb))
 
 
-def emitted_radiance(light: Evaluated) -> np.ndarray:
+@dataclass(frozen=True)
+class LightInputs:
+    """A light's authored inputs at one time (overrides applied) that its emission follows from;
+    renderer/scene/frame.py builds it while evaluating the light, which then carries the result."""
+
+    kind: str
+    transform: np.ndarray
+    intensity: float
+    exposure: float
+    color: np.ndarray
+    enable_color_temperature: bool
+    color_temperature: float
+    normalize: bool
+    radius: float
+    width: float
+    height: float
+    angle: float
+    treat_as_point: bool
+
+
+def emitted_radiance(light: LightInputs) -> np.ndarray:
     """L = intensity * 2^exposure * color (* colour temperature), before ``normalize``; inf (never an
-    OverflowError or a numpy warning) where that leaves float64: ``check_emission`` refuses it."""
+    OverflowError or a numpy warning) where that leaves float64: renderer/scene/checks.py refuses it."""
     with np.errstate(over="ignore", invalid="ignore"):
         rgb = float(light.intensity) * np.exp2(float(light.exposure)) * np.asarray(light.color, dtype=np.float64)
         if light.enable_color_temperature:
@@ -64,7 +82,7 @@ def axis_scales(transform: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(transform)[:3, :3], axis=0)
 
 
-def surface_area(light: Evaluated) -> float:
+def surface_area(light: LightInputs) -> float:
     """World-space emitting area (m^2) that ``normalize`` divides by."""
     sx, sy, sz = axis_scales(light.transform)
     if light.kind == SPHERE:
@@ -89,12 +107,12 @@ class Emission:
     shadow_radius: float  # size of the emitter for soft shadows (m, or radians for distant)
 
 
-def emission(light: Evaluated) -> Emission:
+def emission(light: LightInputs) -> Emission:
     with np.errstate(over="ignore", invalid="ignore"):
         return _emission(light)
 
 
-def _emission(light: Evaluated) -> Emission:
+def _emission(light: LightInputs) -> Emission:
     L = emitted_radiance(light)
     kind = light.kind
     if kind == DOME:
@@ -115,20 +133,3 @@ def _emission(light: Evaluated) -> Emission:
         J = L if light.normalize else L * area
         return Emission(J, math.sqrt(area / math.pi))
     raise ValueError(f"unknown light kind {kind!r}")
-
-
-def check_emission(light: Light, times: list[float], file: str | None = None) -> None:
-    """SceneError naming the light and the first of ``times`` where its emission, or the square of
-    its emitter size (the shaders square it), is not finite in 32-bit float: such a light would
-    turn whole frames inf or NaN on the GPU."""
-    for t in times:
-        state = evaluate(light, t)
-        out = emission(state)
-        with np.errstate(over="ignore", invalid="ignore"):
-            values = {"emission": np.abs(out.rgb), "emitter size squared": np.float64(out.shadow_radius) ** 2}
-        for what, value in values.items():
-            if not np.all(np.isfinite(value) & (value <= FLOAT32_MAX)):
-                shown = ", ".join(f"{float(v):.3g}" for v in np.atleast_1d(value))
-                raise SceneError(f"{what} is {shown} at time {t:g}, past 32-bit float range (3.4e38)",
-                                 file=file, where=light.path,
-                                 hint="lower inputs:intensity, inputs:exposure or the light's size")

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import Evaluated
+from .frame import MaterialState
 
 F0_DIELECTRIC = 0.04  # UsdPreviewSurface: specular reflectance of a non-metal in the metallic workflow
 
 
-def surface_terms(material: Evaluated) -> tuple[np.ndarray, np.ndarray, float]:
-    """(k_d, k_s, Blinn-Phong/Phong exponent n) of an evaluated UsdPreviewSurface.
+def surface_terms(material: MaterialState) -> tuple[np.ndarray, np.ndarray, float]:
+    """(k_d, k_s, Blinn-Phong/Phong exponent n) of a UsdPreviewSurface at one time.
 
     Metallic workflow: k_d = diffuseColor (1 - metallic), k_s = lerp(0.04, diffuseColor, metallic),
     metallic clamped to the spec's 0..1 (the loaders reject values outside it; a Scene built in

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene import DISTANT, Evaluated
+from ..scene import DISTANT
+from ..scene.frame import LightState
 
 CUBE_MARGIN_TEXELS = 6  # extra texels around each cube face: the widest filter that stays seamless
 # +X, -X, +Y, -Y, +Z, -Z: the axis each face looks along, and its up vector (OpenGL cube convention).
@@ -95,10 +96,10 @@ def _near_far(eye: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]], tan_h
     return near, far
 
 
-def distant_view(light: Evaluated, receivers: tuple[np.ndarray, np.ndarray],
+def distant_view(light: LightState, receivers: tuple[np.ndarray, np.ndarray],
                  casters: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
     """Orthographic box around the visible receivers, deep enough for every caster towards the light."""
-    m = np.asarray(light.transform, dtype=np.float64)
+    m = light.transform
     to_light = m[:3, 2] / np.linalg.norm(m[:3, 2])
     view = _look(np.zeros(3), -to_light)
     rc = box_corners(*receivers) @ view[:3, :3].T
@@ -129,11 +130,11 @@ def box_in_frustum(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarr
     return not any(np.all(clip[:, a] > w) or np.all(clip[:, a] < -w) for a in range(3))
 
 
-def spot_view(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
+def spot_view(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
     """Perspective frustum covering the light's cone, its depth range fitted to what lies inside."""
-    m = np.asarray(light.transform, dtype=np.float64)
+    m = light.transform
     eye, axis = m[:3, 3], -m[:3, 2]
-    half = math.radians(min(max(float(light.cone_angle), 0.5), 85.0))
+    half = math.radians(min(max(light.cone_angle, 0.5), 85.0))
     tan_half = math.tan(half) * (1.0 + 2.0 * CUBE_MARGIN_TEXELS / resolution)
     view = _look(eye, axis)
     near, far = _near_far(eye, boxes, tan_half)
@@ -143,9 +144,9 @@ def spot_view(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], reso
                       2.0 * tan_half / resolution, 2.0 * tan_half)
 
 
-def cube_views(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> list[ShadowView]:
+def cube_views(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> list[ShadowView]:
     """Six faces around a point-like light, each widened by CUBE_MARGIN_TEXELS."""
-    eye = np.asarray(light.transform, dtype=np.float64)[:3, 3]
+    eye = light.transform[:3, 3]
     inner = resolution - 2 * CUBE_MARGIN_TEXELS
     tan_half = resolution / inner
     near, far = _near_far(eye, boxes, tan_half)
@@ -155,6 +156,6 @@ def cube_views(light: Evaluated, boxes: list[tuple[np.ndarray, np.ndarray]], res
             for f, u in CUBE_FACES]
 
 
-def uses_cube(light: Evaluated) -> bool:
+def uses_cube(light: LightState) -> bool:
     """Point, rect and disk lights without a cone need all directions (six faces)."""
-    return light.kind != DISTANT and float(light.cone_angle) >= 90.0
+    return light.kind != DISTANT and light.cone_angle >= 90.0

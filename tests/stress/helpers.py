@@ -25,7 +25,7 @@ from renderer.reference import render as reference
 from renderer.reference import surface_terms
 from renderer.frame_loop import Renderer, RenderSettings, render_sequence
 from renderer.scene import DISTANT, DOME, Scene
-from renderer.scene.radiometry import emission
+from renderer.scene.frame import frame_state
 from renderer.shadows.frusta import world_box
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -141,7 +141,7 @@ def radiance_bound(scene: Scene, t: float) -> float:
     since cos <= 1, lobe <= 1, cone and focus <= 1 and shadows only remove light; d_min is the
     distance from the light to the nearest instance's world bounding box (inf when inside one).
     """
-    state = scene.at(t)
+    state = frame_state(scene, t)
     terms = [surface_terms(state.materials[inst.material]) for inst in state.instances if inst.visible]
     per_lobe = max((float(np.max(kd / math.pi + ks)) for kd, ks, _ in terms), default=0.0)
     max_kd = max((float(np.max(kd)) for kd, _, _ in terms), default=0.0)
@@ -153,7 +153,7 @@ def radiance_bound(scene: Scene, t: float) -> float:
     for light in state.lights:
         if not light.visible:
             continue
-        power = float(np.max(emission(light).rgb))
+        power = float(np.max(light.emission.rgb))
         if light.kind == DOME:
             total += max_kd * power
         elif light.kind == DISTANT:

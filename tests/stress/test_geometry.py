@@ -11,6 +11,7 @@ from helpers import MISMATCH_LIMIT, hit_mask, instance_index, interior, record, 
 from renderer.cli import main
 from renderer.errors import SceneError
 from renderer.io.usd import load_usd
+from renderer.scene.frame import frame_state
 
 ALBEDO = 0.5
 
@@ -28,7 +29,7 @@ def test_sliver_and_zero_area_triangles(gl_ctx, tmp_path, record_property):
     pixel the reference lights is lit)."""
     run = run_case("degenerate_triangles", gl_ctx, tmp_path, record_property)
     ref, image = run.refs[1.0], run.frames[1.0]
-    light = run.scene.at(1.0).lights[0]
+    light = frame_state(run.scene, 1.0).lights[0]
     lit = hit_mask(ref, instance_index(run.scene, "/World/Ground")) & (ref.visibility["/World/Lamp"] == 1.0)
     to_light = np.asarray(light.transform)[:3, 3] - _positions(ref)[lit]
     d = np.linalg.norm(to_light, axis=1)
@@ -125,7 +126,7 @@ def _inside_edge_distance(run, positions: np.ndarray) -> np.ndarray:
     """Distance of points inside the room's box to its nearest inside edge (where two faces meet)."""
     index = instance_index(run.scene, "/World/Room")
     lo, hi = run.scene.meshes[run.scene.instances[index].mesh].bounds
-    m = np.asarray(run.scene.at(1.0).instances[index].transform, dtype=np.float64)
+    m = np.asarray(frame_state(run.scene, 1.0).instances[index].transform, dtype=np.float64)
     lo, hi = m[:3, :3] @ lo + m[:3, 3], m[:3, :3] @ hi + m[:3, 3]  # translation and positive scale
     to_faces = np.sort(np.abs(np.concatenate([positions - lo, hi - positions], axis=-1)), axis=-1)
     return to_faces[..., 1]  # the nearest face is the one the point lies on

@@ -15,6 +15,7 @@ import renderer
 from helpers import (MISMATCH_LIMIT, aov, hit_mask, instance_index, interior, load_case, nonfinite,
                      record, render_frames, run_case)
 from renderer.io.exr import read_exr
+from renderer.scene.frame import frame_state
 from make_stress import GRAZING_ZENITH, INTENSITIES, tag
 
 ALBEDO = 0.5
@@ -46,7 +47,7 @@ def test_light_touching_the_ground(gl_ctx, tmp_path, record_property, name):
     ground at h = 0, where N.L = 0 up to rounding on both sides (so whether it "reaches" is noise)."""
     run = run_case(name, gl_ctx, tmp_path, record_property)
     ref, image = run.refs[1.0], run.frames[1.0]
-    light = run.scene.at(1.0).lights[0]
+    light = frame_state(run.scene, 1.0).lights[0]
     h = float(np.asarray(light.transform)[1, 3])
     j = 1.0  # intensity 4, normalized: J = I/4
     ground = hit_mask(ref, instance_index(run.scene, "/World/Ground"))

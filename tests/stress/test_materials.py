@@ -10,6 +10,7 @@ import pytest
 from helpers import record, run_case
 from make_stress import EXPONENTS, tag
 from renderer.reference import surface_terms
+from renderer.scene.frame import frame_state
 
 SIZE = 65  # odd, so the centre pixel's ray hits the mirror point, where the lobe peaks
 FLOAT_ULPS = 4  # allowed float32 rounding of N.H, in units of 2^-24
@@ -25,7 +26,7 @@ def test_specular_lobe_matches_the_reference(gl_ctx, tmp_path, record_property, 
     float32 in the shader, and d(x^n)/x^n = n dx/x) or 1e-5, whichever is larger."""
     run = run_case(name, gl_ctx, tmp_path, record_property, size=SIZE)
     n = CASES[name]
-    state = run.scene.at(1.0)
+    state = frame_state(run.scene, 1.0)
     _, k_s, exponent = surface_terms(state.materials[state.instances[0].material])
     light = state.lights[0]
     d = float(np.linalg.norm(np.asarray(light.transform)[:3, 3]))  # to the mirror point, the origin

@@ -11,6 +11,7 @@ from helpers import (MISMATCH_LIMIT, aov, frames_of, instance_index, load_case, 
 from make_stress import STIFF_AT, STIFF_STEP
 from renderer.reference import render as reference
 from renderer.frame_loop import Renderer, RenderSettings
+from renderer.scene.frame import frame_state
 
 SUBFRAMES = [STIFF_AT, STIFF_AT + STIFF_STEP / 2, STIFF_AT + STIFF_STEP, STIFF_AT + 0.5, STIFF_AT + 1.0]
 
@@ -58,7 +59,7 @@ def _box_x(times: list[float]) -> tuple[np.ndarray, np.ndarray]:
     """The stiff cube's x at ``times``: (Luces' Scene, USD's own ComputeLocalToWorldTransform)."""
     scene = load_case("stiff_motion")
     index = instance_index(scene, "/World/Box")
-    ours = np.array([np.asarray(scene.at(t).instances[index].transform)[0, 3] for t in times])
+    ours = np.array([np.asarray(frame_state(scene, t).instances[index].transform)[0, 3] for t in times])
     stage = Usd.Stage.Open(str(scene_file("stiff_motion")))
     box = UsdGeom.Xformable(stage.GetPrimAtPath("/World/Box"))
     usd = np.array([box.ComputeLocalToWorldTransform(t)[3][0] for t in times])
