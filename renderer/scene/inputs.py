@@ -127,6 +127,8 @@ class Input:
 
 _NEGATIVE_LIGHT = ("UsdLux allows negative values (a light that removes energy); Luces' shadows and light "
                    "culling assume emission >= 0, so it uses 0")
+_LOBE = "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"
+_FILM_BACK = "an empty film back shows nothing (0 divides by zero)"
 _SIZE = "a negative size has no meaning (UsdLux and the JSON schema agree)"
 _SPEC_RANGE = "UsdPreviewSurface documents 0..1 for this input; outside it the specular mapping has no meaning"
 
@@ -140,9 +142,9 @@ INPUTS: tuple[Input, ...] = (
     Input("inputs:colorTemperature", "color_temperature", FLOAT, 6500.0, "K", ALL_LIGHTS, KELVIN, ERROR,
           "0 K or 1e9 K is a typo, not a colour: the blackbody table covers 1000..40000 K"),
     Input("inputs:diffuse", "diffuse", FLOAT, 1.0, "", ALL_LIGHTS, NONNEG, CLAMP,
-          "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"),
+          _LOBE),
     Input("inputs:specular", "specular", FLOAT, 1.0, "", ALL_LIGHTS, NONNEG, CLAMP,
-          "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"),
+          _LOBE),
     Input("inputs:normalize", "normalize", BOOL, False, "", ALL_LIGHTS, ANY, ERROR, "a switch", animated=False),
     Input("treatAsPoint", "treat_as_point", BOOL, False, "", frozenset({SPHERE}), ANY, ERROR,
           "a switch: keeps the radius for emission, drops it for shadows", animated=False),
@@ -194,9 +196,9 @@ INPUTS: tuple[Input, ...] = (
     Input("focalLength", "focal_length", FLOAT, 50.0, "mm", CAMERA, POSITIVE, ERROR,
           "a lens needs a positive focal length (0 divides by zero)"),
     Input("horizontalAperture", "horizontal_aperture", FLOAT, 20.955, "mm", CAMERA, POSITIVE, ERROR,
-          "an empty film back shows nothing (0 divides by zero)"),
+          _FILM_BACK),
     Input("verticalAperture", "vertical_aperture", FLOAT, 15.2908, "mm", CAMERA, POSITIVE, ERROR,
-          "an empty film back shows nothing (0 divides by zero)"),
+          _FILM_BACK),
 )
 
 
