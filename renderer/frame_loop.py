@@ -44,6 +44,7 @@ from .progress import progress
 from .scene import DOME, Light, Scene, ShadowSettings
 from .scene.frame import FrameState, frame_state
 from .scene.radiometry import Emission
+from .usershaders.contract import BUILTIN_SURFACE_MODELS
 from .lighting.sh_transfer import compute_transfer
 from .shadows.atlas import DEFAULT_BUDGET_BYTES
 from .shadows.settings import MAX_SHADOW_RESOLUTION, MIN_SHADOW_RESOLUTION
@@ -65,6 +66,8 @@ class RenderSettings:
     supersample: int = 1  # k: render k x k samples per pixel and average them
     reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
     shadow_slope_clamp: bool = True  # casters' slope offset clamped where the GL can (renderer/gl/shadows.py)
+    shader_paths: tuple[str, ...] = ()  # --shader-path: folders user shader files are looked up in
+    shader_remap: dict[str, str] = field(default_factory=dict)  # a render job's shader file -> replacement
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
@@ -123,23 +126,28 @@ class Renderer:
         variant = self.plan.variant
         self.registry = ShaderRegistry(self.ctx) if shader_folder is None else ShaderRegistry(self.ctx, shader_folder)
         self.registry.variant, self.registry.shadow_filter = variant.defines(), self.settings.shadow_filter
-        program = self.registry.program("surface", variant.defines())
-        depth_program = self.registry.program("depth") if variant.shadows else None
+        self.registry.search_paths = tuple(Path(p) for p in self.settings.shader_paths)
+        self.registry.shader_remap = dict(self.settings.shader_remap)
+        self.registry.surface_model = BUILTIN_SURFACE_MODELS["phong" if variant.specular_phong else "blinn"]
+        self.registry.register_materials(scene.materials)
         self.scene_light_ids = [self.registry.register_light(light) for light in scene.lights]
         self._scene_lights = [_light_fields(light) for light in scene.lights]
-        self.counters.programs_compiled = self.registry.compiles
+        depth_program = self.registry.program("depth") if variant.shadows else None
         stats = scene.environment_stats
         if stats is not None:
             self.counters.sh_projections, self.counters.sh_cache_hits = stats.projections, stats.cache_hits
         transfers = compute_transfer(scene) if variant.sh_shadowed else None
         if transfers is not None:
             self.plan.left_out.extend(transfers.left_out)
-        self.geometry = SceneGeometry(self.ctx, scene, program, depth_program, transfers)
+        self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers)
         self.counters.bytes_uploaded += self.geometry.bytes_uploaded
         self.shadow_pass = None if depth_program is None else ShadowPass(
             self.ctx, scene, self.plan, self._plan_settings, self.camera, self.scene_light_ids, depth_program,
             self.geometry, self.counters, self.settings.shadow_slope_clamp)
-        self.main_pass = MainPass(self.ctx, program, variant, scene, self.geometry, self.settings, self.counters)
+        self.main_pass = MainPass(self.ctx, self.registry, variant, scene, self.geometry, self.settings, self.counters)
+        for index in range(len(scene.materials)):  # every variant compiled before the first frame
+            self.registry.check_program(self.main_pass.program_for(index), index)
+        self.counters.programs_compiled = self.registry.compiles
         self.output = FrameOutput(self.main_pass, self.plan, scene, self.camera, self.settings, self.gl_renderer)
 
     # What tests and scripts read of the passes.

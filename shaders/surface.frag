@@ -1,7 +1,8 @@
-// Main pass: ambient + per-pixel diffuse and (Blinn-)Phong specular summed over the light block.
+// Main pass: ambient + the surface model (luces_shade, docs/shaders.md) summed over the light block.
 #include "common.glsl"
 #include "lights.glsl"
-#include "brdf.glsl"
+#include "contract.glsl"
+#include "luces/surface_model.glsl"
 #ifdef SHADOWS
 #include "shadows.glsl"
 #endif
@@ -26,6 +27,7 @@ uniform vec3 u_eye;
 uniform vec3 u_kd;
 uniform vec3 u_ks;
 uniform float u_exponent;
+uniform float u_roughness;
 uniform vec3 u_emissive;
 uniform vec3 u_ambient;       // scene ambient + constant dome radiance
 uniform bool u_double_sided;  // single-sided surfaces are back-face culled by GL state instead
@@ -44,28 +46,27 @@ uniform vec3 u_view_forward;
 float shadow_aov[4 * SHADOW_AOV_TARGETS];  // each shadowed light's visibility, by AOV channel
 #endif
 
-// Adds light i's irradiance to the diffuse sum (weighted by N.L) and to the specular sum (by the
-// lobe); the material's colours multiply the sums once, after every light.
-void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v, inout vec3 diffuse, inout vec3 specular) {
-    vec3 to_light;
-    vec3 irradiance = incident(i, v_position, to_light);
-    float n_dot_l = dot(n, to_light);
+// Adds light i's reflected radiance, from the surface model, to `color`.
+void add_light(int i, bool shadowed, Surface s, inout vec3 color) {
+    LightSample l;
+    l.index = i;
+    l.irradiance = light_incident(i, s.position, l.to_light);
+    l.n_dot_l = dot(s.normal, l.to_light);
+    l.visibility = 1.0;
 #ifdef SHADOWS
     if (shadowed) {
         // Only where the light arrives: outside cones and on back faces the lookup is skipped.
-        bool lit = n_dot_l > 0.0 && max(irradiance.r, max(irradiance.g, irradiance.b)) > 0.0;
-        float visibility = lit ? shadow_visibility(i, v_position, n, n_dot_l) : 0.0;
+        bool lit = l.n_dot_l > 0.0 && max(l.irradiance.r, max(l.irradiance.g, l.irradiance.b)) > 0.0;
+        l.visibility = lit ? shadow_visibility(i, s.position, s.normal, l.n_dot_l) : 0.0;
 #ifdef SHADOW_AOV_TARGETS
-        if (lights[i].shadow_info.y >= 0.0) shadow_aov[int(lights[i].shadow_info.y)] = visibility;
+        if (lights[i].shadow_info.y >= 0.0) shadow_aov[int(lights[i].shadow_info.y)] = l.visibility;
 #endif
-        irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), visibility);
+        l.irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), l.visibility);
     }
 #endif
-    // No early exit for back-facing lights: a CPU rasterizer would run the rest anyway.
-    float facing = n_dot_l > 0.0 ? 1.0 : 0.0;
-    diffuse += irradiance * (lights[i].color_diffuse.a * max(n_dot_l, 0.0));
-    float lobe = specular_lobe(n_dot_l, n_dot_v, dot(to_light, to_eye), u_exponent);
-    specular += irradiance * (facing * lights[i].cone.z * lobe);
+    l.diffuse = lights[i].color_diffuse.a;
+    l.specular = lights[i].cone.z;
+    color += luces_shade(s, l);
 }
 
 // Lights first .. end-1. `first` and `unrolled` are constants at each call, so the first lights get
@@ -74,12 +75,11 @@ void add_light(int i, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v, inout v
 // a CPU rasterizer runs a loop body once more than a for loop's trip count, a do-while's exactly.
 // No `i < end` guard: past `end` the block holds zeros (renderer/gl/light_block.py), and a zero
 // record adds exactly 0, so when fewer lights are on than planned nothing is masked.
-void add_lights(int first, int unrolled, int end, bool shadowed, vec3 n, vec3 to_eye, float n_dot_v,
-                inout vec3 diffuse, inout vec3 specular) {
-    for (int k = 0; k < unrolled - 1; ++k) add_light(first + k, shadowed, n, to_eye, n_dot_v, diffuse, specular);
+void add_lights(int first, int unrolled, int end, bool shadowed, Surface s, inout vec3 color) {
+    for (int k = 0; k < unrolled - 1; ++k) add_light(first + k, shadowed, s, color);
     int i = first + max(unrolled - 1, 0);
     do {
-        add_light(i, shadowed, n, to_eye, n_dot_v, diffuse, specular);
+        add_light(i, shadowed, s, color);
     } while (++i < end);
 }
 
@@ -108,18 +108,16 @@ void main() {
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) shadow_aov[i] = 1.0;
 #endif
-    float n_dot_v = dot(n, to_eye);
-    vec3 diffuse = vec3(0.0), specular = vec3(0.0);
+    Surface s = Surface(v_position, n, to_eye, dot(n, to_eye), u_kd, u_ks, u_exponent, u_roughness);
 #ifdef SHADOWS
     // The shadowed slots end at light_count.y, read at run time: a shadow a script creates on a
     // light moves that light into the shadowed group without a recompile.
     int shadowed_end = light_count.y;
-    add_lights(0, UNROLLED_SHADOWED, shadowed_end, true, n, to_eye, n_dot_v, diffuse, specular);
+    add_lights(0, UNROLLED_SHADOWED, shadowed_end, true, s, color);
 #else
     const int shadowed_end = 0;  // no shadow code, no shadowed slot: the unshadowed indices stay constant
 #endif
-    add_lights(shadowed_end, UNROLLED_LIGHTS, light_count.x, false, n, to_eye, n_dot_v, diffuse, specular);
-    color += u_kd * (diffuse / PI) + u_ks * specular;
+    add_lights(shadowed_end, UNROLLED_LIGHTS, light_count.x, false, s, color);
     out_color = vec4(color, 1.0);
 #ifdef GEOMETRY_AOV_LOCATION
     out_geometry = vec4(n, dot(v_position - u_eye, u_view_forward));

@@ -118,7 +118,7 @@ FEATURES = {
                     shadow_enable=False)], {}, ALWAYS | {"LIGHT_AREA"}),
     "focus": ([spot(shadow_enable=False, shaping_focus=2.0)], {}, ALWAYS | {"LIGHT_CONES", "LIGHT_FOCUS"}),
     "off-every-frame": ([lamp(intensity=0.0)], {}, ALWAYS),
-    "phong": ([lamp(shadow_enable=False)], {"specular_model": "phong"}, ALWAYS | {"SPECULAR_PHONG"}),
+    "phong": ([lamp(shadow_enable=False)], {"specular_model": "phong"}, ALWAYS),  # a model file, not a define
     "shadow-aov": ([lamp()], {"aovs": ("shadow",)}, ALWAYS | SHADOW_BITS | {"SHADOW_AOV_TARGETS"}),
     "constant-dome": ([dome(), lamp(shadow_enable=False)], {}, ALWAYS),
     "textured-dome": ([dome(f"asset inputs:texture:file = @{SKY}@")], {}, ALWAYS | SH_BITS),
@@ -135,6 +135,7 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
     lights, settings, expected = FEATURES[case]
     plan, scene = plan_of(stage(tmp_path, *lights), **settings)
     assert set(plan.defines) == expected
+    assert plan.variant.specular_phong == (case == "phong")
     assert plan.defines["MAX_LIGHTS"] == 128
     if "SHADOW_PCF_KERNEL" in expected:  # the widest PCF kernel: 1 is the single tap without a loop
         assert plan.defines["SHADOW_PCF_KERNEL"] == (4 if case == "spot-wide-pcf" else 1)

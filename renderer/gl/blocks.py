@@ -166,6 +166,7 @@ LIGHT = Struct("Light", (
     Field("shadow_color", "vec4", comment="rgb ShadowAPI shadow:color, a shadow:falloffGamma"),
     Field("shadow_info", "vec4", comment="x 1 = six cube tiles, y shadow AOV channel (-1: none), "
                                          "z shadow:distance, w shadow:falloff"),
+    Field("model", "vec4", comment="x user light model (0: the built-in one, docs/shaders.md), yzw unused"),
 ))
 
 LIGHT_BLOCK = Block("LightBlock", (

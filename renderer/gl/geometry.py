@@ -2,7 +2,9 @@
 depth programs draw it through, and the per-instance transfer buffers of shadowed SH.
 
 Uploaded before the first frame and never touched again: a frame only picks which vertex array
-draws an instance.
+draws an instance. A vertex array belongs to one program in moderngl, so each surface program
+(one per surface model, renderer/gl/main_pass.py) gets its own over the same buffers, made on its
+first draw.
 """
 from __future__ import annotations
 
@@ -17,7 +19,6 @@ from ..scene import Scene
 
 @dataclass
 class GpuMesh:
-    vao: moderngl.VertexArray
     buffers: list[moderngl.Buffer]  # interleaved positions and normals, then triangle indices
     depth_vao: moderngl.VertexArray | None = None
 
@@ -26,55 +27,57 @@ class SceneGeometry:
     """Every mesh of ``scene`` in GL buffers; ``transfers`` (renderer/lighting/sh_transfer.py) adds the
     per-vertex transfer vectors of the instances that have them."""
 
-    def __init__(self, ctx: moderngl.Context, scene: Scene, program: moderngl.Program,
-                 depth_program: moderngl.Program | None, transfers: Any = None) -> None:
+    def __init__(self, ctx: moderngl.Context, scene: Scene, depth_program: moderngl.Program | None,
+                 transfers: Any = None) -> None:
         self.ctx, self.scene = ctx, scene
         self.bytes_uploaded = 0
-        self.meshes = [self._upload(mesh, program, depth_program) for mesh in scene.meshes]
-        self.transfer_vaos: dict[int, tuple[moderngl.VertexArray, moderngl.Buffer]] = {}
+        self.meshes = [self._upload(mesh, depth_program) for mesh in scene.meshes]
+        self.transfers: dict[int, moderngl.Buffer] = {}
         for index, transfer in (transfers.per_instance.items() if transfers is not None else ()):
-            mesh = self.meshes[scene.instances[index].mesh]
             vbo = ctx.buffer(np.ascontiguousarray(transfer, dtype=np.float32).tobytes())
             self.bytes_uploaded += vbo.size
-            vao = ctx.vertex_array(
-                program, [(mesh.buffers[0], "3f 3f", "in_position", "in_normal"),
-                          (vbo, "3f 3f 3f 3f 3f 3f", "in_transfer0", "in_transfer1", "in_transfer2",
-                           "in_transfer_back0", "in_transfer_back1", "in_transfer_back2")],
-                index_buffer=mesh.buffers[1], index_element_size=4)
-            self.transfer_vaos[index] = (vao, vbo)
+            self.transfers[index] = vbo
+        self._vaos: dict[tuple[int, int], moderngl.VertexArray] = {}
 
-    def _upload(self, mesh: Any, program: moderngl.Program, depth_program: moderngl.Program | None) -> GpuMesh:
+    def _upload(self, mesh: Any, depth_program: moderngl.Program | None) -> GpuMesh:
         interleaved = np.hstack([mesh.points, mesh.normals]).astype(np.float32)
         vbo = self.ctx.buffer(interleaved.tobytes())
         ibo = self.ctx.buffer(mesh.triangles.astype(np.uint32).tobytes())
         self.bytes_uploaded += vbo.size + ibo.size
-        vao = self.ctx.vertex_array(program, [(vbo, "3f 3f", "in_position", "in_normal")],
-                                    index_buffer=ibo, index_element_size=4)
         depth_vao = None
         if depth_program is not None:
             depth_vao = self.ctx.vertex_array(depth_program, [(vbo, "3f 12x", "in_position")],
                                               index_buffer=ibo, index_element_size=4)
-        return GpuMesh(vao, [vbo, ibo], depth_vao)
+        return GpuMesh([vbo, ibo], depth_vao)
 
-    def main_vao(self, index: int) -> tuple[moderngl.VertexArray, bool]:
-        """The vertex array the main pass draws instance ``index`` with, and whether it carries
-        transfer vectors."""
-        transfer = self.transfer_vaos.get(index)
-        if transfer is not None:
-            return transfer[0], True
-        return self.meshes[self.scene.instances[index].mesh].vao, False
+    def main_vao(self, index: int, program: moderngl.Program) -> tuple[moderngl.VertexArray, bool]:
+        """The vertex array ``program`` draws instance ``index`` with, and whether it carries
+        transfer vectors (an instance with them has its own; the others share their mesh's)."""
+        transfer = self.transfers.get(index)
+        mesh_index = self.scene.instances[index].mesh
+        key = (-1 - index if transfer is not None else mesh_index, program.glo)
+        vao = self._vaos.get(key)
+        if vao is None:
+            mesh = self.meshes[mesh_index]
+            content = [(mesh.buffers[0], "3f 3f", "in_position", "in_normal")]
+            if transfer is not None:
+                content.append((transfer, "3f 3f 3f 3f 3f 3f", "in_transfer0", "in_transfer1", "in_transfer2",
+                                "in_transfer_back0", "in_transfer_back1", "in_transfer_back2"))
+            vao = self._vaos[key] = self.ctx.vertex_array(program, content, index_buffer=mesh.buffers[1],
+                                                          index_element_size=4)
+        return vao, transfer is not None
 
     def depth_vao(self, index: int) -> moderngl.VertexArray:
         """The depth program's vertex array of instance ``index`` (a shadow caster)."""
         return self.meshes[self.scene.instances[index].mesh].depth_vao
 
     def release(self) -> None:
+        for vao in self._vaos.values():
+            vao.release()
         for mesh in self.meshes:
-            mesh.vao.release()
             for buf in mesh.buffers:
                 buf.release()
             if mesh.depth_vao is not None:
                 mesh.depth_vao.release()
-        for vao, vbo in self.transfer_vaos.values():
-            vao.release()
+        for vbo in self.transfers.values():
             vbo.release()

@@ -76,6 +76,7 @@ def light_record(light: LightState, shadow: ShadowSlot = NO_SHADOW) -> np.ndarra
     s = light.shadow
     if s is not None:
         record["shadow_color"] = (*s.color, s.falloff_gamma)
+    record["model"] = (float(light.light_model), 0.0, 0.0, 0.0)
     record["shadow_info"] = (float(shadow.cube), shadow.aov_channel, s.distance if s else 0.0,
                              s.falloff if s else 0.0)
     return record

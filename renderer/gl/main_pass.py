@@ -4,6 +4,9 @@ framebuffer (colour targets and depth) it draws into.
 The light block's header carries the shadowed-slot count, so a shadow a script adds needs no
 recompile here. Per-draw uniforms are kept while an instance's transform and material stay the
 same, so a static scene pays for the matrix inverse and the material terms once.
+
+Each material draws with the program of its surface model (the registry's: the built-in one, or
+the user's file its scene binds); the frame's values go to every program the frame uses.
 """
 from __future__ import annotations
 
@@ -27,13 +30,17 @@ from .counters import Counters
 from .depth import MainDepth
 from .geometry import SceneGeometry
 from .light_block import block_size
+from .registry import ShaderRegistry, UniformData
 from .shadows import ShadowAtlas
+from .textures import TextureCache
 
 if TYPE_CHECKING:
     from ..frame_loop import RenderSettings
 
 # Uniform block bindings of shaders/surface.*
 LIGHT_BINDING, SHADOW_BINDING, SH_BINDING, TRANSFER_BINDING = 0, 1, 2, 3
+# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths); user textures start here.
+FIRST_USER_TEXTURE_UNIT = 3
 
 
 def _f4(value: Any) -> bytes:
@@ -53,23 +60,25 @@ class MainPass:
     """Draws every visible instance, lit by the light block (and the shadow atlas and SH blocks
     where the variant has them), into its own framebuffer."""
 
-    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, variant: Variant, scene: Scene,
+    def __init__(self, ctx: moderngl.Context, registry: ShaderRegistry, variant: Variant, scene: Scene,
                  geometry: SceneGeometry, settings: RenderSettings, counters: Counters) -> None:
-        self.ctx, self.program, self.variant, self.scene = ctx, program, variant, scene
+        self.ctx, self.registry, self.variant, self.scene = ctx, registry, variant, scene
         self.geometry, self.settings, self.counters = geometry, settings, counters
+        self.defines = variant.defines()
         self._uniform_cache: dict[tuple, dict[str, Any]] = {}
+        self.textures = TextureCache(ctx, counters)
+        self._frame_values: dict[str, Any] = {}  # this frame's uniforms, written to each program it uses
+        self._atlas: ShadowAtlas | None = None
+        self._time = 0.0
+        self._light_textures = 0
         self.light_ubo = ctx.buffer(reserve=block_size())
-        program["LightBlock"].binding = LIGHT_BINDING
-        if variant.shadows:
-            program["ShadowBlock"].binding = SHADOW_BINDING
         self.sh_ubo: moderngl.Buffer | None = None
         if variant.sh_order is not None:
             self.sh_ubo = ctx.buffer(reserve=16 * (variant.sh_order + 1) ** 2)
-            program["SHBlock"].binding = SH_BINDING
         self.transfer_ubo: moderngl.Buffer | None = None
         if variant.sh_shadowed:
             self.transfer_ubo = ctx.buffer(reserve=16 * 9)
-            program["SHRadianceBlock"].binding = TRANSFER_BINDING
+        self.program = self.program_for(None)  # the built-in model's: every scene compiles it
         w, h = settings.width * settings.supersample, settings.height * settings.supersample
         limit = ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
@@ -79,6 +88,16 @@ class MainPass:
         self.fbo = ctx.framebuffer(color_attachments=self.color_targets, depth_attachment=self.depth.renderbuffer)
         self.view_projection = self.main_view_projection = np.eye(4)
         self.eye = np.zeros(3)
+
+    def program_for(self, material: int | None) -> moderngl.Program:
+        """The program ``material`` draws with (its blocks bound); None: the built-in model's."""
+        program = self.registry.main_program(self.defines, material)
+        program["LightBlock"].binding = LIGHT_BINDING
+        for name, binding in (("ShadowBlock", SHADOW_BINDING), ("SHBlock", SH_BINDING),
+                              ("SHRadianceBlock", TRANSFER_BINDING)):
+            if name in program:
+                program[name].binding = binding
+        return program
 
     # -- per frame, before drawing ---------------------------------------------------------------
     def upload_lights(self, block: bytes) -> None:
@@ -108,10 +127,10 @@ class MainPass:
             block[:, :3] = radiance_sh[:9]
             self.transfer_ubo.write(block.tobytes())
             self.transfer_ubo.bind_to_uniform_block(TRANSFER_BINDING)
-        self.program["u_ambient"].value = tuple(ambient)
+        self._frame_values["u_ambient"] = _f4(ambient)
 
     def bind_atlas(self, atlas: ShadowAtlas) -> None:
-        atlas.bind(self.program, SHADOW_BINDING, compare_unit=1, raw_unit=2)
+        self._atlas = atlas
 
     def set_camera(self, cam: CameraState, state: FrameState) -> None:
         """The camera ``cam``, its clipping range fitted to what this frame draws."""
@@ -120,13 +139,13 @@ class MainPass:
         near, far = fitted_clipping_range(cam, w / h, self._camera_boxes(state, view))
         self.view_projection = projection_matrix(cam, w / h, near, far) @ view  # GL's convention
         self.main_view_projection = self.depth.clip_matrix(self.view_projection)  # as the depth buffer needs
-        prog = self.program
-        prog["u_view_projection"].write(self.main_view_projection.T.astype(np.float32).tobytes())
+        self._frame_values["u_view_projection"] = _f4(self.main_view_projection.T)
         self.eye = cam.transform[:3, 3]
-        prog["u_eye"].value = tuple(self.eye)
+        self._frame_values["u_eye"] = _f4(self.eye)
+        self._time = state.time
         if self.variant.geometry_aov:
             forward = -cam.transform[:3, 2]
-            prog["u_view_forward"].value = tuple(forward / np.linalg.norm(forward))
+            self._frame_values["u_view_forward"] = _f4(forward / np.linalg.norm(forward))
 
     def _camera_boxes(self, state: FrameState, view: np.ndarray) -> list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]:
         """Bounds and object-to-camera matrices of the instances the main pass draws."""
@@ -158,24 +177,60 @@ class MainPass:
             yield
 
     def _draw_instances(self, state: FrameState) -> None:
-        prog = self.program
+        programs: dict[int, moderngl.Program] = {}
+        lights = self.registry.frame_uniforms(self._time)
         for index in self._front_to_back(state):
             inst = state.instances[index]
             uniforms = self._draw_uniforms(inst, state.materials[inst.material])
             if uniforms is None:
                 continue  # zero scale: nothing to see
+            prog = programs.get(inst.material)
+            if prog is None:
+                prog = programs[inst.material] = self._start_program(inst.material, lights)
             det = uniforms.pop("det")
             for name, value in uniforms.items():
-                prog[name].write(value)
+                if name in prog:  # the GLSL compiler drops what a surface model does not read
+                    prog[name].write(value)
+            self._write_user_uniforms(prog, self.registry.material_uniforms(inst.material, self._time),
+                                      FIRST_USER_TEXTURE_UNIT + self._light_textures)
             if inst.double_sided:
                 self.ctx.disable(moderngl.CULL_FACE)
             else:
                 self.ctx.enable(moderngl.CULL_FACE)
                 self.ctx.front_face = "cw" if det < 0 else "ccw"
-            vao, has_transfer = self.geometry.main_vao(index)
+            vao, has_transfer = self.geometry.main_vao(index, prog)
             if self.transfer_ubo is not None:
                 prog["u_has_transfer"].value = has_transfer
             vao.render(moderngl.TRIANGLES)
+
+    def _start_program(self, material: int, lights: UniformData) -> moderngl.Program:
+        """The material's program with this frame's values, the atlas and the lights' user uniforms."""
+        prog = self.program_for(material)
+        for name, value in self._frame_values.items():
+            if name in prog:
+                prog[name].write(value)
+        if self._atlas is not None:
+            self._atlas.bind(prog, SHADOW_BINDING, compare_unit=1, raw_unit=2)
+        self._light_textures = self._write_user_uniforms(prog, lights, FIRST_USER_TEXTURE_UNIT)
+        return prog
+
+    def _write_user_uniforms(self, prog: moderngl.Program, values: UniformData, first_unit: int) -> int:
+        """User-shader uniforms into ``prog``: numbers as float32 (or int32 for ints and bools,
+        as the GL reads them), textures bound to units from ``first_unit``; returns the units used."""
+        unit = first_unit
+        for name, value in values.items():
+            if name not in prog:
+                continue  # optimised away: warned about when the program was checked
+            uniform = prog[name]
+            if isinstance(value, np.ndarray):
+                integer = uniform.fmt.endswith("i") or uniform.fmt.endswith("u")
+                data = value.astype(np.int32 if integer else np.float32)
+                uniform.write(data[: uniform.array_length * uniform.dimension].tobytes())
+            else:
+                self.textures.get(value, name).use(unit)
+                uniform.value = unit
+                unit += 1
+        return unit - first_unit
 
     def _front_to_back(self, state: FrameState) -> list[int]:
         """Visible instances nearest first (by their bounds' centre), so early depth testing skips
@@ -209,6 +264,7 @@ class MainPass:
             normal_matrix /= np.linalg.norm(normal_matrix, 2)
             cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(normal_matrix),
                       "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
+                      "u_roughness": _f4(material.roughness),
                       "u_emissive": _f4(material.emissive_color),
                       "u_double_sided": np.int32(inst.double_sided).tobytes()}
             if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
@@ -221,6 +277,7 @@ class MainPass:
         self.depth.renderbuffer.release()
         for target in self.color_targets:
             target.release()
+        self.textures.release()
         for ubo in (self.light_ubo, self.sh_ubo, self.transfer_ubo):
             if ubo is not None:
                 ubo.release()

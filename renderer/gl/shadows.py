@@ -13,10 +13,12 @@ import moderngl
 
 from ..errors import RenderError
 from ..limits import MAX_SHADOW_TILES
-from ..scene import ShadowSettings
+from ..scene.frame import ShadowState
 from ..shadows.frusta import ShadowView
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from ..shadows.settings import FILTERS
+
+FILTER_USER = len(FILTERS)  # user shadow filter k has code FILTER_USER + k (shaders/include/shadows.glsl)
 from .blocks import SHADOW_BLOCK
 from .entry_points import gl_function
 
@@ -77,13 +79,14 @@ class ShadowAtlas:
     def bytes(self) -> int:
         return self.side * self.side * BYTES_PER_TEXEL
 
-    def set_tile(self, index: int, view: ShadowView, settings: ShadowSettings, soft_size: float) -> None:
+    def set_tile(self, index: int, view: ShadowView, settings: ShadowState, soft_size: float) -> None:
         """Fill one tile's ``ShadowTile`` record (declared in renderer/gl/blocks.py) by field name."""
         tile, inv = self.tiles[index], 1.0 / self.side
         rec = self.records["tiles"][index]
         rec["view_projection"] = view.view_projection.T  # GLSL's mat4 is stored column by column
         rec["rect"] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
-        rec["filter_params"] = (FILTERS[settings.filter], int(settings.kernel), 0.0, float(settings.normal_offset))
+        code = FILTER_USER + settings.user_filter if settings.user_filter >= 0 else FILTERS[settings.filter]
+        rec["filter_params"] = (code, int(settings.kernel), 0.0, float(settings.normal_offset))
         rec["projection"] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         clamped = SLOPE_CLAMP_TEXELS if self.offset_clamp is not None else 0.0  # its floor for perspective maps
         rec["soft"] = (soft_size, view.extent, clamped, 0.0)

@@ -20,7 +20,7 @@ class Variant:
     shadowed_slots: int = 0  # fewest shadowed slots in the light block (the header says how many are used)
     unrolled_shadowed: int = 0  # shadowed lights with compile-time indices
     unrolled_lights: int = 0  # ... and unshadowed ones
-    specular_phong: bool = False  # Phong lobe instead of Blinn-Phong
+    specular_phong: bool = False  # the built-in Phong surface model instead of Blinn-Phong (no define: a model file)
     light_area: bool = False  # rect and disk emitters
     light_cones: bool = False  # ShapingAPI cones
     light_focus: bool = False  # ShapingAPI focus
@@ -44,7 +44,7 @@ class Variant:
         """The ``#define``s of shaders/surface.*: a name with "" for a switch, with a number for a count."""
         out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
                                "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
-        switches = {"SPECULAR_PHONG": self.specular_phong, "LIGHT_AREA": self.light_area,
+        switches = {"LIGHT_AREA": self.light_area,
                     "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,

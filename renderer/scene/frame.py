@@ -39,6 +39,7 @@ class ShadowState:
     falloff: float
     falloff_gamma: float
     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None
+    user_filter: int = -1  # the light's user shadow filter copy (docs/shaders.md); -1: the built-in ``filter``
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ class LightState:
     extracted_from: str | None
     revision: int
     scripted: bool
+    light_model: int = 0  # the light's user light-model copy (docs/shaders.md); 0: the built-in model
 
     @property
     def shines(self) -> bool:
@@ -140,9 +142,11 @@ class FrameState:
 
 
 def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enabled: bool,
-                   shadow_enabled: bool | None, t: float, revision: int = 0, scripted: bool = False) -> LightState:
+                   shadow_enabled: bool | None, t: float, revision: int = 0, scripted: bool = False,
+                   light_model: int = 0, user_filter: int = -1) -> LightState:
     """The one evaluation of a light per frame: ``source``'s tracks at ``t``, then ``overrides``.
-    ``shadow_enabled`` is the script's shadow switch, None for a light without a shadow state."""
+    ``shadow_enabled`` is the script's shadow switch, None for a light without a shadow state;
+    ``light_model`` and ``user_filter`` number the light's user shader copies (the registry's)."""
     values = _at(source, t) | overrides
     shadow = None
     if shadow_enabled is not None:
@@ -150,14 +154,14 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
         shadow = ShadowState(bool(s["enable"]) and shadow_enabled, int(s["resolution"]), str(s["filter"]),
                              int(s["kernel"]), float(s["bias"]), float(s["normal_offset"]),
                              tuple(float(c) for c in np.asarray(s["color"]).reshape(3)), float(s["distance"]),
-                             float(s["falloff"]), float(s["falloff_gamma"]), values["shadow_link"])
+                             float(s["falloff"]), float(s["falloff_gamma"]), values["shadow_link"], user_filter)
     emitted = emission(LightInputs(**{f.name: values[f.name] for f in fields(LightInputs)}))
     return LightState(light_id, source.path, source.kind, np.asarray(values["transform"], dtype=np.float64),
                       emitted, float(values["diffuse"]), float(values["specular"]), float(values["cone_angle"]),
                       float(values["cone_softness"]), float(values["focus"]), float(values["radius"]),
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
-                      shadow, source.dome, source.extracted_from, revision, scripted)
+                      shadow, source.dome, source.extracted_from, revision, scripted, light_model)
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:

@@ -54,6 +54,7 @@ class Material:
     roughness: Track = _track(0.5)
     emissive_color: Track = _track((0.0, 0.0, 0.0))
     opacity: Track = _track(1.0)
+    shaders: dict[str, Any] = field(default_factory=dict)  # "surface" -> its ShaderBinding (renderer/usershaders)
 
 
 @dataclass
@@ -146,6 +147,7 @@ class Light:
     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None = None
     dome: DomeSettings | None = None  # DomeLights only
     extracted_from: str | None = None  # a sun cut out of this DomeLight's map (renderer/lighting/environment.py)
+    shaders: dict[str, Any] = field(default_factory=dict)  # "light", "shadowFilter" -> ShaderBinding
 
     @property
     def is_spot(self) -> bool:

@@ -28,3 +28,20 @@ vec3 incident(int i, vec3 p, out vec3 to_light) {
 #endif
     return lights[i].color_diffuse.rgb * (shaping * inv_dist * inv_dist);
 }
+
+#ifdef USER_LIGHT_MODELS
+// The light-model contract (docs/shaders.md): a light model defines
+//     vec3 luces_light(int light, vec3 position, out vec3 to_light)
+// and returns the irradiance at normal incidence light `light` sends to `position` (shadows
+// come after), with the unit direction to it; it may call incident() for the built-in value.
+#include "luces/user_light_models.glsl"
+#endif
+
+// Light i's irradiance at p from its model: the built-in one, or the user's (lights[i].model.x > 0).
+vec3 light_incident(int i, vec3 p, out vec3 to_light) {
+#ifdef USER_LIGHT_MODELS
+    int model = int(lights[i].model.x);
+    if (model > 0) return user_light(model, i, p, to_light);
+#endif
+    return incident(i, p, to_light);
+}

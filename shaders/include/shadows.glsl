@@ -68,66 +68,39 @@ float compare_at(int t, vec2 uv, float depth) {
     return texture(u_shadow_compare, vec3(clamp(uv, lo, hi), depth));
 }
 
-// k x k hardware-compared (bilinear) taps one texel apart, centred on uv: k = 2 covers 3x3 texels
-// with tent weights, k = 3 covers 4x4.
-// When every PCF light has kernel 1 (SHADOW_PCF_KERNEL, the plan's widest) there is no loop: on a
-// CPU rasterizer the loop's bookkeeping costs as much as the tap. Otherwise do-while loops: a CPU
-// rasterizer runs a for loop's body once more than its trip count (every lane masked off), a
-// do-while's exactly.
-float pcf(int t, vec2 uv, float depth, float taps, vec2 slope) {
-#ifdef SHADOW_PCF_KERNEL  // GLSL refuses an undefined name in #if: test it is defined first
-#if SHADOW_PCF_KERNEL == 1
-#define PCF_SINGLE_TAP
-#endif
-#endif
-#ifdef PCF_SINGLE_TAP
-    return compare_at(t, uv, depth);
-#else
-    int k = max(int(taps), 1);
-    float centre = 0.5 * float(k - 1);
-    float sum = 0.0;
-    int y = 0;
-    do {
-        int x = 0;
-        do {
-            vec2 offset = (vec2(x, y) - centre) * u_atlas_texel;
-            sum += compare_at(t, uv + offset, depth + dot(slope, offset));
-        } while (++x < k);
-    } while (++y < k);
-    return sum / float(k * k);
-#endif
-}
+// The shadow-filter contract (docs/shaders.md): a filter defines
+//     float luces_shadow_filter(ShadowLookup s)
+// and returns the receiver's visibility in [0, 1]. It may read the tile (tiles[s.tile]), the atlas
+// (compare_at, u_shadow_compare, u_shadow_depth, u_atlas_texel), linear_depth and POISSON.
+struct ShadowLookup {
+    int tile;      // the shadow tile the receiver falls in: tiles[tile]
+    vec2 uv;       // the receiver's atlas uv
+    float depth;   // the receiver's depth in the tile, [0, 1], depth bias applied
+    vec2 slope;    // receiver-plane depth change per unit of atlas uv (0 unless wide kernels need it)
+    float taps;    // the light's luces:shadow:kernel
+};
 
-float pcss(int t, vec2 uv, float depth, vec2 slope) {
-    float receiver = linear_depth(t, depth);
-    // Blocker search: the light's cone seen from the receiver, at the nearest possible blocker.
-    vec4 proj = tiles[t].projection;
-    float light_size = tiles[t].soft.x;
-    vec4 rect = tiles[t].rect;
-    float n = proj.x;
-    float search = proj.z > 0.5
-        ? 2.0 * (receiver - n) * light_size / proj.w
-        : light_size * (receiver - n) / (max(receiver, 1e-6) * n * proj.w);
-    search = clamp(search, 1.0, float(MAX_SOFT_TEXELS));
-    float blockers = 0.0, count = 0.0;
-    for (int i = 0; i < 16; ++i) {
-        vec2 offset = POISSON[i] * search * u_atlas_texel;
-        float d = texture(u_shadow_depth, clamp(uv + offset, rect.xy, rect.xy + rect.zw)).r;
-        if (d < depth + dot(slope, offset)) { blockers += linear_depth(t, d); count += 1.0; }
-    }
-    if (count == 0.0) return 1.0;
-    float blocker = blockers / count;
-    float penumbra = proj.z > 0.5
-        ? 2.0 * (receiver - blocker) * light_size / proj.w
-        : 2.0 * light_size * (receiver - blocker) / max(blocker, 1e-6) / (proj.w * receiver);
-    float radius = clamp(0.5 * penumbra, 1.0, float(MAX_SOFT_TEXELS));
-    float sum = 0.0;
-    for (int i = 0; i < 16; ++i) {
-        vec2 offset = POISSON[i] * radius * u_atlas_texel;
-        sum += compare_at(t, uv + offset, depth + dot(slope, offset));
-    }
-    return sum / 16.0;
-}
+// The built-in filters, each compiled only when some light uses it (SHADOW_FILTER_* from the
+// plan): a CPU rasterizer runs both sides of a branch, so an unused PCSS path would cost every pixel.
+#ifdef SHADOW_FILTER_HARD
+#define luces_shadow_filter luces_filter_hard
+#include "filters/hard.glsl"
+#undef luces_shadow_filter
+#endif
+#ifdef SHADOW_FILTER_PCF
+#define luces_shadow_filter luces_filter_pcf
+#include "filters/pcf.glsl"
+#undef luces_shadow_filter
+#endif
+#ifdef SHADOW_FILTER_PCSS
+#define luces_shadow_filter luces_filter_pcss
+#include "filters/pcss.glsl"
+#undef luces_shadow_filter
+#endif
+#ifdef USER_SHADOW_FILTERS
+const int FILTER_USER = 3;  // user filter k has filter code FILTER_USER + k
+#include "luces/user_shadow_filters.glsl"
+#endif
 
 // Fraction of light number `light` reaching point p with normal n (1 lit, 0 shadowed).
 float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
@@ -157,21 +130,20 @@ float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     vec2 uv = rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw;
     float depth = ndc.z * 0.5 + 0.5 - filter_params.z;
     vec2 slope = receiver_slope(t, q, n, vec3(uv, ndc.z * 0.5 + 0.5), texel);
-    // Only the filters some light uses are compiled in (SHADOW_FILTER_* from the plan): a CPU
-    // rasterizer runs both sides of a branch, so an unused PCSS path would cost every pixel.
+    ShadowLookup lookup = ShadowLookup(t, uv, depth, slope, filter_params.y);
     int kind = int(filter_params.x);
     float visibility = 1.0;
 #ifdef SHADOW_FILTER_HARD
-    if (kind == FILTER_HARD) {
-        vec2 centre = (floor(uv / u_atlas_texel) + 0.5) * u_atlas_texel;  // one texel, no blending
-        visibility = compare_at(t, centre, depth);
-    }
+    if (kind == FILTER_HARD) visibility = luces_filter_hard(lookup);
 #endif
 #ifdef SHADOW_FILTER_PCF
-    if (kind == FILTER_PCF) visibility = pcf(t, uv, depth, filter_params.y, slope);
+    if (kind == FILTER_PCF) visibility = luces_filter_pcf(lookup);
 #endif
 #ifdef SHADOW_FILTER_PCSS
-    if (kind == FILTER_PCSS) visibility = pcss(t, uv, depth, slope);
+    if (kind == FILTER_PCSS) visibility = luces_filter_pcss(lookup);
+#endif
+#ifdef USER_SHADOW_FILTERS
+    if (kind >= FILTER_USER) visibility = user_shadow_filter(kind - FILTER_USER, lookup);
 #endif
 #ifdef SHADOW_DISTANCE
     // ShadowAPI shadow:distance / falloff / falloffGamma: occluders far from the receiver fade out.
