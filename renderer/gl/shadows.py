@@ -17,10 +17,10 @@ from ..scene.frame import ShadowState
 from ..shadows.frusta import ShadowView
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from ..shadows.settings import FILTERS
-
-FILTER_USER = len(FILTERS)  # user shadow filter k has code FILTER_USER + k (shaders/include/shadows.glsl)
 from .blocks import SHADOW_BLOCK
 from .entry_points import gl_function
+
+FILTER_USER = len(FILTERS)  # user shadow filter k has code FILTER_USER + k (shaders/include/shadows.glsl)
 
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
 # (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
