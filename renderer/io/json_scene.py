@@ -31,6 +31,9 @@ from ..scene import inputs
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh, fits_float32
 from ..scene.track import HELD, LINEAR
+from ..usershaders import LIGHT, SHADOW_FILTER, SURFACE
+from ..usershaders.binding import ShaderBinding
+from ..usershaders.uniforms import merge, read_data_file, value_from_python
 from .json_errors import (LucesValidator, Problem, did_you_mean, fail, pointer, read_json, schema_problems,
                           show, value_problems)
 
@@ -377,7 +380,8 @@ class _Builder:
         scene.specular_model = doc.get("specular_model", scene.specular_model)
         if "ambient" in doc:
             scene.ambient = self.track("/ambient", doc["ambient"])
-        scene.materials = [Material(name=f"{MATERIALS}/{m['name']}", **self.input_values("material", f"/materials/{i}", m))
+        scene.materials = [Material(name=f"{MATERIALS}/{m['name']}", **self.input_values("material", f"/materials/{i}", m),
+                                    shaders=self.shader_bindings(f"/materials/{i}", m, (SURFACE,)))
                            for i, m in enumerate(doc.get("materials", []))]
         materials = {m["name"]: i for i, m in enumerate(doc.get("materials", []))}
         meshes = {m["name"]: i for i, m in enumerate(doc["meshes"])}
@@ -427,7 +431,32 @@ class _Builder:
             light.shadow_link = self.shadow_link(f"{ptr}/shadow_link", obj["shadow_link"])
         if light.kind == DOME:
             light.dome = self.dome(f"{ptr}/dome", obj.get("dome", {}))
+        light.shaders = self.shader_bindings(ptr, obj, (LIGHT, SHADOW_FILTER))
         return light
+
+    def shader_bindings(self, ptr: str, obj: dict, kinds: tuple[str, ...]) -> dict[str, ShaderBinding]:
+        """``shaders`` (hook -> file), with the values of ``shaderData`` (a data file) and then
+        ``uniforms`` (constants or keyframes; strings name textures), which win (docs/shaders.md)."""
+        shaders = {kind: asset for kind, asset in obj.get("shaders", {}).items() if kind in kinds}
+        if not shaders:
+            return {}
+        folder = self.path.parent
+        data = read_data_file(folder / obj["shaderData"], self.start, f"{self.path}:{ptr}/shaderData") \
+            if "shaderData" in obj else []
+        values = []
+        for name, spec in obj.get("uniforms", {}).items():
+            where = f"{self.path}:{ptr}/uniforms/{name}"
+            if isinstance(spec, dict):
+                keys = spec["keyframes"]
+                held = spec.get("interpolation", "linear") in ("step", "hold")
+                values.append(value_from_python(name, [k["value"] for k in keys], where, folder,
+                                                times=[float(k["time"]) for k in keys],
+                                                interpolation=HELD if held else LINEAR))
+            else:
+                values.append(value_from_python(name, spec, where, folder))
+        merged = merge(data, values)
+        return {kind: ShaderBinding(kind, asset, f"{self.path}:{ptr}/shaders/{kind}", folder, merged)
+                for kind, asset in shaders.items()}
 
     def shadow_link(self, ptr: str, obj: dict) -> tuple[tuple[str, ...], tuple[str, ...], bool] | None:
         """(includes, excludes, include_root) as prim paths; None links every instance (as USD)."""

@@ -27,6 +27,8 @@ from ..scene import inputs, shapes
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh, fits_float32, topology_problem
 from ..scene.track import HELD, LINEAR
+from ..usershaders import LIGHT, SHADOW_FILTER, SURFACE
+from .usd_shaders import read_bindings
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 _LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": RECT, "DiskLight": DISK,
@@ -435,6 +437,7 @@ class _Loader:
         if key not in self.material_index:
             self.material_index[key] = len(self.scene.materials)
             self.scene.materials.append(self.read_material(material))
+            self.scene.materials[-1].shaders = read_bindings(material.GetPrim(), (SURFACE,), self.start, self.file)
         return self.material_index[key]
 
     def read_material(self, material: UsdShade.Material) -> Material:
@@ -508,6 +511,7 @@ class _Loader:
                       visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
         light.shadow_link = self.read_shadow_link(api)
+        light.shaders = read_bindings(prim, (LIGHT, SHADOW_FILTER), self.start, self.file)
         if kind == DOME:
             light.dome = self.read_dome(prim)
         self.scene.lights.append(light)

@@ -51,9 +51,9 @@ class UniformValue:
 
 
 def value_from_python(name: str, value: Any, where: str, base: Path | None, source: str = "attribute",
-                      times: np.ndarray | None = None) -> UniformValue:
-    """A JSON or Python value (or, with ``times``, one value per time): numbers, bools, lists of
-    them, or a string naming a texture (relative to ``base``)."""
+                      times: Any = None, interpolation: str = HELD) -> UniformValue:
+    """A JSON or Python value (or, with ``times``, one value per time, interpolated so): numbers,
+    bools, lists of them, or a string naming a texture (relative to ``base``)."""
     if isinstance(value, (str, Path)):
         path = Path(value)
         return UniformValue(name, TEXTURE, 1, where, texture=path if path.is_absolute() or base is None else base / path,
@@ -73,7 +73,14 @@ def value_from_python(name: str, value: Any, where: str, base: Path | None, sour
     flat = np.stack([a.reshape(-1).astype(np.float64) for a in arrays])
     if not np.all(np.isfinite(flat)):
         raise SceneError(f"uniform {name!r} holds NaN or inf", where=where, hint="give finite numbers")
-    track = Track(np.zeros(1), flat[:1]) if times is None else Track(np.asarray(times, np.float64), flat, HELD)
+    if times is None:
+        track = Track(np.zeros(1), flat[:1])
+    else:
+        try:
+            track = Track.sampled(times, flat, interpolation)
+        except ValueError as exc:
+            raise SceneError(f"uniform {name!r}: {exc}", where=where, hint="one value per time, times increasing") \
+                from exc
     return UniformValue(name, category, flat.shape[1], where, track=track, source=source)
 
 
