@@ -58,6 +58,7 @@ class _Loader:
         self.file = str(path)
         self.warnings: list[str] = []
         self.unsupported: set[str] = set()
+        self.pre_2102: list[str] = []  # light attributes read by their pre-21.02 names
 
     # -- stage ---------------------------------------------------------------------------------
     def open(self) -> Usd.Stage:
@@ -138,6 +139,7 @@ class _Loader:
             raise SceneError("the stage has no renderable geometry", file=self.file,
                              hint="add a UsdGeom Mesh or implicit prim with purpose default or render")
         self.choose_camera(scene)
+        self.warn_pre_2102()
         scene.warnings = self.warnings
         scene.up_axis = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
         return scene
@@ -220,7 +222,7 @@ class _Loader:
         Inputs the prim does not have keep the Scene's defaults."""
         where = str(prim.GetPath())
         for row in inputs.rows_for(applies):
-            attr = attribute(prim, row.usd) if attribute else prim.GetAttribute(row.usd)
+            attr = attribute(prim, row.usd) if attribute else self.input_attribute(prim, row.usd, row.pre_2102)
             if not attr:
                 continue
             owner = shadow if row.in_shadow else target
@@ -242,6 +244,28 @@ class _Loader:
             track = inputs.check(row, track, file=self.file, where=where, animated=attr.GetNumTimeSamples() > 0,
                                  warnings=self.warnings)
             setattr(owner, row.scene_name, track)
+
+    def input_attribute(self, prim: Usd.Prim, name: str, old: str | None) -> Usd.Attribute:
+        """The attribute ``name``; where only its pre-UsdLux-21.02 name ``old`` (no ``inputs:``)
+        holds a value, that one, noted for the stage's one deprecation warning. When both are
+        authored ``inputs:`` wins, as it does for UsdLux's own readers."""
+        attr = prim.GetAttribute(name)
+        if old is None or (attr and attr.HasAuthoredValue()):
+            return attr
+        legacy = prim.GetAttribute(old)
+        if legacy and legacy.HasAuthoredValue():
+            self.pre_2102.append(f"{prim.GetPath()}.{old}")
+            return legacy
+        return attr
+
+    def warn_pre_2102(self) -> None:
+        """One warning per stage for light attributes written with their pre-21.02 names."""
+        if self.pre_2102:
+            more = len(self.pre_2102) - 1
+            self.warnings.append(
+                f"{self.pre_2102[0]}{f' and {more} more light attributes' if more else ''}: pre-21.02 UsdLux "
+                "names without inputs: (deprecated); read as their inputs: forms, which win where both are "
+                "authored (re-save the lights with inputs: names)")
 
     def world_track(self, prim: Usd.Prim, rigid: bool = False) -> Track:
         """Object-to-world matrices, sampled at every frame when anything above the prim moves.
@@ -520,7 +544,7 @@ class _Loader:
         dome = DomeSettings()
 
         def value(name: str, default: Any = None) -> Any:
-            attr = prim.GetAttribute(name)
+            attr = self.input_attribute(prim, name, inputs.pre_2102_name(name))
             return attr.Get() if attr and attr.HasValue() else default
 
         asset = value("inputs:texture:file")

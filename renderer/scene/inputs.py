@@ -22,6 +22,8 @@ new row here, plus what no table can hold:
   tests check that schema and table agree both ways);
 - the code that uses the value (radiometry, the light block, the shaders);
 - then ``python docs/make_json_format.py`` regenerates docs/inputs.md (a test fails until it does).
+A light row's ``pre_2102`` name (the same without ``inputs:``, as UsdLux wrote light inputs before
+21.02) is read where only it is authored, with one deprecation warning per stage.
 A row whose USD name starts with ``inputs:shaping:`` or ``inputs:shadow:`` has its API schema
 applied by the writer (``API_PREFIXES``); a ``luces:`` name is written as a custom attribute.
 """
@@ -112,6 +114,12 @@ class Input:
         return self.usd_type or self.type
 
     @property
+    def pre_2102(self) -> str | None:
+        """The light input's name before UsdLux 21.02 added ``inputs:`` (``intensity``,
+        ``shaping:cone:angle``), which older files still hold; None for rows that never had one."""
+        return pre_2102_name(self.usd) if self.applies & ALL_LIGHTS else None
+
+    @property
     def api(self) -> str | None:
         """The API schema the input belongs to, which the writer applies."""
         return next((api for prefix, api in API_PREFIXES.items() if self.usd.startswith(prefix)), None)
@@ -200,6 +208,12 @@ INPUTS: tuple[Input, ...] = (
     Input("verticalAperture", "vertical_aperture", FLOAT, 15.2908, "mm", CAMERA, POSITIVE, ERROR,
           _FILM_BACK),
 )
+
+
+def pre_2102_name(usd: str) -> str | None:
+    """A UsdLux light input's pre-21.02 name: the same without ``inputs:`` (UsdLux 21.02 made light
+    inputs connectable by adding the prefix, and renamed nothing else); None for other names."""
+    return usd.removeprefix("inputs:") if usd.startswith("inputs:") else None
 
 
 def rows_for(applies: str) -> tuple[Input, ...]:
