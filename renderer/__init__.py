@@ -25,7 +25,8 @@ def load_with_settings(path: str | Path, camera: str | None = None,
                        strict: bool = False) -> tuple[Any, dict[str, Any] | None]:
     """(Scene, the file's render settings) — settings from a JSON scene's ``render`` object or a
     render job; None for USD stages, whose settings are the CLI's. Either way the Scene has passed
-    renderer/scene/checks.py. ``strict``: USD composition errors are SceneErrors, not warnings."""
+    renderer/scene/checks.py. ``strict``: USD composition errors and missing dome maps are SceneErrors,
+not warnings."""
     from .lighting.environment import prepare_environment
     from .scene.checks import check_scene
 
@@ -42,7 +43,7 @@ def load_with_settings(path: str | Path, camera: str | None = None,
 
         scene = load_usd(path, camera, strict)
     check_scene(scene)
-    prepare_environment(scene, scene.up_axis)
+    prepare_environment(scene, scene.up_axis, strict)
     return scene, settings
 
 

@@ -341,19 +341,15 @@ def _garbage(folder: Path) -> Path:
 
 
 BAD = {  # case: (dome lines given the folder, what the message must say, the file it must name)
-    "missing-texture": (lambda f: [texture(f / "nowhere.exr")], "not found", "nowhere.exr"),
+    # (maps of other sizes and formats, and missing maps: tests/test_usd_lights_wild_dome.py)
+    "unknown-format": (lambda f: [texture(STUDIO), 'token inputs:texture:format = "octahedral"'],
+                       "inputs:texture:format is 'octahedral', not a UsdLux map format", "scene.usda"),
     "unreadable-texture": (lambda f: [texture(_garbage(f))], "cannot be read", "garbage.exr"),
     "nan-pixels": (lambda f: [texture(_nan_map(f))], "1 pixels with NaN or inf (first at x=3, y=2)", "nan.exr"),
-    "one-pixel-map": (lambda f: [texture(write_exr(f / "one.exr", np.ones((1, 1, 3))))],
-                      "1x1 pixels, expected width = 2 x height", "one.exr"),
-    "square-map": (lambda f: [texture(write_exr(f / "square.exr", np.ones((16, 16, 3))))],
-                   "16x16 pixels, expected width = 2 x height", "square.exr"),
     "coefficients-wrong-length": (lambda f: [coefficients(np.ones((8, 3)))],
                                   "24 numbers are not a whole set of SH coefficients", "scene.usda"),
     "unknown-preset": (lambda f: ['string luces:sh:preset = "st_peters"'],
                        "unknown SH preset 'st_peters' (use one of: grace_cathedral, old_town_square)", "scene.usda"),
-    "mirrored-ball": (lambda f: [texture(STUDIO), 'token inputs:texture:format = "mirroredBall"'],
-                      "inputs:texture:format 'mirroredBall' is not supported", "scene.usda"),
     "order-7": (lambda f: [texture(STUDIO), "int luces:sh:order = 7"], "luces:sh:order 7 is outside 0..4",
                 "scene.usda"),
 }

@@ -538,7 +538,7 @@ class _Loader:
 
     def read_dome(self, prim: Usd.Prim) -> DomeSettings:
         """Texture, pole axis and the ``luces:sh:*`` settings of a DomeLight."""
-        from ..lighting import sh
+        from ..lighting import envmap, sh
 
         where = str(prim.GetPath())
         dome = DomeSettings()
@@ -551,10 +551,10 @@ class _Loader:
         if asset is not None and asset.path:
             resolved = asset.resolvedPath or str(Path(prim.GetStage().GetRootLayer().realPath).parent / asset.path)
             dome.texture = resolved
-            fmt = str(value("inputs:texture:format", "automatic"))
-            if fmt not in ("automatic", "latlong"):
-                raise SceneError(f"inputs:texture:format {fmt!r} is not supported", file=self.file, where=where,
-                                 hint="convert the map to a lat-long (equirectangular) image")
+            dome.texture_format = str(value("inputs:texture:format", "automatic"))
+            if dome.texture_format not in envmap.FORMATS:
+                raise SceneError(f"inputs:texture:format is {dome.texture_format!r}, not a UsdLux map format",
+                                 file=self.file, where=where, hint=f"author one of {', '.join(envmap.FORMATS)}")
         dome.pole_axis = str(value("poleAxis", "scene"))
         coefficients = value("luces:sh:coefficients")
         preset = value("luces:sh:preset")

@@ -12,7 +12,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import sh
-from .envmap import read_latlong
+from pathlib import Path
+
+from .envmap import read_environment
 from ..errors import SceneError
 from ..limits import FLOAT32_MAX
 from ..scene import DISTANT, DOME, Light, Scene, Track
@@ -63,13 +65,19 @@ def _sun_light(dome: Light, sun: sh.Sun, pole: np.ndarray) -> Light:
                    normalize=True, angle=Track.constant(sun.angle), dome=None, extracted_from=dome.path)
 
 
-def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
+def prepare_environment(scene: Scene, stage_up: str = "Y", strict: bool = False) -> EnvironmentStats:
     """Fill ``dome.radiance_sh`` for every DomeLight that needs SH; add extracted suns. A dome whose
     radiance or irradiance, scaled by its inputs, can leave 32-bit float range at any sampled time
-    is a SceneError naming it (before the first frame, which would otherwise turn inf or NaN)."""
+    is a SceneError naming it (before the first frame, which would otherwise turn inf or NaN).
+
+    A dome map that is not there is a warning in ``scene.warnings`` and the dome lights with its
+    colour and intensity alone (``strict``: a SceneError); a map that is not a 2:1 lat-long is
+    resampled to one (renderer/lighting/envmap.py), with a note where its layout was guessed."""
     stats = EnvironmentStats()
     total, domes = np.zeros(3), 0
     for light in list(scene.lights):
+        if light.kind == DOME and light.dome is not None and light.dome.coefficients is None:
+            _drop_missing_map(scene, light, strict)
         if not needs_sh(light):
             continue
         dome = light.dome
@@ -79,7 +87,10 @@ def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
         if dome.coefficients is not None:
             coeffs = np.asarray(dome.coefficients, dtype=np.float64)
         elif dome.texture is not None:
-            image = read_latlong(dome.texture, where=where)
+            read = read_environment(dome.texture, dome.texture_format, where=where)
+            if read.note:
+                scene.warnings.append(f"{where}: inputs:texture:file {Path(dome.texture).name}: {read.note}")
+            image = read.latlong
             if dome.extract_sun:
                 found, image = sh.extract_sun(image)
                 scene.lights.append(_sun_light(light, found, pole))
@@ -102,6 +113,21 @@ def prepare_environment(scene: Scene, stage_up: str = "Y") -> EnvironmentStats:
                                   "inputs:intensity and inputs:exposure")
     scene.environment_stats = stats
     return stats
+
+
+def _drop_missing_map(scene: Scene, light: Light, strict: bool) -> None:
+    """A dome whose map file is not there lights as a constant of its colour and intensity, with a
+    warning; under ``strict`` it is a SceneError."""
+    texture = light.dome.texture
+    if texture is None or Path(texture).is_file():
+        return
+    if strict:
+        raise SceneError(f"dome map {texture} not found", file=scene.source, where=light.path,
+                         hint="check inputs:texture:file (relative paths resolve against the layer), or render "
+                              "without --strict to light with the dome's colour and intensity alone")
+    scene.warnings.append(f"{light.path}: dome map {texture} not found: the dome lights with its colour and "
+                          "intensity alone (--strict makes this an error)")
+    light.dome.texture = None
 
 
 def _peak_radiance(scene: Scene, dome: Light) -> np.ndarray:

@@ -21,7 +21,7 @@ def dome_irradiance(light: LightState, normals: np.ndarray) -> np.ndarray:
     """Irradiance from a DomeLight at ``normals`` (unoccluded): brute-force integration of its
     whole lat-long map (the sun included) when it has one, else its SH coefficients exactly."""
     from ..lighting import sh
-    from ..lighting.envmap import read_latlong
+    from ..lighting.envmap import read_environment
     from ..lighting.environment import pole_rotation
 
     m = light.transform[:3, :3]
@@ -29,7 +29,7 @@ def dome_irradiance(light: LightState, normals: np.ndarray) -> np.ndarray:
     rotation = u @ vt @ pole_rotation(light.dome.pole_axis, light.dome.stage_up)
     local = normals @ rotation  # R^T n: the normal in the map's own frame
     if light.dome.texture is not None:
-        e = sh.brute_force_irradiance(read_latlong(light.dome.texture), local)
+        e = sh.brute_force_irradiance(read_environment(light.dome.texture, light.dome.texture_format).latlong, local)
     else:
         e = sh.irradiance(light.dome.radiance_sh, local)
     return e * light.emission.rgb[None, :]

@@ -106,6 +106,7 @@ class DomeSettings:
     """
 
     texture: str | None = None
+    texture_format: str = "automatic"  # UsdLux inputs:texture:format (renderer/lighting/envmap.py)
     pole_axis: str = "scene"  # UsdLux poleAxis: scene, Y or Z
     coefficients: np.ndarray | None = None  # authored (n, 3) radiance coefficients
     order: int = 2
