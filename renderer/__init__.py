@@ -16,17 +16,20 @@ from typing import Any
 from .errors import LucesError, RenderError, SceneError, ShaderError, UsageError
 
 
-def load(path: str | Path, camera: str | None = None, strict: bool = False):
+def load(path: str | Path, camera: str | None = None, strict: bool = False, default_light: str | None = None):
     """Load a USD stage, JSON scene or JSON render job into a Scene, environments reduced to SH."""
-    return load_with_settings(path, camera, strict)[0]
+    return load_with_settings(path, camera, strict, default_light)[0]
 
 
-def load_with_settings(path: str | Path, camera: str | None = None,
-                       strict: bool = False) -> tuple[Any, dict[str, Any] | None]:
+def load_with_settings(path: str | Path, camera: str | None = None, strict: bool = False,
+                       default_light: str | None = None) -> tuple[Any, dict[str, Any] | None]:
     """(Scene, the file's render settings) — settings from a JSON scene's ``render`` object or a
     render job; None for USD stages, whose settings are the CLI's. Either way the Scene has passed
     renderer/scene/checks.py. ``strict``: USD composition errors and missing dome maps are SceneErrors,
-not warnings."""
+    not warnings. ``default_light`` (``camera`` or ``none``; None: the file's ``default_light``
+    setting, else ``camera``) is what a scene with no lights is lit by
+    (renderer/lighting/default_light.py)."""
+    from .lighting.default_light import add_default_light
     from .lighting.environment import prepare_environment
     from .scene.checks import check_scene
 
@@ -42,6 +45,8 @@ not warnings."""
         from .io.usd import load_usd
 
         scene = load_usd(path, camera, strict)
+    add_default_light(scene, default_light or (settings or {}).get("default_light") or "camera",
+                      camera or (settings or {}).get("camera"))
     check_scene(scene)
     prepare_environment(scene, scene.up_axis, strict)
     return scene, settings

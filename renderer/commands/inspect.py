@@ -10,7 +10,7 @@ import json
 from rich.console import Console
 
 from ..frames import frame_label, outside_range_warning
-from .job import job_frames, job_settings
+from .job import add_default_light_argument, job_frames, job_settings
 
 console = Console()  # the plan is the command's output: stdout, so `luces inspect s > plan.txt` works
 
@@ -25,6 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="stable JSON for pipelines")
     parser.add_argument("--strict", action="store_true",
                         help="USD composition errors (missing sublayers, references, payloads; cycles) are errors")
+    add_default_light_argument(parser)
 
 
 def _mib(n: int) -> str:
@@ -35,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
     import renderer
     from ..plan import make_plan, plan_report
 
-    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict)
+    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict,
+                                                   default_light=args.default_light)
     frames = job_frames(scene, args.frames, from_file)
     settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
                             aovs=tuple(args.aov) or None)

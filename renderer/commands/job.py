@@ -4,11 +4,21 @@ over the stage's layer settings (``luces:supersample``, ``luces:shadowBudget``) 
 So ``luces validate`` checks exactly the frames and settings ``luces render`` will render."""
 from __future__ import annotations
 
+import argparse
 from typing import Any
 
 from ..errors import SceneError
 from ..frames import parse_frames
+from ..lighting.default_light import DEFAULT_LIGHTS
 from ..scene import Scene
+
+
+def add_default_light_argument(parser: argparse.ArgumentParser) -> None:
+    """``--default-light``, passed to ``renderer.load_with_settings(default_light=...)``: what lights
+    a scene with no lights (renderer/lighting/default_light.py); the file's setting, else camera."""
+    parser.add_argument("--default-light", choices=DEFAULT_LIGHTS,
+                        help="a scene with no lights: camera (a distant light from the camera, the default) "
+                             "or none (it renders black)")
 
 
 def job_frames(scene: Scene, spec: str | None, from_file: dict[str, Any] | None) -> list[float]:

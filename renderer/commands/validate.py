@@ -13,17 +13,19 @@ from pathlib import Path
 
 from ..errors import LucesError
 from ..scene import Scene
-from .job import job_frames, job_settings
+from .job import add_default_light_argument, job_frames, job_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="FILE", help="JSON scene or job, or USD stage")
     parser.add_argument("-q", "--quiet", action="store_true", help="print only problems")
     parser.add_argument("--strict", action="store_true",
-                        help="USD composition errors (missing sublayers, references, payloads; cycles) are errors")
+                        help="USD composition errors (missing sublayers, references, payloads; cycles) and "
+                             "missing dome maps are errors")
+    add_default_light_argument(parser)
 
 
-def load_any(path: Path, strict: bool = False) -> tuple[str, Scene, dict | None]:
+def load_any(path: Path, strict: bool = False, default_light: str | None = None) -> tuple[str, Scene, dict | None]:
     """(what it is, Scene, render settings or None) of a JSON scene, JSON job or USD stage, loaded
     and checked as ``luces render`` loads it."""
     import renderer
@@ -31,7 +33,7 @@ def load_any(path: Path, strict: bool = False) -> tuple[str, Scene, dict | None]
     from ..io.json_scene import is_job
 
     kind = ("job" if is_job(path) else "scene") if path.suffix.lower() == ".json" else "USD stage"
-    return (kind, *renderer.load_with_settings(path, strict=strict))
+    return (kind, *renderer.load_with_settings(path, strict=strict, default_light=default_light))
 
 
 def plan_warnings(scene: Scene, settings: dict | None) -> list[str]:
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     for name in args.files:
         path = Path(name)
         try:
-            kind, scene, settings = load_any(path, args.strict)
+            kind, scene, settings = load_any(path, args.strict, args.default_light)
             planned = plan_warnings(scene, settings)
         except LucesError as err:
             failed += 1

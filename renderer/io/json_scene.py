@@ -446,7 +446,8 @@ class _Builder:
 
     def dome(self, ptr: str, obj: dict) -> DomeSettings:
         dome = DomeSettings(stage_up=self.doc.get("up_axis", "Y"),
-                            **{k: obj[k] for k in ("pole_axis", "order", "extract_sun", "shadowed", "per_vertex")
+                            **{k: obj[k] for k in ("texture_format", "pole_axis", "order", "extract_sun", "shadowed",
+                                                      "per_vertex")
                                if k in obj})
         if "texture" in obj:
             texture = self.path.parent / obj["texture"]

@@ -232,7 +232,7 @@ class _Writer:
             except ValueError:  # another drive
                 pass
             usd.CreateTextureFileAttr(Sdf.AssetPath(texture.as_posix()))
-            usd.CreateTextureFormatAttr(UsdLux.Tokens.latlong)
+            usd.CreateTextureFormatAttr(dome.texture_format)
         pole = self.scene.up_axis if dome.pole_axis == "scene" else dome.pole_axis  # the dome's local axis
         if pole != "Y":
             prim.CreateAttribute("poleAxis", Sdf.ValueTypeNames.Token, custom=True).Set(pole)
