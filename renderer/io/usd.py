@@ -33,7 +33,9 @@ _LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": REC
                 "DomeLight": DOME}
 _RENDERED_PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
 _IGNORED_TYPES = {"", "Xform", "Scope", "Material", "Shader", "NodeGraph", "GeomSubset", "Camera",
-                  "RenderSettings", "RenderProduct", "RenderVar", "LightFilter"}
+                  "RenderSettings", "RenderProduct", "RenderVar"}
+# Applied light schemas that make geometry emit: the geometry is drawn, its emission is not applied.
+_EMITTING_APIS = ("MeshLightAPI", "VolumeLightAPI")
 
 
 log = logging.getLogger(__name__)
@@ -146,8 +148,14 @@ class _Loader:
 
     def add_prim(self, prim: Usd.Prim, type_name: str) -> bool:
         """Read one prim into the Scene; False when its children are to be skipped."""
-        if prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
+        if prim.IsA(UsdGeom.Gprim) and prim.HasAPI(UsdLux.LightAPI):
+            self.warn_emitting_geometry(prim)
+            self.add_gprim(prim, type_name)
+        elif prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
             self.add_light(prim, type_name)
+        elif prim.IsA(UsdLux.LightFilter):
+            self.warn_once("LightFilter", f"{prim.GetPath()}: LightFilter prims ({type_name}) are not applied: "
+                                          "the lights they filter light as if unfiltered")
         elif prim.IsA(UsdGeom.Camera):
             self.add_camera(prim)
         elif prim.IsA(UsdGeom.Gprim):
@@ -182,6 +190,17 @@ class _Loader:
                                  file=self.file, where="customLayerData", hint="author a double3") from None
             scene.ambient = Track.constant(self._finite(np.array(ambient, dtype=np.float64),
                                                         "customLayerData", "luces:ambient"))
+
+    def warn_once(self, kind: str, text: str) -> None:
+        """``text``, the first time a stage has something of ``kind`` that Luces does not apply."""
+        if kind not in self.unsupported:
+            self.unsupported.add(kind)
+            self.warnings.append(text)
+
+    def warn_emitting_geometry(self, prim: Usd.Prim) -> None:
+        applied = [api for api in _EMITTING_APIS if api in prim.GetAppliedSchemas()] or ["LightAPI"]
+        self.warn_once(applied[0], f"{prim.GetPath()}: {applied[0]} emission is not applied: the "
+                                   f"{prim.GetTypeName()} is drawn as plain geometry (and any others with it)")
 
     def warn_unsupported(self, prim: Usd.Prim, type_name: str) -> None:
         if type_name not in self.unsupported:
@@ -532,6 +551,7 @@ class _Loader:
                       visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
         light.shadow_link = self.read_shadow_link(api)
+        self.warn_unapplied_light_parts(prim, api)
         if kind == DOME:
             light.dome = self.read_dome(prim)
         self.scene.lights.append(light)
@@ -572,18 +592,38 @@ class _Loader:
         dome.per_vertex = bool(value("luces:sh:perVertex", False))
         return dome
 
+    def warn_unapplied_light_parts(self, prim: Usd.Prim, api: UsdLux.LightAPI) -> None:
+        """One warning per kind for what a light says that Luces does not apply: light linking,
+        IES profiles, light filters."""
+        where = str(prim.GetPath())
+        if _collection_links(api.GetLightLinkCollectionAPI()) is not None:
+            self.warn_once("lightLink", f"{where}: collection:lightLink is not applied: every light lights every "
+                                        "geometry (shadow linking, collection:shadowLink, is)")
+        ies = self.input_attribute(prim, "inputs:shaping:ies:file", inputs.pre_2102_name("inputs:shaping:ies:file"))
+        asset = ies.Get() if ies and ies.HasAuthoredValue() else None
+        if asset is not None and asset.path:
+            self.warn_once("ies", f"{where}: IES profiles are not applied (inputs:shaping:ies:file "
+                                  f"{Path(asset.path).name}): the light emits as its cone and focus say")
+        filters = api.GetFiltersRel()
+        if filters and filters.GetTargets():
+            self.warn_once("LightFilter", f"{where}: light:filters {filters.GetTargets()[0]} is not applied: "
+                                          "LightFilter prims are not supported, the light is unfiltered")
+
     def read_shadow_link(self, api: UsdLux.LightAPI) -> tuple | None:
         """collection:shadowLink as (includes, excludes, includeRoot); None when it links everything."""
-        collection = api.GetShadowLinkCollectionAPI()
-        root_attr = collection.GetIncludeRootAttr()
-        include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
-        includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) \
-            if collection.GetIncludesRel() else ()
-        excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) \
-            if collection.GetExcludesRel() else ()
-        if include_root and not excludes:
-            return None
-        return includes, excludes, include_root
+        return _collection_links(api.GetShadowLinkCollectionAPI())
+
+
+def _collection_links(collection: Usd.CollectionAPI) -> tuple | None:
+    """A light's linking collection as (includes, excludes, includeRoot); None when it links
+    everything (UsdLux's default: includeRoot true, nothing excluded)."""
+    root_attr = collection.GetIncludeRootAttr()
+    include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
+    includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) if collection.GetIncludesRel() else ()
+    excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) if collection.GetExcludesRel() else ()
+    if include_root and not excludes:
+        return None
+    return includes, excludes, include_root
 
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")

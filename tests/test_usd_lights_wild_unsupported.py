@@ -1,0 +1,65 @@
+"""What UsdLux says that Luces does not apply is never silent: one warning per kind, naming it
+(LightFilter, light:filters, CylinderLight, MeshLightAPI / VolumeLightAPI, collection:lightLink, IES
+profiles), and geometry with MeshLightAPI is still drawn."""
+from __future__ import annotations
+
+from conftest import attr, camera, ground, light, material, prim, write_stage
+from renderer.io.usd import load_usd
+
+
+def load(tmp_path, *prims: str):
+    scene = load_usd(write_stage(tmp_path, ground(), material(), camera(), *prims))
+    return scene, scene.warnings
+
+
+def only(warnings: list[str], text: str) -> str:
+    found = [w for w in warnings if text in w]
+    assert len(found) == 1, warnings
+    return found[0]
+
+
+def test_mesh_light_sphere_is_drawn_with_a_warning(tmp_path):
+    glowing = prim("Sphere", "/Glow", "double radius = 0.5", attr("float", "inputs:intensity", 5.0),
+                   attr("color3f", "inputs:color", (1.0, 0.0, 0.0)),
+                   meta='    prepend apiSchemas = ["MeshLightAPI"]')
+    second = prim("Sphere", "/Glow2", "double radius = 0.25", meta='    prepend apiSchemas = ["MeshLightAPI"]')
+    scene, warnings = load(tmp_path, glowing, second)
+    assert {"/Glow", "/Glow2"} <= {inst.path for inst in scene.instances}
+    assert "MeshLightAPI emission is not applied: the Sphere is drawn" in only(warnings, "MeshLightAPI")
+    assert not [w for w in warnings if "unsupported prim type Sphere" in w]
+    assert scene.lights == []
+
+
+def test_light_filters_warn_once(tmp_path):
+    lit = light("SphereLight", "/L", None, "rel light:filters = </Blocker>", intensity=1.0)
+    blocker = prim("LightFilter", "/Blocker")
+    _, warnings = load(tmp_path, lit, blocker, prim("LightFilter", "/Other"))
+    assert "not applied" in only(warnings, "LightFilter")
+
+
+def test_light_linking_warns_once_naming_the_collection(tmp_path):
+    def linked(path: str) -> str:
+        return light("SphereLight", path, None, "rel collection:lightLink:excludes = </Ground>", intensity=1.0,
+                     meta='    prepend apiSchemas = ["CollectionAPI:lightLink"]')
+
+    _, warnings = load(tmp_path, linked("/A"), linked("/B"))
+    assert only(warnings, "collection:lightLink is not applied").startswith("/A:")
+
+
+def test_default_light_linking_is_not_warned(tmp_path):
+    _, warnings = load(tmp_path, light("SphereLight", "/A", None, intensity=1.0))
+    assert not [w for w in warnings if "lightLink" in w]
+
+
+def test_ies_profiles_warn_once(tmp_path):
+    spots = [light("SphereLight", p, None, f'asset {name} = @{p[1:]}.ies@', intensity=1.0,
+                   meta='    prepend apiSchemas = ["ShapingAPI"]')
+             for p, name in (("/A", "inputs:shaping:ies:file"), ("/B", "shaping:ies:file"))]
+    _, warnings = load(tmp_path, *spots)
+    assert "(inputs:shaping:ies:file A.ies)" in only(warnings, "IES profiles are not applied")
+
+
+def test_cylinder_light_is_named(tmp_path):
+    _, warnings = load(tmp_path, prim("CylinderLight", "/Tube", attr("float", "inputs:length", 2.0)),
+                       prim("CylinderLight", "/Tube2"))
+    assert "unsupported prim type CylinderLight" in only(warnings, "CylinderLight")
