@@ -35,7 +35,9 @@ _LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": REC
                 "DomeLight": DOME}
 _RENDERED_PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
 _IGNORED_TYPES = {"", "Xform", "Scope", "Material", "Shader", "NodeGraph", "GeomSubset", "Camera",
-                  "RenderSettings", "RenderProduct", "RenderVar", "LightFilter"}
+                  "RenderSettings", "RenderProduct", "RenderVar"}
+# Applied light schemas that make geometry emit: the geometry is drawn, its emission is not applied.
+_EMITTING_APIS = ("MeshLightAPI", "VolumeLightAPI")
 
 
 log = logging.getLogger(__name__)
@@ -60,6 +62,7 @@ class _Loader:
         self.file = str(path)
         self.warnings: list[str] = []
         self.unsupported: set[str] = set()
+        self.pre_2102: list[str] = []  # light attributes read by their pre-21.02 names
 
     # -- stage ---------------------------------------------------------------------------------
     def open(self) -> Usd.Stage:
@@ -140,14 +143,21 @@ class _Loader:
             raise SceneError("the stage has no renderable geometry", file=self.file,
                              hint="add a UsdGeom Mesh or implicit prim with purpose default or render")
         self.choose_camera(scene)
+        self.warn_pre_2102()
         scene.warnings = self.warnings
         scene.up_axis = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
         return scene
 
     def add_prim(self, prim: Usd.Prim, type_name: str) -> bool:
         """Read one prim into the Scene; False when its children are to be skipped."""
-        if prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
+        if prim.IsA(UsdGeom.Gprim) and prim.HasAPI(UsdLux.LightAPI):
+            self.warn_emitting_geometry(prim)
+            self.add_gprim(prim, type_name)
+        elif prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
             self.add_light(prim, type_name)
+        elif prim.IsA(UsdLux.LightFilter):
+            self.warn_once("LightFilter", f"{prim.GetPath()}: LightFilter prims ({type_name}) are not applied: "
+                                          "the lights they filter light as if unfiltered")
         elif prim.IsA(UsdGeom.Camera):
             self.add_camera(prim)
         elif prim.IsA(UsdGeom.Gprim):
@@ -182,6 +192,17 @@ class _Loader:
                                  file=self.file, where="customLayerData", hint="author a double3") from None
             scene.ambient = Track.constant(self._finite(np.array(ambient, dtype=np.float64),
                                                         "customLayerData", "luces:ambient"))
+
+    def warn_once(self, kind: str, text: str) -> None:
+        """``text``, the first time a stage has something of ``kind`` that Luces does not apply."""
+        if kind not in self.unsupported:
+            self.unsupported.add(kind)
+            self.warnings.append(text)
+
+    def warn_emitting_geometry(self, prim: Usd.Prim) -> None:
+        applied = [api for api in _EMITTING_APIS if api in prim.GetAppliedSchemas()] or ["LightAPI"]
+        self.warn_once(applied[0], f"{prim.GetPath()}: {applied[0]} emission is not applied: the "
+                                   f"{prim.GetTypeName()} is drawn as plain geometry (and any others with it)")
 
     def warn_unsupported(self, prim: Usd.Prim, type_name: str) -> None:
         if type_name not in self.unsupported:
@@ -222,7 +243,7 @@ class _Loader:
         Inputs the prim does not have keep the Scene's defaults."""
         where = str(prim.GetPath())
         for row in inputs.rows_for(applies):
-            attr = attribute(prim, row.usd) if attribute else prim.GetAttribute(row.usd)
+            attr = attribute(prim, row.usd) if attribute else self.input_attribute(prim, row.usd, row.pre_2102)
             if not attr:
                 continue
             owner = shadow if row.in_shadow else target
@@ -244,6 +265,28 @@ class _Loader:
             track = inputs.check(row, track, file=self.file, where=where, animated=attr.GetNumTimeSamples() > 0,
                                  warnings=self.warnings)
             setattr(owner, row.scene_name, track)
+
+    def input_attribute(self, prim: Usd.Prim, name: str, old: str | None) -> Usd.Attribute:
+        """The attribute ``name``; where only its pre-UsdLux-21.02 name ``old`` (no ``inputs:``)
+        holds a value, that one, noted for the stage's one deprecation warning. When both are
+        authored ``inputs:`` wins, as it does for UsdLux's own readers."""
+        attr = prim.GetAttribute(name)
+        if old is None or (attr and attr.HasAuthoredValue()):
+            return attr
+        legacy = prim.GetAttribute(old)
+        if legacy and legacy.HasAuthoredValue():
+            self.pre_2102.append(f"{prim.GetPath()}.{old}")
+            return legacy
+        return attr
+
+    def warn_pre_2102(self) -> None:
+        """One warning per stage for light attributes written with their pre-21.02 names."""
+        if self.pre_2102:
+            more = len(self.pre_2102) - 1
+            self.warnings.append(
+                f"{self.pre_2102[0]}{f' and {more} more light attributes' if more else ''}: pre-21.02 UsdLux "
+                "names without inputs: (deprecated); read as their inputs: forms, which win where both are "
+                "authored (re-save the lights with inputs: names)")
 
     def world_track(self, prim: Usd.Prim, rigid: bool = False) -> Track:
         """Object-to-world matrices, sampled at every frame when anything above the prim moves.
@@ -512,29 +555,30 @@ class _Loader:
         self.read_inputs(prim, kind, light, light.shadow)
         light.shadow_link = self.read_shadow_link(api)
         light.shaders = read_bindings(prim, (LIGHT, SHADOW_FILTER), self.start, self.file)
+        self.warn_unapplied_light_parts(prim, api)
         if kind == DOME:
             light.dome = self.read_dome(prim)
         self.scene.lights.append(light)
 
     def read_dome(self, prim: Usd.Prim) -> DomeSettings:
         """Texture, pole axis and the ``luces:sh:*`` settings of a DomeLight."""
-        from ..lighting import sh
+        from ..lighting import envmap, sh
 
         where = str(prim.GetPath())
         dome = DomeSettings()
 
         def value(name: str, default: Any = None) -> Any:
-            attr = prim.GetAttribute(name)
+            attr = self.input_attribute(prim, name, inputs.pre_2102_name(name))
             return attr.Get() if attr and attr.HasValue() else default
 
         asset = value("inputs:texture:file")
         if asset is not None and asset.path:
             resolved = asset.resolvedPath or str(Path(prim.GetStage().GetRootLayer().realPath).parent / asset.path)
             dome.texture = resolved
-            fmt = str(value("inputs:texture:format", "automatic"))
-            if fmt not in ("automatic", "latlong"):
-                raise SceneError(f"inputs:texture:format {fmt!r} is not supported", file=self.file, where=where,
-                                 hint="convert the map to a lat-long (equirectangular) image")
+            dome.texture_format = str(value("inputs:texture:format", "automatic"))
+            if dome.texture_format not in envmap.FORMATS:
+                raise SceneError(f"inputs:texture:format is {dome.texture_format!r}, not a UsdLux map format",
+                                 file=self.file, where=where, hint=f"author one of {', '.join(envmap.FORMATS)}")
         dome.pole_axis = str(value("poleAxis", "scene"))
         coefficients = value("luces:sh:coefficients")
         preset = value("luces:sh:preset")
@@ -552,18 +596,38 @@ class _Loader:
         dome.per_vertex = bool(value("luces:sh:perVertex", False))
         return dome
 
+    def warn_unapplied_light_parts(self, prim: Usd.Prim, api: UsdLux.LightAPI) -> None:
+        """One warning per kind for what a light says that Luces does not apply: light linking,
+        IES profiles, light filters."""
+        where = str(prim.GetPath())
+        if _collection_links(api.GetLightLinkCollectionAPI()) is not None:
+            self.warn_once("lightLink", f"{where}: collection:lightLink is not applied: every light lights every "
+                                        "geometry (shadow linking, collection:shadowLink, is)")
+        ies = self.input_attribute(prim, "inputs:shaping:ies:file", inputs.pre_2102_name("inputs:shaping:ies:file"))
+        asset = ies.Get() if ies and ies.HasAuthoredValue() else None
+        if asset is not None and asset.path:
+            self.warn_once("ies", f"{where}: IES profiles are not applied (inputs:shaping:ies:file "
+                                  f"{Path(asset.path).name}): the light emits as its cone and focus say")
+        filters = api.GetFiltersRel()
+        if filters and filters.GetTargets():
+            self.warn_once("LightFilter", f"{where}: light:filters {filters.GetTargets()[0]} is not applied: "
+                                          "LightFilter prims are not supported, the light is unfiltered")
+
     def read_shadow_link(self, api: UsdLux.LightAPI) -> tuple | None:
         """collection:shadowLink as (includes, excludes, includeRoot); None when it links everything."""
-        collection = api.GetShadowLinkCollectionAPI()
-        root_attr = collection.GetIncludeRootAttr()
-        include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
-        includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) \
-            if collection.GetIncludesRel() else ()
-        excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) \
-            if collection.GetExcludesRel() else ()
-        if include_root and not excludes:
-            return None
-        return includes, excludes, include_root
+        return _collection_links(api.GetShadowLinkCollectionAPI())
+
+
+def _collection_links(collection: Usd.CollectionAPI) -> tuple | None:
+    """A light's linking collection as (includes, excludes, includeRoot); None when it links
+    everything (UsdLux's default: includeRoot true, nothing excluded)."""
+    root_attr = collection.GetIncludeRootAttr()
+    include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
+    includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) if collection.GetIncludesRel() else ()
+    excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) if collection.GetExcludesRel() else ()
+    if include_root and not excludes:
+        return None
+    return includes, excludes, include_root
 
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")
