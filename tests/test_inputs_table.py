@@ -13,6 +13,7 @@ import pytest
 
 from conftest import camera, ground, light, material, translate, write_stage
 from renderer.errors import SceneError
+from renderer.gl.shadows import FILTER_USER
 from renderer.io.usd import load_usd
 from renderer.io.usd_write import write_usd
 from renderer.scene import (DISK, DISTANT, DOME, RECT, SPHERE, Camera, Instance, Light, Material, Scene, ShadowSettings,
@@ -106,6 +107,7 @@ def test_a_filter_usd_does_not_name_is_a_located_error(tmp_path: Path) -> None:
 def test_the_filter_codes_are_the_shaders() -> None:
     glsl = (ROOT / "shaders" / "include" / "shadows.glsl").read_text()
     codes = {name.lower(): int(code) for name, code in re.findall(r"const int FILTER_(\w+) = (\d+);", glsl)}
+    assert codes.pop("user") == FILTER_USER == len(FILTERS)  # user filters are numbered after the built-ins
     assert codes == FILTERS
 
 

@@ -154,8 +154,8 @@ def test_every_model_field_is_a_property_with_the_models_default(cls: type, obje
         owners = [o for o in objects if f.name in o["properties"]]
         assert owners, f"{cls.__name__}.{f.name} cannot be set from JSON"
         default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
-        if dataclasses.is_dataclass(default):
-            continue  # an object (shadow): its own fields are checked on their own
+        if dataclasses.is_dataclass(default) or isinstance(default, dict):
+            continue  # an object (shadow, shaders): its own fields are checked on their own
         for owner in owners:
             prop = owner["properties"][f.name]
             if default is None or default is dataclasses.MISSING or f.name in owner.get("required", []):
