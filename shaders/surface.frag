@@ -21,6 +21,9 @@ in vec3 v_transfer_irradiance_back;
 
 in vec3 v_position;
 in vec3 v_normal;
+#ifdef VERTEX_COLOR
+in vec3 v_color;  // displayColor: multiplies the material's diffuse colour
+#endif
 
 uniform vec3 u_eye;
 uniform vec3 u_kd;
@@ -93,7 +96,12 @@ void main() {
     bool back_side = u_double_sided && dot(n, to_eye) < 0.0;
     if (back_side) n = -n;
 
-    vec3 color = u_emissive + u_kd * u_ambient;
+#ifdef VERTEX_COLOR
+    vec3 kd = u_kd * v_color;
+#else
+    vec3 kd = u_kd;
+#endif
+    vec3 color = u_emissive + kd * u_ambient;
 #ifdef SH_LIGHTING
 #ifdef SH_PER_VERTEX
     vec3 sh_e = back_side ? v_sh_irradiance_back : v_sh_irradiance;
@@ -103,7 +111,7 @@ void main() {
 #ifdef SH_SHADOWED
     if (u_has_transfer) sh_e = back_side ? v_transfer_irradiance_back : v_transfer_irradiance;
 #endif
-    color += u_kd * (sh_e / PI);
+    color += kd * (sh_e / PI);
 #endif
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) shadow_aov[i] = 1.0;
@@ -119,7 +127,7 @@ void main() {
     const int shadowed_end = 0;  // no shadow code, no shadowed slot: the unshadowed indices stay constant
 #endif
     add_lights(shadowed_end, UNROLLED_LIGHTS, light_count.x, false, n, to_eye, n_dot_v, diffuse, specular);
-    color += u_kd * (diffuse / PI) + u_ks * specular;
+    color += kd * (diffuse / PI) + u_ks * specular;
     out_color = vec4(color, 1.0);
 #ifdef GEOMETRY_AOV_LOCATION
     out_geometry = vec4(n, dot(v_position - u_eye, u_view_forward));

@@ -8,6 +8,10 @@ uniform mat4 u_view_projection;
 
 out vec3 v_position;
 out vec3 v_normal;
+#ifdef VERTEX_COLOR
+layout(location = 8) in vec3 in_color;  // displayColor (renderer/gl/geometry.py: white where a mesh has none)
+out vec3 v_color;
+#endif
 #ifdef SH_PER_VERTEX
 #include "sh.glsl"
 out vec3 v_sh_irradiance;       // Gouraud SH, as the original design evaluated it
@@ -41,6 +45,9 @@ void main() {
     vec4 world = u_model * vec4(in_position, 1.0);
     v_position = world.xyz;
     v_normal = u_normal_matrix * in_normal;
+#ifdef VERTEX_COLOR
+    v_color = in_color;
+#endif
 #ifdef SH_PER_VERTEX
     v_sh_irradiance = sh_irradiance(normalize(v_normal));
     v_sh_irradiance_back = u_double_sided ? sh_irradiance(-normalize(v_normal)) : vec3(0.0);

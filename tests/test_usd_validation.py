@@ -234,16 +234,17 @@ DEGENERATE = {
                       "/Far: faceVertexIndices: index 7 is outside the 3 points; mesh skipped"),
     "few-normals": (mesh("/FewN", TRI, [3], [0, 1, 2], attr("normal3f[]", "normals", [(0.0, 1.0, 0.0)])
                          + ' (\n    interpolation = "vertex"\n)'),
-                    "/FewN: 1 normals are fewer than the 3 that 'vertex' interpolation needs"),
+                    "/FewN: normals has 1 values, but vertex interpolation needs 3 elements (one per point)"),
     "normal-index-outside": (mesh("/BadNIdx", TRI, [3], [0, 1, 2],
                                   attr("normal3f[]", "primvars:normals", [(0.0, 1.0, 0.0)])
                                   + ' (\n    interpolation = "vertex"\n)',
                                   attr("int[]", "primvars:normals:indices", [0, 0, 4])),
-                             "/BadNIdx: primvars:normals:indices: index 4 is outside the 1 normals"),
+                             "/BadNIdx: primvars:normals indices: index 4 is outside the 1 values"),
     "element-size": (mesh("/Elem", TRI, [3], [0, 1, 2],
-                          attr("normal3f[]", "primvars:normals", [(0.0, 1.0, 0.0)] * 6)
+                          attr("normal3f[]", "primvars:normals", [(0.0, 1.0, 0.0)] * 5)
                           + ' (\n    interpolation = "vertex"\n    elementSize = 2\n)'),
-                     "/Elem: primvars:normals has elementSize 2, not 1"),
+                     "/Elem: primvars:normals has 5 values in elements of elementSize 2, but vertex interpolation "
+                     "needs 3 elements (one per point); primvar ignored"),
     "missing-material": (mesh("/Unbound", TRI, [3], [0, 1, 2], material_path="/Nowhere"),
                          "/Unbound: material:binding targets /Nowhere, which is not a Material prim"),
 }

@@ -1,5 +1,6 @@
 """The scene's geometry on the GPU: each mesh uploaded once, with the vertex arrays the main and
-depth programs draw it through, and the per-instance transfer buffers of shadowed SH.
+depth programs draw it through, the per-instance transfer buffers of shadowed SH, and the
+per-vertex displayColor where the main program takes one (white for meshes without).
 
 Uploaded before the first frame and never touched again: a frame only picks which vertex array
 draws an instance.
@@ -18,8 +19,9 @@ from ..scene import Scene
 @dataclass
 class GpuMesh:
     vao: moderngl.VertexArray
-    buffers: list[moderngl.Buffer]  # interleaved positions and normals, then triangle indices
+    buffers: list[moderngl.Buffer]  # interleaved positions and normals, then triangle indices (then colours)
     depth_vao: moderngl.VertexArray | None = None
+    color_format: tuple = ()  # the vertex colours as a vertex array's buffer format, where there are any
 
 
 class SceneGeometry:
@@ -39,7 +41,8 @@ class SceneGeometry:
             vao = ctx.vertex_array(
                 program, [(mesh.buffers[0], "3f 3f", "in_position", "in_normal"),
                           (vbo, "3f 3f 3f 3f 3f 3f", "in_transfer0", "in_transfer1", "in_transfer2",
-                           "in_transfer_back0", "in_transfer_back1", "in_transfer_back2")],
+                           "in_transfer_back0", "in_transfer_back1", "in_transfer_back2"),
+                          *([mesh.color_format] if mesh.color_format else [])],
                 index_buffer=mesh.buffers[1], index_element_size=4)
             self.transfer_vaos[index] = (vao, vbo)
 
@@ -47,14 +50,21 @@ class SceneGeometry:
         interleaved = np.hstack([mesh.points, mesh.normals]).astype(np.float32)
         vbo = self.ctx.buffer(interleaved.tobytes())
         ibo = self.ctx.buffer(mesh.triangles.astype(np.uint32).tobytes())
-        self.bytes_uploaded += vbo.size + ibo.size
-        vao = self.ctx.vertex_array(program, [(vbo, "3f 3f", "in_position", "in_normal")],
+        buffers = [vbo, ibo]
+        color_format: tuple = ()
+        if program.get("in_color", None) is not None:  # the VERTEX_COLOR variant
+            colors = mesh.colors if mesh.colors is not None else np.ones((len(mesh.points), 3))
+            buffers.append(self.ctx.buffer(np.ascontiguousarray(colors, dtype=np.float32).tobytes()))
+            color_format = (buffers[2], "3f", "in_color")
+        self.bytes_uploaded += sum(buf.size for buf in buffers)
+        vao = self.ctx.vertex_array(program, [(vbo, "3f 3f", "in_position", "in_normal"),
+                                              *([color_format] if color_format else [])],
                                     index_buffer=ibo, index_element_size=4)
         depth_vao = None
         if depth_program is not None:
             depth_vao = self.ctx.vertex_array(depth_program, [(vbo, "3f 12x", "in_position")],
                                               index_buffer=ibo, index_element_size=4)
-        return GpuMesh(vao, [vbo, ibo], depth_vao)
+        return GpuMesh(vao, buffers, depth_vao, color_format)
 
     def main_vao(self, index: int) -> tuple[moderngl.VertexArray, bool]:
         """The vertex array the main pass draws instance ``index`` with, and whether it carries

@@ -175,7 +175,23 @@ class MainPass:
             vao, has_transfer = self.geometry.main_vao(index)
             if self.transfer_ubo is not None:
                 prog["u_has_transfer"].value = has_transfer
+            self._render_parts(vao, index, state)
+
+    def _render_parts(self, vao: moderngl.VertexArray, index: int, state: FrameState) -> None:
+        """Instance ``index``'s mesh, whole, or (GeomSubsets) part by part: each part one range of
+        the index buffer, drawn with its own material's terms."""
+        data = self.scene.instances[index]
+        mesh = self.scene.meshes[data.mesh]
+        if not mesh.parts:
             vao.render(moderngl.TRIANGLES)
+            return
+        for (first, count), material in zip(mesh.parts, data.part_materials):
+            if count:
+                kd, ks, exponent = surface_terms(state.materials[material])
+                for name, value in (("u_kd", kd), ("u_ks", ks), ("u_exponent", exponent),
+                                    ("u_emissive", state.materials[material].emissive_color)):
+                    self.program[name].write(_f4(value))
+                vao.render(moderngl.TRIANGLES, vertices=3 * count, first=3 * first)
 
     def _front_to_back(self, state: FrameState) -> list[int]:
         """Visible instances nearest first (by their bounds' centre), so early depth testing skips

@@ -13,6 +13,7 @@ import re
 import sys
 import tempfile
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
@@ -24,14 +25,16 @@ from ..frames import MAX_FRAMES
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
-from ..scene.camera import look_at
-from ..scene.meshprep import build_mesh, fits_float32, topology_problem
+from ..scene.camera import ORTHOGRAPHIC, framing_camera
+from ..scene.meshprep import build_mesh, fits_float32, flatten_primvar, topology_problem
 from ..scene.track import HELD, LINEAR
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 _LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": RECT, "DiskLight": DISK,
                 "DomeLight": DOME}
 _RENDERED_PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
+# Render contexts of surface outputs (outputs:<context>:surface) and the material types they name.
+_RENDER_CONTEXTS = {"mtlx": "MaterialX", "mdl": "MDL", "arnold": "Arnold", "ri": "RenderMan"}
 _IGNORED_TYPES = {"", "Xform", "Scope", "Material", "Shader", "NodeGraph", "GeomSubset", "Camera",
                   "RenderSettings", "RenderProduct", "RenderVar", "LightFilter"}
 
@@ -58,6 +61,9 @@ class _Loader:
         self.file = str(path)
         self.warnings: list[str] = []
         self.unsupported: set[str] = set()
+        self.material_kinds: set[str] = set()  # non-UsdPreviewSurface material types warned about
+        self.subdivided: list[tuple[str, str]] = []  # (mesh, subdivisionScheme) drawn as the control cage
+        self.prototype_cache: dict[Any, list] = {}
 
     # -- stage ---------------------------------------------------------------------------------
     def open(self) -> Usd.Stage:
@@ -116,7 +122,7 @@ class _Loader:
 
         scene = Scene(source=self.file, start=self.start, end=self.end, fps=stage.GetTimeCodesPerSecond())
         self.scene = scene
-        self.material_index: dict[str, int] = {}
+        self.material_index: dict[str, int | None] = {}
         self.mesh_index: dict[tuple, int] = {}
         self._layer_settings(stage, scene)
 
@@ -134,6 +140,11 @@ class _Loader:
                                  file=self.file, where=str(prim.GetPath()),
                                  hint="author values of the types the schema gives") from exc
 
+        if self.subdivided:
+            where, scheme = self.subdivided[0]
+            others = f" (and {len(self.subdivided) - 1} other subdivision meshes)" if len(self.subdivided) > 1 else ""
+            self.warnings.append(f"{where}: subdivisionScheme {scheme}: drawn as the control cage with smooth normals, "
+                                 f"not refined, as Storm draws at its default refinement level 0{others}")
         if not scene.instances:
             raise SceneError("the stage has no renderable geometry", file=self.file,
                              hint="add a UsdGeom Mesh or implicit prim with purpose default or render")
@@ -150,11 +161,11 @@ class _Loader:
             self.add_camera(prim)
         elif prim.IsA(UsdGeom.Gprim):
             self.add_gprim(prim, type_name)
+        elif prim.IsA(UsdGeom.PointInstancer):
+            self.add_instancer(prim)
+            return False  # the prototypes are drawn through the instancer only
         elif type_name not in _IGNORED_TYPES and not prim.IsA(UsdGeom.Xformable) and type_name:
             self.warn_unsupported(prim, type_name)
-        elif type_name in ("PointInstancer",):
-            self.warn_unsupported(prim, type_name)
-            return False
         return True
 
     def _layer_settings(self, stage: Usd.Stage, scene: Scene) -> None:
@@ -300,44 +311,61 @@ class _Loader:
     # -- geometry ------------------------------------------------------------------------------
     def add_gprim(self, prim: Usd.Prim, type_name: str) -> None:
         where = str(prim.GetPath())
-        gprim = UsdGeom.Gprim(prim)
         transform = self.world_track(prim)
         if not np.any(np.linalg.det(transform.values[..., :3, :3])):
             self.warnings.append(f"{where}: scaled to 0 on an axis at every time: nothing to draw, skipped")
             return
-        key: tuple
+        piece = self.read_gprim(prim, type_name)
+        if piece is not None:
+            self.scene.instances.append(replace(piece, transform=transform, visible=self.visibility_track(prim)))
+
+    def read_gprim(self, prim: Usd.Prim, type_name: str) -> Instance | None:
+        """The mesh (uploaded once), materials and flags of a gprim, as an Instance still to be
+        placed (its transform and visibility are the traversal's or a PointInstancer's); None,
+        with a warning, when there is nothing to draw."""
+        where = str(prim.GetPath())
+        part_materials: tuple[int, ...] = ()
         if prim.IsA(UsdGeom.Mesh):
-            key = ("mesh", where)
-            make = lambda: self.read_mesh(prim)
+            read = self.read_mesh(prim)
+            if read is None:
+                return None
+            mesh, materials = read
+            self._check_range(mesh, type_name, where)
+            mesh_id = len(self.scene.meshes)
+            self.scene.meshes.append(mesh)
+            material, part_materials = materials[0], (materials if mesh.parts else ())
         else:
             builder = _IMPLICIT.get(type_name)
             if builder is None:
                 self.warn_unsupported(prim, type_name)
-                return
+                return None
             params = self.shape_params(prim)
             if params is None:
-                return
+                return None
             key = (type_name, tuple(sorted((k, str(v)) for k, v in params.items())))
-            make = lambda: builder(where, params)
-        if key not in self.mesh_index:
-            mesh = make()
-            if mesh is None:
-                return
-            if not fits_float32(mesh.points):
-                raise SceneError(f"{type_name} is too large: points are 32-bit floats, at most 3.4e38",
-                                 file=self.file, where=where, hint="author a smaller size")
-            self.mesh_index[key] = len(self.scene.meshes)
-            self.scene.meshes.append(mesh)
+            if key not in self.mesh_index:
+                mesh = builder(where, params)
+                self._check_range(mesh, type_name, where)
+                self.mesh_index[key] = len(self.scene.meshes)
+                self.scene.meshes.append(mesh)
+            mesh_id = self.mesh_index[key]
+            material = self.bound_material(prim)
+            if material is None:
+                colour = self.display_color(prim, 0, None)
+                material = 0 if colour is None else self.display_material(colour[0][0])
         cast = True
         for name in ("primvars:luces:castShadows", "primvars:ri:attributes:visibility:transmission"):
             attr = prim.GetAttribute(name)
             if attr and attr.HasValue() and not attr.Get():
                 cast = False
-        double_sided = bool(gprim.GetDoubleSidedAttr().Get())
-        self.scene.instances.append(Instance(
-            path=where, mesh=self.mesh_index[key], material=self.material_for(prim),
-            transform=transform, visible=self.visibility_track(prim),
-            double_sided=double_sided, cast_shadows=cast))
+        return Instance(path=where, mesh=mesh_id, material=material, transform=Track.constant(np.eye(4)),
+                        double_sided=bool(UsdGeom.Gprim(prim).GetDoubleSidedAttr().Get()), cast_shadows=cast,
+                        part_materials=part_materials)
+
+    def _check_range(self, mesh: Mesh, type_name: str, where: str) -> None:
+        if not fits_float32(mesh.points):
+            raise SceneError(f"{type_name} is too large: points are 32-bit floats, at most 3.4e38",
+                             file=self.file, where=where, hint="author a smaller size")
 
     def shape_params(self, prim: Usd.Prim) -> dict[str, Any] | None:
         """An implicit prim's size, radius, height, width, length (finite numbers) and axis; None,
@@ -365,7 +393,9 @@ class _Loader:
             params[name] = value
         return params
 
-    def read_mesh(self, prim: Usd.Prim) -> Mesh | None:
+    def read_mesh(self, prim: Usd.Prim) -> tuple[Mesh, tuple[int, ...]] | None:
+        """The mesh and the material of each of its parts (part 0: the faces no GeomSubset binds);
+        None, with a warning, when it cannot be drawn."""
         where = str(prim.GetPath())
         mesh = UsdGeom.Mesh(prim)
         if mesh.GetPointsAttr().GetNumTimeSamples() > 1:
@@ -381,48 +411,238 @@ class _Loader:
         if problem is not None:
             self.warnings.append(f"{where}: {problem}; mesh skipped")
             return None
-        normals, interpolation = self.read_normals(prim, mesh)
+        normals, interpolation = self.read_normals(prim, mesh, len(points), counts)
         left = mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded
-        smooth = mesh.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
-        result, notes = build_mesh(where, points, counts, indices, normals=normals,
-                                   interpolation=interpolation, left_handed=left, smooth=smooth)
+        scheme = mesh.GetSubdivisionSchemeAttr().Get()
+        smooth = scheme != UsdGeom.Tokens.none
+        if smooth:
+            self.subdivided.append((where, str(scheme)))
+
+        face_parts, materials = self.read_subsets(prim, len(counts))
+        shown = np.array([m is None for m in materials])  # parts drawn with displayColor
+        colour = self.display_color(prim, len(points), counts) if shown.any() else None
+        colors = color_faces = None
+        if colour is None:
+            display = 0
+        elif colour[1] == "constant":
+            display = self.display_material(colour[0][0])
+        else:
+            display = self.display_material((1.0, 1.0, 1.0))  # the vertex colours are the diffuse colour
+            colors = colour[0]
+            color_faces = None if shown.all() else shown[face_parts]
+        resolved = tuple(display if m is None else m for m in materials)
+        result, notes = build_mesh(where, points, counts, indices, normals=normals, interpolation=interpolation,
+                                   left_handed=left, smooth=smooth, colors=colors,
+                                   color_interpolation=colour[1] if colour else "vertex", color_faces=color_faces,
+                                   face_parts=face_parts if len(materials) > 1 else None, part_count=len(materials))
         self.warnings.extend(f"{where}: {note}" for note in notes)
         if len(result.triangles) == 0:
             self.warnings.append(f"{where}: mesh has no non-degenerate triangles, skipped")
             return None
-        return result
+        return result, resolved
 
-    def read_normals(self, prim: Usd.Prim, mesh: UsdGeom.Mesh) -> tuple[np.ndarray | None, str]:
-        """(normals, interpolation) of the primvar or the attribute; None (computed normals, with a
-        warning) where they cannot be used."""
-        where = str(prim.GetPath())
-        primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals")
-        if primvar and primvar.HasAuthoredValue():
-            if primvar.GetElementSize() != 1:
-                self.warnings.append(f"{where}: primvars:normals has elementSize {primvar.GetElementSize()}, "
-                                     "not 1; computing normals instead")
-                return None, "vertex"
-            values = primvar.Get(Usd.TimeCode.EarliestTime())
-            values = np.asarray(values if values is not None else [], dtype=np.float64).reshape(-1, 3)
-            if primvar.IsIndexed():
-                index = np.asarray(primvar.GetIndices(Usd.TimeCode.EarliestTime()), dtype=np.int64)
-                bad = (index < 0) | (index >= len(values))
-                if np.any(bad):
-                    self.warnings.append(f"{where}: primvars:normals:indices: index {int(index[np.argmax(bad)])} is "
-                                         f"outside the {len(values)} normals; computing normals instead")
-                    return None, "vertex"
-                values = values[index]
-            normals, interpolation = values, primvar.GetInterpolation()
-        elif mesh.GetNormalsAttr().HasAuthoredValue():
-            normals = np.asarray(mesh.GetNormalsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
-            interpolation = mesh.GetNormalsInterpolation()
-        else:
+    def read_subsets(self, prim: Usd.Prim, n_faces: int) -> tuple[np.ndarray, list[int | None]]:
+        """(part of each face, material of each part): part 0 is the mesh's own binding, part k
+        that of its k-th GeomSubset of familyName "materialBind" (None: displayColor is drawn)."""
+        face_parts = np.zeros(n_faces, dtype=np.int64)
+        materials = [self.bound_material(prim)]
+        for subset in UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets():
+            where = str(subset.GetPath())
+            element = subset.GetElementTypeAttr().Get()
+            if element != UsdGeom.Tokens.face:
+                self.warnings.append(f"{where}: GeomSubset elementType {element!r} is not face; subset ignored")
+                continue
+            faces = np.asarray(subset.GetIndicesAttr().Get() or [], dtype=np.int64)
+            bad = (faces < 0) | (faces >= n_faces)
+            if np.any(bad):
+                raise SceneError(f"GeomSubset indices: face {int(faces[np.argmax(bad)])} is outside the mesh's "
+                                 f"{n_faces} faces", file=self.file, where=where,
+                                 hint=f"list face numbers 0..{n_faces - 1} of {prim.GetPath()}")
+            taken = faces[face_parts[faces] != 0]
+            if len(taken):
+                self.warnings.append(f"{where}: face {int(taken[0])} is in an earlier materialBind GeomSubset too; "
+                                     "the earlier subset's material is used there")
+            part = len(materials)
+            free = faces[face_parts[faces] == 0]
+            face_parts[free] = part
+            materials.append(self.bound_material(subset.GetPrim()))
+        return face_parts, materials
+
+    def read_primvar(self, prim: Usd.Prim, name: str, width: int, n_points: int,
+                     counts: np.ndarray | None) -> tuple[np.ndarray, str] | None:
+        """(one ``width``-vector per element, interpolation) of primvars:``name``, indices and
+        elementSize applied; None when it is not authored, or (with a located warning naming the
+        prim, the primvar and the count its interpolation needs) when it cannot be used.
+        ``counts`` None: an implicit prim, which takes constant primvars only."""
+        primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+        if not primvar or not primvar.HasAuthoredValue():
+            return None
+        where, time = str(prim.GetPath()), Usd.TimeCode.EarliestTime()
+        values = primvar.Get(time)
+        if values is None:
+            return None
+        values = np.asarray(values, dtype=np.float64)
+        if not primvar.GetTypeName().isArray:
+            values = values.reshape(1, -1)
+        self._finite(values, where, primvar.GetName())
+        interpolation = primvar.GetInterpolation()
+        if counts is None and interpolation != UsdGeom.Tokens.constant:
+            self.warnings.append(f"{where}: {primvar.GetName()} has {interpolation} interpolation, but an implicit "
+                                 f"{prim.GetTypeName()} takes constant primvars only; primvar ignored")
+            return None
+        indices = primvar.GetIndices(time) if primvar.IsIndexed() else None
+        flat, problem = flatten_primvar(values, indices, primvar.GetElementSize(), interpolation, width, n_points,
+                                        counts if counts is not None else np.zeros(0, dtype=np.int64))
+        if problem is not None:
+            self.warnings.append(f"{where}: {primvar.GetName()} {problem}; primvar ignored")
+            return None
+        return flat, interpolation
+
+    def read_normals(self, prim: Usd.Prim, mesh: UsdGeom.Mesh, n_points: int,
+                     counts: np.ndarray) -> tuple[np.ndarray | None, str]:
+        """(normals, interpolation) of the primvar, else of the attribute; None (computed normals)
+        where neither is authored or usable (with a located warning)."""
+        found = self.read_primvar(prim, "normals", 3, n_points, counts)
+        if found is not None:
+            return found
+        attr = mesh.GetNormalsAttr()
+        if UsdGeom.PrimvarsAPI(prim).HasPrimvar("primvars:normals") or not attr.HasAuthoredValue():
             return None, "vertex"
-        self._finite(normals, where, "normals")
-        return normals, interpolation
+        where = str(prim.GetPath())
+        values = self._finite(np.asarray(attr.Get(Usd.TimeCode.EarliestTime()), dtype=np.float64), where, "normals")
+        normals, problem = flatten_primvar(values, None, 1, mesh.GetNormalsInterpolation(), 3, n_points, counts)
+        if problem is not None:
+            self.warnings.append(f"{where}: normals {problem}; computing normals instead")
+        return normals, mesh.GetNormalsInterpolation()
+
+    def display_color(self, prim: Usd.Prim, n_points: int,
+                      counts: np.ndarray | None) -> tuple[np.ndarray, str] | None:
+        """primvars:displayColor (clamped to >= 0, as a diffuse colour) and its interpolation, or
+        None; displayOpacity is checked like it, and drawn opaque (Luces has no transparency)."""
+        opacity = self.read_primvar(prim, "displayOpacity", 1, n_points, counts)
+        if opacity is not None and np.any(opacity[0] < 1.0) and "displayOpacity" not in self.unsupported:
+            self.unsupported.add("displayOpacity")
+            self.warnings.append(f"{prim.GetPath()}: primvars:displayOpacity below 1 is drawn opaque: Luces has no "
+                                 "transparency (and any other prims' displayOpacity)")
+        colour = self.read_primvar(prim, "displayColor", 3, n_points, counts)
+        if colour is not None and np.any(colour[0] < 0.0):
+            self.warnings.append(f"{prim.GetPath()}: primvars:displayColor holds negative values, drawn as 0")
+            colour = (np.maximum(colour[0], 0.0), colour[1])
+        return colour
+
+    def display_material(self, rgb: Any) -> int:
+        """The material of a displayColor: the default material with that diffuse colour."""
+        colour = tuple(float(c) for c in rgb)
+        key = f"displayColor{colour}"
+        if key not in self.material_index:
+            self.material_index[key] = len(self.scene.materials)
+            self.scene.materials.append(Material(name=key, diffuse_color=Track.constant(np.array(colour))))
+        return self.material_index[key]
+
+    # -- point instancers ----------------------------------------------------------------------
+    def add_instancer(self, prim: Usd.Prim) -> None:
+        """Each instance of each prototype's gprims becomes a scene instance, placed as
+        UsdGeom.PointInstancer.ComputeInstanceTransformsAtTime places it (positions, orientations,
+        scales, velocities; nested instancers inside), hidden where invisibleIds or inactiveIds say."""
+        path = str(prim.GetPath())
+        animated = self._instancer_animated(prim) or self.world_track(prim).is_animated
+        times = list(self.frames) if animated else [Usd.TimeCode.EarliestTime()]
+        world = np.array([self._world_at(prim, t) for t in times])
+        for n, (piece, mats, visible) in enumerate(self.instanced_pieces(prim, times)):
+            placed = world @ mats
+            if not fits_float32(placed):
+                raise SceneError("instance transforms are past 32-bit float range, at most 3.4e38", file=self.file,
+                                 where=path, hint="author smaller positions or scales")
+            transform = Track.sampled(self.frames, placed) if animated else Track.constant(placed[0])
+            shown = Track.sampled(self.frames, visible, HELD) if animated else Track.constant(bool(visible[0]))
+            self.scene.instances.append(replace(piece, path=f"{path}/instance{n}/{Path(piece.path).name}",
+                                                transform=transform, visible=shown))
+
+    def _world_at(self, prim: Usd.Prim, t: Any) -> np.ndarray:
+        self.xform_cache.SetTime(t)
+        return self.to_world @ _matrix(self.xform_cache.GetLocalToWorldTransform(prim))
+
+    def _instancer_animated(self, prim: Usd.Prim) -> bool:
+        """Whether this instancer, or one nested in its prototypes, changes over time."""
+        for p in Usd.PrimRange(prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+            if p.IsA(UsdGeom.PointInstancer):
+                if any(a.GetNumTimeSamples() > 1 for a in p.GetAttributes()):
+                    return True
+                protos = UsdGeom.PointInstancer(p).GetPrototypesRel().GetTargets()
+                if any(self._instancer_animated(self.stage.GetPrimAtPath(t)) for t in protos
+                       if self.stage.GetPrimAtPath(t) and not t.HasPrefix(p.GetPath())):
+                    return True
+        return False
+
+    def instanced_pieces(self, prim: Usd.Prim, times: list) -> list[tuple[Instance, np.ndarray, np.ndarray]]:
+        """(gprim, (times, 4, 4) instancer-local matrices, (times,) visibility) of every instance
+        of every prototype of the PointInstancer ``prim``."""
+        where = str(prim.GetPath())
+        instancer = UsdGeom.PointInstancer(prim)
+        targets = instancer.GetPrototypesRel().GetTargets()
+        prototypes = []
+        for target in targets:
+            proto = self.stage.GetPrimAtPath(target)
+            if not proto:
+                raise SceneError(f"prototypes targets {target}, which is not a prim on the stage", file=self.file,
+                                 where=where, hint="point prototypes at prims under the instancer")
+            prototypes.append(self.subtree_pieces(proto, times))
+        first = np.asarray(instancer.GetProtoIndicesAttr().Get(times[0]) or [], dtype=np.int64)
+        slots = []  # per time: instance transforms (n, 4, 4) and mask (n,)
+        for t in times:
+            ids = np.asarray(instancer.GetProtoIndicesAttr().Get(t) or [], dtype=np.int64)
+            bad = (ids < 0) | (ids >= len(targets))
+            if np.any(bad):
+                raise SceneError(f"protoIndices: index {int(ids[np.argmax(bad)])} is outside the {len(targets)} "
+                                 "prototypes", file=self.file, where=where,
+                                 hint=f"index the prototypes 0..{len(targets) - 1}, or add prototype targets")
+            if len(ids) != len(first) or np.any(ids != first):
+                self.warnings.append(f"{where}: protoIndices change over time; each instance keeps the prototype "
+                                     "of the first frame, and instances beyond it are hidden")
+            mats = np.asarray(instancer.ComputeInstanceTransformsAtTime(
+                t, t, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask), dtype=np.float64)
+            mask = np.asarray(instancer.ComputeMaskAtTime(t) or [True] * len(mats), dtype=bool)
+            self._finite(mats, where, "positions, orientations or scales")
+            slots.append((mats.reshape(-1, 4, 4).transpose(0, 2, 1), mask))
+        out = []
+        for i, proto in enumerate(first):
+            mats = np.array([m[i] if i < len(m) else np.eye(4) for m, _ in slots])
+            shown = np.array([i < len(k) and bool(k[i]) for _, k in slots])
+            for piece, local, visible in prototypes[proto]:
+                out.append((piece, mats @ local, shown & visible))
+        return out
+
+    def subtree_pieces(self, root: Usd.Prim, times: list) -> list[tuple[Instance, np.ndarray, np.ndarray]]:
+        """The gprims under a prototype ``root`` (and the instances of instancers nested there),
+        with (times, 4, 4) matrices into the root's space and (times,) visibility."""
+        cached = self.prototype_cache.get(root.GetPath())
+        if cached is not None:
+            return cached
+        out = []
+        self.xform_cache.SetTime(Usd.TimeCode.EarliestTime())
+        it = iter(Usd.PrimRange(root, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+        for prim in it:
+            imageable = UsdGeom.Imageable(prim)
+            if imageable and (imageable.ComputePurpose() not in _RENDERED_PURPOSES
+                              or imageable.ComputeVisibility() == UsdGeom.Tokens.invisible):
+                it.PruneChildren()
+                continue
+            relative = np.eye(4) if prim == root else _matrix(self.xform_cache.ComputeRelativeTransform(prim, root)[0])
+            if prim.IsA(UsdGeom.PointInstancer):
+                it.PruneChildren()
+                out += [(p, relative @ m, v) for p, m, v in self.instanced_pieces(prim, times)]
+            elif prim.IsA(UsdGeom.Gprim):
+                piece = self.read_gprim(prim, prim.GetTypeName())
+                if piece is not None:
+                    out.append((piece, np.broadcast_to(relative, (len(times), 4, 4)), np.ones(len(times), bool)))
+        self.prototype_cache[root.GetPath()] = out
+        return out
 
     # -- materials -----------------------------------------------------------------------------
-    def material_for(self, prim: Usd.Prim) -> int:
+    def bound_material(self, prim: Usd.Prim) -> int | None:
+        """The index of the UsdPreviewSurface material bound to ``prim`` (a gprim or a GeomSubset);
+        None where none is bound or the bound one is another type: displayColor is drawn there,
+        as Storm draws it."""
         binding = UsdShade.MaterialBindingAPI(prim)
         material, _ = binding.ComputeBoundMaterial()
         if not material:
@@ -430,19 +650,25 @@ class _Loader:
             if targets:
                 self.warnings.append(f"{prim.GetPath()}: material:binding targets {targets[0]}, which is not a "
                                      "Material prim on the stage; using the default material")
-            return 0
+            return None
         key = str(material.GetPath())
         if key not in self.material_index:
-            self.material_index[key] = len(self.scene.materials)
-            self.scene.materials.append(self.read_material(material))
+            self.material_index[key] = self.read_material(material)
         return self.material_index[key]
 
-    def read_material(self, material: UsdShade.Material) -> Material:
-        out = Material(name=str(material.GetPath()))
+    def read_material(self, material: UsdShade.Material) -> int | None:
+        """The new material's index; None (with one warning per material type, naming it) for a
+        material without a UsdPreviewSurface surface."""
         shader = material.ComputeSurfaceSource()[0]
         if not shader or shader.GetIdAttr().Get() != "UsdPreviewSurface":
-            self.warnings.append(f"{material.GetPath()}: no UsdPreviewSurface surface, using the default material")
-            return out
+            kind = _material_kind(material, shader)
+            if kind not in self.material_kinds:
+                self.material_kinds.add(kind)
+                self.warnings.append(f"{material.GetPath()}: {kind} material, not UsdPreviewSurface: drawn with the "
+                                     "prim's displayColor where it has one, else the default grey (and any other "
+                                     f"{kind} materials)")
+            return None
+        out = Material(name=str(material.GetPath()))
 
         def unconnected(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
             inp = shader.GetInput(name.removeprefix("inputs:"))
@@ -454,7 +680,8 @@ class _Loader:
             return inp.GetAttr()
 
         self.read_inputs(shader.GetPrim(), "material", out, attribute=unconnected)
-        return out
+        self.scene.materials.append(out)
+        return len(self.scene.materials) - 1
 
     # -- cameras -------------------------------------------------------------------------------
     def add_camera(self, prim: Usd.Prim) -> None:
@@ -468,6 +695,12 @@ class _Loader:
         cam = Camera(path=where, transform=self.world_track(prim, rigid=True),
                      near=float(clip[0]) * self.mpu, far=float(clip[1]) * self.mpu)
         self.read_inputs(prim, "camera", cam)
+        if cam.projection == ORTHOGRAPHIC:
+            # an orthographic aperture is in tenths of a stage unit (GfCamera): the Scene's in tenths of a metre
+            for name in ("horizontal_aperture", "vertical_aperture", "horizontal_aperture_offset",
+                         "vertical_aperture_offset"):
+                track = getattr(cam, name)
+                setattr(cam, name, replace(track, values=track.values * self.mpu))
         self.scene.cameras.append(cam)
 
     def choose_camera(self, scene: Scene) -> None:
@@ -478,23 +711,9 @@ class _Loader:
             return
         if scene.cameras:
             return
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
-        for inst in scene.instances:
-            pts = scene.meshes[inst.mesh].points
-            m = np.asarray(inst.transform.at(self.start))
-            world = pts @ m[:3, :3].T + m[:3, 3]
-            lo, hi = np.minimum(lo, world.min(axis=0)), np.maximum(hi, world.max(axis=0))
-        centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-        fov = math.radians(40.0)
-        dist = radius / math.sin(fov / 2)
-        eye = centre + dist * np.array([0.0, 0.5, 1.0]) / math.sqrt(1.25)
-        vertical = 2 * 50.0 * math.tan(fov / 2)
-        scene.cameras.append(Camera(path="/__luces_framing_camera", transform=Track.constant(look_at(eye, centre)),
-                                    focal_length=Track.constant(50.0), vertical_aperture=Track.constant(vertical),
-                                    horizontal_aperture=Track.constant(vertical * 16 / 9),
-                                    near=dist * 1e-3, far=dist * 4))
-        self.warnings.append("the stage has no camera: using a framing camera looking at the whole scene")
+        scene.cameras.append(framing_camera(scene, self.frames))
+        self.warnings.append("the stage has no camera: using a framing camera looking at the whole scene over "
+                             "the frame range")
 
     # -- lights --------------------------------------------------------------------------------
     def add_light(self, prim: Usd.Prim, type_name: str) -> None:
@@ -611,6 +830,19 @@ def _short(value: Any) -> str:
     """A value as a message shows it: repr, cut to one short line."""
     text = " ".join(repr(value).split())
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _material_kind(material: UsdShade.Material, shader: UsdShade.Shader | None) -> str:
+    """What a material that is not UsdPreviewSurface is, for its warning: MaterialX, MDL, Arnold
+    (from its render context's surface output or its shader id), or what it lacks."""
+    for output in material.GetSurfaceOutputs():
+        context = output.GetBaseName().rpartition(":")[0]
+        if context:
+            return _RENDER_CONTEXTS.get(context, f"{context} render context")
+    shader_id = shader.GetIdAttr().Get() if shader else None
+    if shader_id:
+        return "MaterialX" if str(shader_id).startswith("ND_") else f"shader {shader_id}"
+    return "surface-less"
 
 
 def _axis(params: dict) -> str:

@@ -267,6 +267,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     else:
         planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
     fields["geometry_aov"] = bool({"Z", "N"} & set(settings.aovs))
+    fields["vertex_color"] = any(m.colors is not None for m in scene.meshes)
+    if not fields["vertex_color"]:
+        planner.left_out.append("vertex colour attribute: no mesh has a per-vertex displayColor")
     variant = Variant(**fields)
     geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)
     pixels = settings.width * settings.height

@@ -1,7 +1,11 @@
-"""Camera matrices shared by the rasterizer and the exact reference.
+"""Camera matrices shared by the rasterizer and the exact reference, and the framing camera of a
+stage without one.
 
 The aperture window is conformed to the image aspect with OpenUSD's default "fit" policy
-(CameraUtilFit): the whole authored aperture stays visible and the other axis is widened.
+(CameraUtilFit): the whole authored aperture stays visible and the other axis is widened. The
+aperture offsets shift the window (GfCamera's frustum window). An orthographic camera's aperture
+is in tenths of a metre (GfCamera's tenths of a scene unit, converted by the loader); its depth is
+linear, as the distant lights' shadow maps are.
 """
 from __future__ import annotations
 
@@ -11,6 +15,11 @@ import numpy as np
 
 from ..errors import SceneError
 from .frame import CameraState
+from .model import Camera, Scene
+from .track import Track
+
+PERSPECTIVE, ORTHOGRAPHIC = "perspective", "orthographic"
+APERTURE_UNIT = 0.1  # GfCamera: an orthographic aperture of 10 is one unit (here a metre) wide
 
 
 def camera_problem(camera: CameraState) -> str | None:
@@ -62,18 +71,51 @@ def view_matrix(camera: CameraState) -> np.ndarray:
 
 def projection_matrix(camera: CameraState, aspect: float, near: float | None = None,
                       far: float | None = None) -> np.ndarray:
-    """OpenGL perspective projection (camera space to clip space, NDC z in [-1, 1]); ``near`` and
-    ``far`` replace the camera's clipping range (see ``fitted_clipping_range``)."""
-    f = 1.0 / math.tan(vertical_fov(camera, aspect) / 2.0)
+    """OpenGL projection, perspective or orthographic (camera space to clip space, NDC z in
+    [-1, 1]), its window shifted by the aperture offsets; ``near`` and ``far`` replace the
+    camera's clipping range (see ``fitted_clipping_range``)."""
+    h, v = fitted_apertures(camera, aspect)
+    # the window's centre in NDC: an offset of half the aperture moves it by one half-image
+    cx, cy = 2.0 * float(camera.horizontal_aperture_offset) / h, 2.0 * float(camera.vertical_aperture_offset) / v
     n = float(camera.near) if near is None else near
     fa = float(camera.far) if far is None else far
     if not 0.0 < n < fa:
         raise SceneError(f"clipping range ({n:g}, {fa:g}) is not 0 < near < far", where=camera.path,
                          hint="author a positive near distance below the far one")
-    return np.array([[f / aspect, 0, 0, 0],
-                     [0, f, 0, 0],
+    if camera.projection == ORTHOGRAPHIC:
+        sx, sy = 2.0 / (h * APERTURE_UNIT), 2.0 / (v * APERTURE_UNIT)
+        return np.array([[sx, 0, 0, -cx],
+                         [0, sy, 0, -cy],
+                         [0, 0, -2.0 / (fa - n), (fa + n) / (n - fa)],
+                         [0, 0, 0, 1]], dtype=np.float64)
+    focal = float(camera.focal_length)
+    return np.array([[2.0 * focal / h, 0, cx, 0],
+                     [0, 2.0 * focal / v, cy, 0],
                      [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],
                      [0, 0, -1, 0]], dtype=np.float64)
+
+
+def framing_camera(scene: Scene, frames: np.ndarray, fov_degrees: float = 40.0) -> Camera:
+    """A camera that sees every instance of ``scene`` on every frame of ``frames``: for a stage
+    without a camera. It looks down and along -Z at the centre of the bounds over the range,
+    from where the bounding sphere fills the vertical field of view."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for inst in scene.instances:
+        mlo, mhi = scene.meshes[inst.mesh].bounds
+        corners = np.array([[x, y, z] for x in (mlo[0], mhi[0]) for y in (mlo[1], mhi[1]) for z in (mlo[2], mhi[2])])
+        for t in (frames if inst.transform.is_animated else frames[:1]):
+            m = np.asarray(inst.transform.at(float(t)))
+            world = corners @ m[:3, :3].T + m[:3, 3]
+            lo, hi = np.minimum(lo, world.min(axis=0)), np.maximum(hi, world.max(axis=0))
+    centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+    fov = math.radians(fov_degrees)
+    dist = radius / math.sin(fov / 2)
+    eye = centre + dist * np.array([0.0, 0.5, 1.0]) / math.sqrt(1.25)
+    vertical = 2 * 50.0 * math.tan(fov / 2)
+    return Camera(path="/__luces_framing_camera", transform=Track.constant(look_at(eye, centre)),
+                  focal_length=Track.constant(50.0), vertical_aperture=Track.constant(vertical),
+                  horizontal_aperture=Track.constant(vertical * 16 / 9), near=dist * 1e-3, far=dist * 4,
+                  framing=True)
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:

@@ -121,6 +121,9 @@ class CameraState:
     vertical_aperture: float
     near: float
     far: float
+    horizontal_aperture_offset: float = 0.0
+    vertical_aperture_offset: float = 0.0
+    projection: str = "perspective"
 
 
 @dataclass(frozen=True)
@@ -182,7 +185,8 @@ def camera_state(camera: Camera, t: float) -> CameraState:
     v = _at(camera, t)
     return CameraState(v["path"], np.asarray(v["transform"], dtype=np.float64), float(v["focal_length"]),
                        float(v["horizontal_aperture"]), float(v["vertical_aperture"]), float(v["near"]),
-                       float(v["far"]))
+                       float(v["far"]), float(v["horizontal_aperture_offset"]), float(v["vertical_aperture_offset"]),
+                       str(v["projection"]))
 
 
 def frame_state(scene: Scene, t: float, lights: tuple[LightState, ...] | None = None) -> FrameState:

@@ -129,6 +129,7 @@ _NEGATIVE_LIGHT = ("UsdLux allows negative values (a light that removes energy);
                    "culling assume emission >= 0, so it uses 0")
 _LOBE = "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"
 _FILM_BACK = "an empty film back shows nothing (0 divides by zero)"
+_WINDOW_SHIFT = "any finite shift of the film back is a window (same units as the apertures)"
 _SIZE = "a negative size has no meaning (UsdLux and the JSON schema agree)"
 _SPEC_RANGE = "UsdPreviewSurface documents 0..1 for this input; outside it the specular mapping has no meaning"
 
@@ -199,6 +200,12 @@ INPUTS: tuple[Input, ...] = (
           _FILM_BACK),
     Input("verticalAperture", "vertical_aperture", FLOAT, 15.2908, "mm", CAMERA, POSITIVE, ERROR,
           _FILM_BACK),
+    Input("horizontalApertureOffset", "horizontal_aperture_offset", FLOAT, 0.0, "mm", CAMERA, ANY, ERROR,
+          _WINDOW_SHIFT),
+    Input("verticalApertureOffset", "vertical_aperture_offset", FLOAT, 0.0, "mm", CAMERA, ANY, ERROR,
+          _WINDOW_SHIFT),
+    Input("projection", "projection", TOKEN, "perspective", "", CAMERA, ANY, ERROR,
+          "UsdGeom.Camera has these two projections", animated=False, choices=("perspective", "orthographic")),
 )
 
 

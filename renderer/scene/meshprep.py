@@ -34,10 +34,56 @@ def topology_problem(n_points: int, counts: np.ndarray, indices: np.ndarray) -> 
     return None
 
 
-def expected_normals(interpolation: str, n_points: int, counts: np.ndarray) -> int:
-    """How many normals an interpolation needs for these faces."""
+PER = {"constant": "for the prim", "uniform": "one per face", "vertex": "one per point",
+       "varying": "one per point", "faceVarying": "one per face corner"}
+
+
+def primvar_count(interpolation: str, n_points: int, counts: np.ndarray) -> int:
+    """How many elements a primvar of this interpolation holds for these faces."""
     return {"vertex": n_points, "varying": n_points, "faceVarying": int(np.sum(counts)),
             "uniform": len(counts)}.get(interpolation, 1)
+
+
+def flatten_primvar(values: np.ndarray, indices: np.ndarray | None, element_size: int, interpolation: str,
+                    width: int, n_points: int, counts: np.ndarray) -> tuple[np.ndarray | None, str | None]:
+    """(one ``width``-vector per element, None) of a primvar's authored values, or (None, why it
+    cannot be used). ``indices`` (an indexed primvar) pick the values; an element is
+    ``element_size`` consecutive values (a float[] with elementSize 3 holds vectors; a vector
+    array with elementSize k gives each element k vectors, of which the first is used, as a
+    renderer that draws one value per element must)."""
+    if interpolation not in PER:
+        return None, f"has interpolation {interpolation!r}, not one of {', '.join(PER)}"
+    if element_size < 1:
+        return None, f"has elementSize {element_size}, not 1 or more"
+    values = np.asarray(values, dtype=np.float64)
+    values = values.reshape(len(values), -1) if values.ndim else values.reshape(1, 1)
+    if indices is not None:
+        indices = np.asarray(indices, dtype=np.int64)
+        bad = (indices < 0) | (indices >= len(values))
+        if np.any(bad):
+            return None, f"indices: index {int(indices[np.argmax(bad)])} is outside the {len(values)} values"
+        values = values[indices]
+    scalars = values.reshape(-1)
+    per_element = element_size * values.shape[1]
+    expected = primvar_count(interpolation, n_points, counts)
+    if per_element % width or len(scalars) != expected * per_element:
+        grouped = f" in elements of elementSize {element_size}" if element_size > 1 else ""
+        return None, (f"has {len(values)} values{grouped}, but {interpolation} interpolation needs {expected} "
+                      f"element{'s' if expected != 1 else ''} ({PER[interpolation]})")
+    return scalars.reshape(expected, per_element)[:, :width].copy(), None
+
+
+def corner_values(values: np.ndarray, interpolation: str, tri_points: np.ndarray, corners: np.ndarray,
+                  face: np.ndarray) -> np.ndarray:
+    """(triangles, 3, width) values at each triangle corner of a primvar with ``interpolation``
+    (``tri_points``: point numbers, ``corners``: face-vertex numbers, ``face``: face of each triangle)."""
+    if interpolation in ("vertex", "varying"):
+        return values[tri_points]
+    if interpolation == "faceVarying":
+        return values[corners]
+    if interpolation == "uniform":
+        return np.repeat(values[face][:, None, :], 3, axis=1)
+    return np.broadcast_to(values[0], tri_points.shape + values.shape[1:]).copy()
 
 
 def fan_triangulate(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,12 +112,19 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.ndarray, *,
                normals: np.ndarray | None = None, interpolation: str = "vertex",
-               left_handed: bool = False, smooth: bool = True) -> tuple[Mesh, list[str]]:
+               left_handed: bool = False, smooth: bool = True,
+               colors: np.ndarray | None = None, color_interpolation: str = "vertex",
+               color_faces: np.ndarray | None = None,
+               face_parts: np.ndarray | None = None, part_count: int = 0) -> tuple[Mesh, list[str]]:
     """Clean triangle mesh and the repairs made (for warnings).
 
     ``interpolation`` says how ``normals`` map: "vertex"/"varying" (per point), "faceVarying"
     (per corner), "uniform" (per face) or "constant". Without normals they are computed: smooth
-    (area-weighted per point) or flat (per face).
+    (area-weighted per point) or flat (per face). ``colors`` (displayColor, mapped by
+    ``color_interpolation``) become per-vertex colours on the faces ``color_faces`` selects (all
+    when None) and white elsewhere. ``face_parts`` (a part number below ``part_count`` per face:
+    GeomSubsets) orders the triangles part by part, and ``Mesh.parts`` says where each part's
+    triangles are, so that each can be drawn as one range of the index buffer.
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     indices = np.asarray(indices, dtype=np.int64)
@@ -79,13 +132,17 @@ def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.nd
     notes: list[str] = []
     if np.any(counts < 3):
         notes.append(f"skipped {int(np.sum(counts < 3))} faces with fewer than 3 vertices")
-    if normals is not None and len(normals) < expected_normals(interpolation, len(points), counts):
-        notes.append(f"{len(normals)} normals are fewer than the {expected_normals(interpolation, len(points), counts)} "
-                     f"that {interpolation!r} interpolation needs; computing {'smooth' if smooth else 'flat'} normals")
+    needed = primvar_count(interpolation, len(points), counts)
+    if normals is not None and len(normals) < needed:
+        notes.append(f"{len(normals)} normals are fewer than the {needed} that {interpolation!r} interpolation "
+                     f"needs; computing {'smooth' if smooth else 'flat'} normals")
         normals = None
     corners, face = fan_triangulate(counts, indices)
     if left_handed:
         corners = corners[:, [0, 2, 1]]
+    if face_parts is not None:
+        order = np.argsort(np.asarray(face_parts)[face], kind="stable")
+        corners, face = corners[order], face[order]
     tri_points = indices[corners]
     geo = face_normals(points, tri_points)
     area_ok = np.linalg.norm(geo, axis=1) > _EPS_AREA
@@ -104,23 +161,27 @@ def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.nd
             corner_normals = np.repeat(geo_unit[:, None, :], 3, axis=1)
     else:
         normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-        if interpolation in ("vertex", "varying"):
-            corner_normals = normals[tri_points]
-        elif interpolation == "faceVarying":
-            corner_normals = normals[corners]
-        elif interpolation == "uniform":
-            corner_normals = np.repeat(normals[face][:, None, :], 3, axis=1)
-        else:
-            corner_normals = np.broadcast_to(normals[0], tri_points.shape + (3,)).copy()
+        corner_normals = corner_values(normals, interpolation, tri_points, corners, face)
     corner_normals, ok = _unit(corner_normals)
     if not np.all(ok):
         notes.append(f"repaired {int((~ok).sum())} zero-length normals with face normals")
         corner_normals = np.where(ok[..., None], corner_normals, geo_unit[:, None, :])
 
-    # Weld corners that share a point and a normal into indexed vertices.
-    keys = np.concatenate([tri_points.reshape(-1, 1).astype(np.float64), corner_normals.reshape(-1, 3)], axis=1)
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-    vertex_points = points[unique[:, 0].astype(np.int64)]
-    mesh = Mesh(name=name, points=vertex_points, normals=unique[:, 1:],
-                triangles=inverse.reshape(-1, 3).astype(np.int32))
+    # Weld corners that share a point, a normal (and a colour) into indexed vertices.
+    columns = [tri_points.reshape(-1, 1).astype(np.float64), corner_normals.reshape(-1, 3)]
+    if colors is not None:
+        corner_colors = corner_values(np.asarray(colors, dtype=np.float64).reshape(-1, 3), color_interpolation,
+                                      tri_points, corners, face)
+        if color_faces is not None:
+            corner_colors = np.where(np.asarray(color_faces)[face][:, None, None], corner_colors, 1.0)
+        columns.append(corner_colors.reshape(-1, 3))
+    unique, inverse = np.unique(np.concatenate(columns, axis=1), axis=0, return_inverse=True)
+    parts: tuple[tuple[int, int], ...] = ()
+    if face_parts is not None:
+        sizes = np.bincount(np.asarray(face_parts)[face], minlength=part_count)
+        firsts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        parts = tuple((int(f), int(n)) for f, n in zip(firsts, sizes))
+    mesh = Mesh(name=name, points=points[unique[:, 0].astype(np.int64)], normals=unique[:, 1:4],
+                triangles=inverse.reshape(-1, 3).astype(np.int32),
+                colors=unique[:, 4:7] if colors is not None else None, parts=parts)
     return mesh, notes

@@ -35,6 +35,10 @@ class Mesh:
     points: np.ndarray  # (N, 3) float64, object space, metres
     normals: np.ndarray  # (N, 3) float64, unit length
     triangles: np.ndarray  # (M, 3) int32
+    colors: np.ndarray | None = None  # (N, 3) displayColor per vertex, multiplying the diffuse colour
+    # GeomSubsets: (first triangle, triangle count) of each part; part k draws with the instance's
+    # ``part_materials[k]``. Empty: the whole mesh is one part.
+    parts: tuple[tuple[int, int], ...] = ()
 
     @cached_property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -67,17 +71,25 @@ class Instance:
     visible: Track = _track(True)
     double_sided: bool = False
     cast_shadows: bool = True
+    part_materials: tuple[int, ...] = ()  # one material per part of the mesh (Mesh.parts)
 
 
 @dataclass
 class Camera:
+    """A UsdGeom camera. Apertures and their offsets are in mm for a perspective camera, in tenths
+    of a metre for an orthographic one (renderer/scene/camera.py)."""
+
     path: str
     transform: Track  # camera-to-world; the camera looks down its -Z, +Y up
     focal_length: Track = _track(50.0)
     horizontal_aperture: Track = _track(20.955)
     vertical_aperture: Track = _track(15.2908)
+    horizontal_aperture_offset: Track = _track(0.0)
+    vertical_aperture_offset: Track = _track(0.0)
+    projection: str = "perspective"  # or "orthographic"
     near: float = 0.1  # metres
     far: float = 1.0e4
+    framing: bool = False  # made by the loader for a stage without a camera
 
 
 @dataclass
