@@ -49,8 +49,10 @@ def summary(scene: Scene) -> str:
     lights = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "none"
     animated = sum(inst.transform.is_animated for inst in scene.instances) + \
         sum(light.transform.is_animated for light in scene.lights)
+    authored = sum(not cam.framing for cam in scene.cameras)
+    cameras = f"{authored} cameras" if authored else "no camera (a framing camera is made)"
     return (f"{len(scene.meshes)} meshes, {len(scene.instances)} instances, {len(scene.materials)} materials, "
-            f"lights: {lights}; {len(scene.cameras)} cameras; frames {scene.start:g}-{scene.end:g} at "
+            f"lights: {lights}; {cameras}; frames {scene.start:g}-{scene.end:g} at "
             f"{scene.fps:g} fps; {animated} moving")
 
 

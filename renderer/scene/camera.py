@@ -100,6 +100,7 @@ def framing_camera(scene: Scene, frames: np.ndarray, fov_degrees: float = 40.0) 
     without a camera. It looks down and along -Z at the centre of the bounds over the range,
     from where the bounding sphere fills the vertical field of view."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    frames = frames if len(frames) else np.array([scene.start])  # an empty range still gets a camera
     for inst in scene.instances:
         mlo, mhi = scene.meshes[inst.mesh].bounds
         corners = np.array([[x, y, z] for x in (mlo[0], mhi[0]) for y in (mlo[1], mhi[1]) for z in (mlo[2], mhi[2])])
