@@ -546,7 +546,7 @@ class _Loader:
         scales, velocities; nested instancers inside), hidden where invisibleIds or inactiveIds say."""
         path = str(prim.GetPath())
         animated = self._instancer_animated(prim) or self.world_track(prim).is_animated
-        times = list(self.frames) if animated else [Usd.TimeCode.EarliestTime()]
+        times = [float(t) for t in self.frames] if animated else [float(self.start)]
         world = np.array([self._world_at(prim, t) for t in times])
         for n, (piece, mats, visible) in enumerate(self.instanced_pieces(prim, times)):
             placed = world @ mats
@@ -566,7 +566,7 @@ class _Loader:
         """Whether this instancer, or one nested in its prototypes, changes over time."""
         for p in Usd.PrimRange(prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
             if p.IsA(UsdGeom.PointInstancer):
-                if any(a.GetNumTimeSamples() > 1 for a in p.GetAttributes()):
+                if any(a.GetNumTimeSamples() > 0 for a in p.GetAttributes()):  # one sample and velocities move
                     return True
                 protos = UsdGeom.PointInstancer(p).GetPrototypesRel().GetTargets()
                 if any(self._instancer_animated(self.stage.GetPrimAtPath(t)) for t in protos
