@@ -138,6 +138,7 @@ NOT_PROPERTIES = {
     "radiance_sh": "computed by renderer/lighting/environment.py", "stage_up": "the file's up_axis",
     "extracted_from": "set by renderer/lighting/environment.py for suns cut out of a dome",
     "render_defaults": "render.samples (as a stage's luces:supersample)",
+    "part_materials": "GeomSubset material bindings (USD only)", "framing": "the loader's framing camera",
 }
 
 
