@@ -139,7 +139,7 @@ class Renderer:
         transfers = compute_transfer(scene) if variant.sh_shadowed else None
         if transfers is not None:
             self.plan.left_out.extend(transfers.left_out)
-        self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers)
+        self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers, variant.vertex_color)
         self.counters.bytes_uploaded += self.geometry.bytes_uploaded
         self.shadow_pass = None if depth_program is None else ShadowPass(
             self.ctx, scene, self.plan, self._plan_settings, self.camera, self.scene_light_ids, depth_program,

@@ -181,27 +181,38 @@ class MainPass:
         lights = self.registry.frame_uniforms(self._time)
         for index in self._front_to_back(state):
             inst = state.instances[index]
-            uniforms = self._draw_uniforms(inst, state.materials[inst.material])
-            if uniforms is None:
-                continue  # zero scale: nothing to see
-            prog = programs.get(inst.material)
-            if prog is None:
-                prog = programs[inst.material] = self._start_program(inst.material, lights)
-            det = uniforms.pop("det")
-            for name, value in uniforms.items():
-                if name in prog:  # the GLSL compiler drops what a surface model does not read
-                    prog[name].write(value)
-            self._write_user_uniforms(prog, self.registry.material_uniforms(inst.material, self._time),
-                                      FIRST_USER_TEXTURE_UNIT + self._light_textures)
-            if inst.double_sided:
-                self.ctx.disable(moderngl.CULL_FACE)
-            else:
-                self.ctx.enable(moderngl.CULL_FACE)
-                self.ctx.front_face = "cw" if det < 0 else "ccw"
-            vao, has_transfer = self.geometry.main_vao(index, prog)
-            if self.transfer_ubo is not None:
-                prog["u_has_transfer"].value = has_transfer
-            vao.render(moderngl.TRIANGLES)
+            for material, first, count in self._parts(index, inst):
+                uniforms = self._draw_uniforms(inst, state.materials[material])
+                if uniforms is None:
+                    break  # zero scale: nothing to see
+                prog = programs.get(material)
+                if prog is None:
+                    prog = programs[material] = self._start_program(material, lights)
+                det = uniforms.pop("det")
+                for name, value in uniforms.items():
+                    if name in prog:  # the GLSL compiler drops what a surface model does not read
+                        prog[name].write(value)
+                self._write_user_uniforms(prog, self.registry.material_uniforms(material, self._time),
+                                          FIRST_USER_TEXTURE_UNIT + self._light_textures)
+                if inst.double_sided:
+                    self.ctx.disable(moderngl.CULL_FACE)
+                else:
+                    self.ctx.enable(moderngl.CULL_FACE)
+                    self.ctx.front_face = "cw" if det < 0 else "ccw"
+                vao, has_transfer = self.geometry.main_vao(index, prog)
+                if self.transfer_ubo is not None:
+                    prog["u_has_transfer"].value = has_transfer
+                vao.render(moderngl.TRIANGLES, vertices=3 * count, first=3 * first)
+
+    def _parts(self, index: int, inst: InstanceState) -> list[tuple[int, int, int]]:
+        """(material, first triangle, triangles) to draw instance ``index`` with: the whole mesh,
+        or (GeomSubsets) each part as one range of the index buffer with its own material."""
+        data = self.scene.instances[index]
+        mesh = self.scene.meshes[data.mesh]
+        if not mesh.parts:
+            return [(inst.material, 0, len(mesh.triangles))]
+        return [(material, first, count) for (first, count), material in zip(mesh.parts, data.part_materials)
+                if count]
 
     def _start_program(self, material: int, lights: UniformData) -> moderngl.Program:
         """The material's program with this frame's values, the atlas and the lights' user uniforms."""
