@@ -7,8 +7,10 @@ uniform mat4 u_gobo_projection;    // world -> the slide's clip space (column-ve
 vec3 luces_light(int light, vec3 position, out vec3 to_light) {
     vec3 irradiance = incident(light, position, to_light);
     vec4 clip = u_gobo_projection * vec4(position, 1.0);
-    if (clip.w <= 0.0) return vec3(0.0);
-    vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
-    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) return vec3(0.0);
-    return irradiance * texture(u_gobo, uv).rgb;
+    vec2 uv = clip.xy / max(clip.w, 1e-6) * 0.5 + 0.5;
+    // Sampled before any branch: mipmapping needs the neighbouring pixels' uv (GLSL's implicit
+    // derivatives are undefined in non-uniform control flow).
+    vec3 slide = texture(u_gobo, uv).rgb;
+    bool inside = clip.w > 0.0 && all(greaterThanEqual(uv, vec2(0.0))) && all(lessThanEqual(uv, vec2(1.0)));
+    return inside ? irradiance * slide : vec3(0.0);
 }

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from rich.console import Console
 
@@ -35,6 +36,7 @@ def _mib(n: int) -> str:
 def run(args: argparse.Namespace) -> int:
     import renderer
     from ..plan import make_plan, plan_report
+    from ..usershaders.report import user_shader_report
 
     scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict,
                                                    default_light=args.default_light)
@@ -43,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
                             aovs=tuple(args.aov) or None)
     plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(settings.camera))
     report = plan_report(plan, scene)
+    report["user_shaders"] = user_shader_report(scene, tuple(Path(p) for p in settings.shader_paths),
+                                                settings.shader_remap)
     note = outside_range_warning(frames, scene.start, scene.end)
     report["warnings"] = list(scene.warnings) + report["warnings"] + ([note] if note else [])
     if args.json:
@@ -59,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
                   if shadow else "no shadow")
         out(f"  {light['path']:<40} {light['kind']:<8}{' spot' if light['spot'] else ''}"
             f"{' animated' if light['animated'] else ''}  {detail}", highlight=False)
+    for shader in report["user_shaders"]:
+        uniforms = ", ".join(f"{u['type']} {name}{' (animated)' if u['animated'] else ''}"
+                             for name, u in shader["uniforms"].items()) or "no uniforms"
+        out(f"[bold]user {shader['kind']} shader[/] {shader['file']} at {shader['bound_at']}: {uniforms}",
+            highlight=False)
     out("[bold]shader variant[/] " + " ".join(f"{k}={v}" if v != "" else k for k, v in report["variant"].items()),
         highlight=False)
     out("[bold]per frame[/]")

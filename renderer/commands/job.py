@@ -49,7 +49,10 @@ def job_settings(scene: Scene, from_file: dict[str, Any] | None, **given: Any):
         "shadow_budget_mib": int(scene.render_defaults.get("shadow_budget_mib", 256)),
         "supersample": int(scene.render_defaults.get("supersample", 1)),
         "aovs": tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])})),
+        "shader_remap": dict(from_file.get("shaders") or {}),
     }
+    # --shader-path folders come first, then the file's own
+    given["shader_paths"] = tuple(given.get("shader_paths") or ()) + tuple(from_file.get("shader_paths") or ())
     chosen = {**fallback, **{name: value for name, value in given.items() if value is not None}}
     settings = RenderSettings(**chosen)
     settings.validate()

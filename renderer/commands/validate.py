@@ -38,11 +38,14 @@ def load_any(path: Path, strict: bool = False, default_light: str | None = None)
 
 def plan_warnings(scene: Scene, settings: dict | None) -> list[str]:
     """Plan the render as ``luces render`` would with the file's own settings; what the plan
-    refuses raises here (a LucesError), what it changes comes back as warnings."""
+    refuses raises here (a LucesError), what it changes comes back as warnings. User shaders
+    are read and their uniforms checked as render checks them (GLSL compiles need a GL: render)."""
     from ..plan import make_plan
+    from ..usershaders.report import user_shader_report
 
     frames = job_frames(scene, None, settings)
     opts = job_settings(scene, settings)
+    user_shader_report(scene, tuple(Path(p) for p in opts.shader_paths), opts.shader_remap)
     return make_plan(scene, frames, opts.plan_settings(), scene.camera(opts.camera)).warnings
 
 

@@ -73,8 +73,9 @@ class SceneGeometry:
                                 "in_transfer_back0", "in_transfer_back1", "in_transfer_back2"))
             if mesh.color_format:
                 content.append(mesh.color_format)
+            # skip_errors: a surface model that never reads the normal lets the GL drop in_normal
             vao = self._vaos[key] = self.ctx.vertex_array(program, content, index_buffer=mesh.buffers[1],
-                                                          index_element_size=4)
+                                                          index_element_size=4, skip_errors=True)
         return vao, transfer is not None
 
     def depth_vao(self, index: int) -> moderngl.VertexArray:

@@ -36,7 +36,7 @@ from ..usershaders import LIGHT, SHADOW_FILTER, SURFACE, ShaderSource, load_sour
 from ..usershaders.binding import ResolvedShader, ShaderBinding
 from ..usershaders.contract import BUILTIN_SURFACE_MODELS
 from ..usershaders.glue import DEFINES, GLUE, glue, renamed
-from ..usershaders.uniforms import UniformValue, value_from_python
+from ..usershaders.uniforms import UniformValue, value_from_python, warn_unused
 from .blocks import INCLUDES
 from ..shadows.settings import validate_settings
 
@@ -44,12 +44,15 @@ GLSL_VERSION = "#version 410 core"
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
 # Mesa: "0:12(5): error: ..."; NVIDIA: "0(12) : error ..."; AMD/Intel: "ERROR: 0:12: ...".
 _LOG_LINE = re.compile(r"(\d+)[:(](\d+)")
+# Drivers report #line's number but not always its source-string number (Mesa prints 0), so the
+# file is in the line number: file k of a stage has lines k * LINE_BASE + 1, k * LINE_BASE + 2, ...
+LINE_BASE = 100_000
 
 
 @dataclass
 class _Source:
     text: str
-    files: list[Path]  # index = GLSL source-string number used in #line
+    files: list[Path]  # file k's lines are numbered from k * LINE_BASE + 1 in #line
 
 
 def find_stage_file(folder: Path, name: str, stage: str) -> Path:
@@ -107,13 +110,13 @@ def assemble(path: Path, defines: dict[str, Any], include_dir: Path,
             raise ShaderError("circular #include", file=str(p), hint=" -> ".join(str(s.name) for s in stack + (p,)))
         number = len(files)
         files.append(p)
-        out = [f"#line 1 {number}"]
+        out = [f"#line {number * LINE_BASE + 1}"]
         for lineno, line in enumerate(text.splitlines(), start=1):
             m = _INCLUDE.match(line)
             if m:
                 target, included = find(m.group(1), p, lineno)
                 out.extend(expand(target, included, stack + (p,)))
-                out.append(f"#line {lineno + 1} {number}")
+                out.append(f"#line {number * LINE_BASE + lineno + 1}")
             else:
                 out.append(line)
         return out
@@ -122,15 +125,19 @@ def assemble(path: Path, defines: dict[str, Any], include_dir: Path,
     return _Source("\n".join(header + body) + "\n", files)
 
 
-def _first_location(log: str, sources: list[_Source]) -> tuple[str, int | None]:
+def _first_location(log: str, vert: _Source, frag: _Source) -> tuple[str, int | None]:
+    """The file and line of the log's first error, in the stage whose section it is under."""
+    stage = vert
     for line in log.splitlines():
+        if line.strip() in ("vertex_shader", "fragment_shader"):  # moderngl's section headers
+            stage = vert if line.strip() == "vertex_shader" else frag
+            continue
         m = _LOG_LINE.search(line)
-        if m:
-            string_no, lineno = int(m.group(1)), int(m.group(2))
-            for src in sources:
-                if string_no < len(src.files):
-                    return str(src.files[string_no]), lineno
-    return str(sources[0].files[0]), None
+        if m and "error" in line.lower():
+            number, lineno = divmod(int(m.group(2)), LINE_BASE)
+            if number < len(stage.files):
+                return str(stage.files[number]), lineno
+    return str(vert.files[0]), None
 
 
 # Light fields a script may override; the rest say what the light is (path, kind) or come with it.
@@ -212,8 +219,7 @@ class ShaderRegistry:
             program = self.ctx.program(vertex_shader=vert.text, fragment_shader=frag.text)
         except moderngl.Error as exc:
             log = str(exc)
-            stage_sources = [frag, vert] if "fragment_shader" in log.split("\n", 1)[0] else [vert, frag]
-            file, line = _first_location(log, stage_sources)
+            file, line = _first_location(log, vert, frag)
             detail = next((ln.strip() for ln in log.splitlines() if "error" in ln.lower()), log.strip()[:200])
             raise ShaderError(f"GLSL compile/link failed: {detail}", file=file, line=line, log=log,
                               hint="fix the shader source; --debug shows the full driver log") from exc
@@ -226,8 +232,11 @@ class ShaderRegistry:
         is on at any of its samples."""
         casts = light.kind != DOME and bool(np.any(light.shadow.enable.values))
         light_id = self._add(RegisteredLight(light, shadow_enabled=True if casts else None))
-        for binding in light.shaders.values():
-            self._bind_light(light_id, self.resolve(binding))
+        resolved = [self.resolve(binding) for binding in light.shaders.values()]
+        for shader in resolved:
+            self._bind_light(light_id, shader)
+        if resolved:
+            warn_unused(resolved[0].binding.values, [shader.source for shader in resolved])
         return light_id
 
     def create_light(self, light: Light, enabled: bool = True) -> int:
@@ -334,6 +343,7 @@ class ShaderRegistry:
             binding = material.shaders.get(SURFACE)
             if binding is not None:
                 self.surfaces[index] = self.resolve(binding)
+                warn_unused(binding.values, [self.surfaces[index].source])
 
     def resolve(self, binding: ShaderBinding) -> ResolvedShader:
         """``binding``'s file found on the search paths, read, checked, its uniforms given values."""
@@ -341,7 +351,9 @@ class ShaderRegistry:
 
     def load_shader(self, kind: str, path: str | Path) -> ShaderSource:
         """A user shader file for hook ``kind`` (surface, light, shadowFilter), read and checked."""
-        return load_source(kind, resolve_shader_path(str(path), Path.cwd(), self.search_paths, str(path)))
+        given = Path(path)  # a script names the file itself: its folder is a search path for it
+        return load_source(kind, resolve_shader_path(str(path), Path.cwd(), (*self.search_paths, given.parent),
+                                                     str(path)))
 
     def attach(self, target: int | str, shader: ShaderSource, uniforms: dict[str, Any] | None = None) -> None:
         """Bind ``shader`` to a light (its id) or a material (its name or index) from the next
@@ -349,7 +361,7 @@ class ShaderRegistry:
         where = f"attach({target!r}, {shader.path.name})"
         values = {name: value_from_python(name, value, f"{where}: {name}", Path.cwd(), "script")
                   for name, value in (uniforms or {}).items()}
-        resolved = self.resolve(ShaderBinding(shader.kind, str(shader.path), where, None, values))
+        resolved = self.resolve(ShaderBinding(shader.kind, str(shader.path), where, shader.path.parent, values))
         if shader.kind == SURFACE:
             self.surfaces[self._material(target)] = resolved
             self.revision += 1

@@ -1,7 +1,10 @@
 """Images bound to user shaders' ``sampler2D`` uniforms, read with OpenImageIO.
 
 Each file is read and uploaded once per render, mipmapped, with trilinear filtering and the
-GL's anisotropy where it has it; bytes count in the counters. Integer images are taken as sRGB
+GL's anisotropy where it has it, except on llvmpipe: its anisotropic filter blurs magnified
+textures (measured: a 2x2 slide magnified 14x took 23% of each texel centre's value from its
+neighbour, against 2% with bilinear), so there textures are trilinear only. Bytes count in the
+counters. Integer images are taken as sRGB
 and decoded to linear unless the file says it is linear, as environment maps are.
 """
 from __future__ import annotations
@@ -53,6 +56,7 @@ class TextureCache:
     def __init__(self, ctx: moderngl.Context, counters: Counters) -> None:
         self.ctx, self.counters = ctx, counters
         self._textures: dict[Path, moderngl.Texture] = {}
+        self.anisotropy = 1.0 if "llvmpipe" in ctx.info["GL_RENDERER"] else 16.0  # the GL clamps 16 to its own
 
     def get(self, path: Path, uniform: str) -> moderngl.Texture:
         texture = self._textures.get(path)
@@ -62,7 +66,7 @@ class TextureCache:
                                        dtype="f4")
             texture.build_mipmaps()
             texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            texture.anisotropy = 16.0  # clamped to what the GL offers
+            texture.anisotropy = self.anisotropy
             self.counters.bytes_uploaded += rgba.nbytes
             self._textures[path] = texture
         return texture

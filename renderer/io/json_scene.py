@@ -595,6 +595,11 @@ class _Builder:
             expand_pattern(out["output"], 1)
         except UsageError as exc:
             self.problem(f"{ptr}/output", exc.message, hint=exc.hint)
+        if "shader_paths" in spec:
+            out["shader_paths"] = [os.path.normpath(folder / p) for p in spec["shader_paths"]]
+        if "shaders" in spec:
+            out["shaders"] = {**(base.get("shaders") or {}),
+                              **{name: os.path.normpath(folder / p) for name, p in spec["shaders"].items()}}
         if "frames" in spec:
             try:
                 out["frames"] = parse_frames(spec["frames"])

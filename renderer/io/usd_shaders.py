@@ -50,30 +50,32 @@ def read_bindings(prim: Usd.Prim, kinds: tuple[str, ...], start: float, file: st
     data: list[UniformValue] = []
     data_attr = prim.GetAttribute(DATA)
     if data_attr and data_attr.HasAuthoredValue():
-        data = read_data_file(_asset_file(data_attr, file), start, f"{where}.{DATA}")
+        data_file, anchor = _asset_file(data_attr, file)
+        data = read_data_file(anchor / data_file, start, f"{where}.{DATA}")
     values = merge(data, [_uniform(a, file) for a in prim.GetAttributes() if a.GetName().startswith(UNIFORM_PREFIX)])
     out = {}
     for kind, attr in authored.items():
-        path = _asset_file(attr, file)
-        out[kind] = ShaderBinding(kind, str(path), f"{where}.{PREFIX}{kind}", path.parent, values)
+        asset, anchor = _asset_file(attr, file)
+        out[kind] = ShaderBinding(kind, str(asset), f"{where}.{PREFIX}{kind}", anchor, values)
     return out
 
 
-def _asset_file(attr: Usd.Attribute, file: str) -> Path:
-    """The file an asset attribute names, resolved as USD does (usdz members copied out)."""
+def _asset_file(attr: Usd.Attribute, file: str) -> tuple[Path, Path]:
+    """The file an asset attribute names, and the folder of the layer that authored it: resolved
+    as USD does (usdz members copied out), or as written where USD found nothing (the shader
+    search paths may still hold it)."""
     value = attr.Get()
     where = f"{attr.GetPrim().GetPath()}.{attr.GetName()}"
     if not isinstance(value, Sdf.AssetPath) or not value.path:
         raise SceneError(f"{attr.GetName()} is not an asset path", file=file, where=where,
                          hint=f"author it as asset {attr.GetName()} = @file@")
     resolved = value.resolvedPath
-    if not resolved:
-        layer = attr.GetPropertyStack(Usd.TimeCode.Default())[0].layer
-        anchor = Path(layer.realPath).parent if layer.realPath else Path(file).parent
-        return anchor / value.path  # unresolved: the shader search paths may still hold it
     if "[" in resolved and resolved.endswith("]"):
-        return _from_package(resolved, value.path)
-    return Path(resolved)
+        member = _from_package(resolved)
+        return member, member.parent
+    layer = attr.GetPropertyStack(Usd.TimeCode.Default())[0].layer
+    anchor = Path(layer.realPath).parent if layer.realPath else Path(file).parent
+    return (Path(resolved) if resolved else Path(value.path)), anchor
 
 
 def _uniform(attr: Usd.Attribute, file: str) -> UniformValue:
@@ -85,7 +87,8 @@ def _uniform(attr: Usd.Attribute, file: str) -> UniformValue:
                          file=file, where=where, hint=f"use one of {', '.join(sorted(_TYPES))}")
     category = _TYPES[type_name][0]
     if category == TEXTURE:
-        return UniformValue(name, TEXTURE, 1, where, texture=_asset_file(attr, file))
+        texture, anchor = _asset_file(attr, file)
+        return UniformValue(name, TEXTURE, 1, where, texture=anchor / texture)
     times = attr.GetTimeSamples()
     samples = [attr.Get(t) for t in times] if times else [attr.Get()]
     # np.asarray of a Gf matrix gives its rows: Gf is row-vector, so those are the columns of the
@@ -104,7 +107,7 @@ def _uniform(attr: Usd.Attribute, file: str) -> UniformValue:
 _EXTRACTED: dict[str, Path] = {}
 
 
-def _from_package(resolved: str, asset: str) -> Path:
+def _from_package(resolved: str) -> Path:
     """A file inside a usdz package, copied (with the package's other members, so its includes
     resolve) into a folder that lives until the process exits."""
     package = resolved[: resolved.index("[")]

@@ -27,8 +27,11 @@ class ShaderBinding:
 
     def resolve(self, search_paths: tuple[Path, ...] = (), remap: dict[str, str] | None = None) -> "ResolvedShader":
         """The file read and checked, and every uniform it declares given a checked value."""
-        asset = (remap or {}).get(self.asset, (remap or {}).get(Path(self.asset).name, self.asset))
-        path = resolve_shader_path(asset, self.anchor, search_paths, self.where)
+        remap = remap or {}
+        replacement = remap.get(self.asset, remap.get(Path(self.asset).name))
+        if replacement is not None:  # a render job's choice: its folder is a search path for it
+            search_paths = (*search_paths, Path(replacement).parent)
+        path = resolve_shader_path(replacement or self.asset, self.anchor, search_paths, self.where)
         source = load_source(self.kind, path)
         return ResolvedShader(self, source, check_uniforms(source, self.values, self.where))
 

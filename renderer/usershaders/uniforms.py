@@ -123,11 +123,8 @@ def merge(*layers: list[UniformValue]) -> dict[str, UniformValue]:
 
 def check_uniforms(source: ShaderSource, values: dict[str, UniformValue], where: str) -> dict[str, UniformValue]:
     """The values for every uniform ``source`` declares, each checked for type and size; an error
-    names the file, the uniform and ``where`` (the binding prim or JSON pointer). Values the
-    file does not declare are warned about and dropped."""
-    for name in sorted(set(values) - set(source.uniforms)):
-        log.warning("%s: %s %r is not a uniform of %s; it is ignored", values[name].where,
-                    "data-file entry" if values[name].source == DATA_FILE else "value", name, source.path)
+    names the file, the uniform and ``where`` (the binding prim or JSON pointer). Values it does
+    not declare are dropped (``warn_unused`` tells of those no shader of the prim declares)."""
     out = {}
     for name, decl in source.uniforms.items():
         value = values.get(name)
@@ -138,6 +135,15 @@ def check_uniforms(source: ShaderSource, values: dict[str, UniformValue], where:
         _check_type(source, decl, value)
         out[name] = value
     return out
+
+
+def warn_unused(values: dict[str, UniformValue], sources: list[ShaderSource]) -> None:
+    """One warning per value that no shader bound to the prim declares (a typo, or a stale entry)."""
+    declared = {name for source in sources for name in source.uniforms}
+    files = ", ".join(str(source.path) for source in sources)
+    for name in sorted(set(values) - declared):
+        log.warning("%s: %s %r is not a uniform of %s; it is ignored", values[name].where,
+                    "data-file entry" if values[name].source == DATA_FILE else "value", name, files)
 
 
 def _check_type(source: ShaderSource, decl: UniformDecl, value: UniformValue) -> None:
