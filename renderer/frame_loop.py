@@ -16,27 +16,28 @@ from __future__ import annotations
 import json
 import logging
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
 from dataclasses import replace as dataclass_replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import moderngl
 import numpy as np
 
 from .lighting.environment import needs_sh, prepare_environment
-from .errors import RenderError, UsageError
+from .errors import LucesError, RenderError, UsageError
 from .frames import output_paths
 from .gl import light_block
-from .gl.context import create_context, renderer_string
+from .gl.context import create_context, egl_device, renderer_string
 from .gl.counters import Counters
-from .gl.frame_output import FrameOutput, overflows_half
+from .gl.frame_output import FrameOutput, overflows_half, scene_hash
 from .gl.geometry import SceneGeometry
 from .gl.main_pass import MainPass
 from .gl.registry import ShaderRegistry
 from .gl.shadow_pass import ShadowPass
 from .io.exr import BackgroundWriter, check_frame_path, check_writable
-from .io.sequence import FrameKind, check_existing, remove_dead_temps, remove_own_temps
+from .io.sequence import FrameKind, check_existing, remove_dead_temps, remove_own_temps, resume_reason
 from .io.sequence_lock import SequenceLock, lock_path
 from .limits import FLOAT32_MAX, MAX_RESOLUTION
 from .plan import FrameWork, Plan, PlanSettings, make_plan
@@ -45,6 +46,7 @@ from .scene import DOME, Light, Scene, ShadowSettings
 from .scene.frame import FrameState, frame_state
 from .scene.radiometry import Emission
 from .lighting.sh_transfer import compute_transfer
+from .version import __version__
 from .shadows.atlas import DEFAULT_BUDGET_BYTES
 from .shadows.settings import MAX_SHADOW_RESOLUTION, MIN_SHADOW_RESOLUTION
 
@@ -268,6 +270,15 @@ def _light_fields(light: Light) -> tuple:
             *(getattr(light.shadow, f.name) for f in fields(ShadowSettings)))
 
 
+@dataclass(frozen=True)
+class FrameFailure:
+    """A frame that failed alone: its time and its located error as text (it crosses processes)."""
+
+    frame: float
+    error: str  # str() of the LucesError: file, prim path or pointer, message and hint
+    where: str = ""  # the prim path or JSON pointer alone, for tables
+
+
 @dataclass
 class RenderResult:
     frames: dict[float, np.ndarray] = field(default_factory=dict)  # only when no output was given
@@ -278,18 +289,61 @@ class RenderResult:
     wall_seconds: float = 0.0  # whole call, setup included
     setup_seconds: float = 0.0  # loading GL, compiling, uploading geometry: before the first frame
     float_frames: list[float] = field(default_factory=list)  # written as float: values beyond half's range
+    failed: list[FrameFailure] = field(default_factory=list)  # frames that failed alone; the others went on
+    resumed: list[float] = field(default_factory=list)  # --resume: frames already there from this job, skipped
+    redone: list[tuple[float, str]] = field(default_factory=list)  # --resume: frames there from another job, and why
+
+    def add(self, part: "RenderResult") -> None:
+        """Fold in the result of a chunk rendered elsewhere (a Dask worker: renderer/distributed/)."""
+        self.files += part.files
+        self.ms_per_frame += part.ms_per_frame
+        self.float_frames += part.float_frames
+        self.failed += part.failed
+        for f in fields(Counters):
+            setattr(self.counters, f.name, getattr(self.counters, f.name) + getattr(part.counters, f.name))
+        self.gl_renderer = self.gl_renderer or part.gl_renderer
+        self.setup_seconds = max(self.setup_seconds, part.setup_seconds)
+
+
+class FramesFailed(RenderError):
+    """Some frames failed alone (``result.failed``); the others were written (``result.files``)."""
+
+    def __init__(self, result: RenderResult) -> None:
+        result.failed.sort(key=lambda f: f.frame)
+        first = result.failed[0]
+        done = len(result.files)
+        super().__init__(f"{len(result.failed)} frames failed, {done} written (first: {first.error})",
+                         hint="fix the scene at those frames and render them again with --resume")
+        self.result = result
+
+
+def job_metadata(scene: Scene, settings: RenderSettings) -> dict[str, str]:
+    """What every EXR of this job records about the job (renderer/gl/frame_output.py), known before
+    any GL: ``--resume`` keeps an existing frame only when these match."""
+    return {"luces:sceneHash": scene_hash(scene.source), "luces:settings": json.dumps(asdict(settings), sort_keys=True),
+            "luces:version": __version__}
 
 
 def render_sequence(scene: Scene, frames: list[float], output: str | None, settings: RenderSettings,
                     show_progress: bool = True, ctx: moderngl.Context | None = None,
                     on_frame: Callable[[float, np.ndarray], None] | None = None,
                     on_plan: Callable[[Plan], None] | None = None, overwrite: bool = False,
-                    warn: Callable[[str], None] | None = None) -> RenderResult:
+                    warn: Callable[[str], None] | None = None, *, resume: bool = False, fail_fast: bool = False,
+                    device: int | None = None, client: Any = None, chunk: int | None = None,
+                    scene_file: str | Path | None = None, strict: bool = False) -> RenderResult:
     """Render ``frames`` to EXRs named by the ``output`` pattern (or keep them in memory).
 
     Into a file sequence, the render holds the sequence's lock (renderer/io/sequence_lock.py),
     clears dead renders' temporary files and refuses to mix its frames with another render's
     unless ``overwrite`` (renderer/io/sequence.py); on every way out its own temporary files go.
+    ``resume`` skips frames already there from this job (``job_metadata``) and renders the others,
+    reporting those it replaces (``result.redone``). A frame whose rendering fails (a LucesError)
+    fails alone: the others are rendered, then FramesFailed lists the failures; ``fail_fast``
+    stops at the first. ``device``: the EGL device (renderer/gl/context.py; default
+    LUCES_EGL_DEVICE), recorded in the EXRs. ``client``: a Dask client; the frames are rendered on
+    its workers in contiguous chunks of ``chunk`` frames (renderer/distributed/), each worker
+    reading ``scene_file`` (default ``scene.source``; a render job's path, to keep its changes) by
+    its path (``strict`` as for loading it here): edits made to ``scene`` in memory do not travel.
     ``on_frame`` sees each frame's pixels as written: float16 for a half EXR, else float32.
     ``warn`` gets those one-line notes (default: the ``luces`` logger).
     """
@@ -297,8 +351,38 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
     if not frames:
         raise UsageError("no frames to render", hint="name frames with --frames, or give the scene a time range "
                                                      "whose end is not before its start")
+    start = time.perf_counter()
+    result = RenderResult()
     if output is None:
-        return _render_frames(scene, frames, None, settings, show_progress, ctx, on_frame, on_plan, overwrite, warn)
+        if client is not None or resume:
+            raise UsageError("a distributed or resumed render needs an output pattern", hint="pass -o out/name.####.exr")
+        _render_frames(scene, frames, None, list(range(len(frames))), settings, result, show_progress, ctx, on_frame,
+                       on_plan, overwrite, fail_fast, device, warn)
+    else:
+        with sequence_output(output, frames, warn) as paths:
+            todo = resume_frames(scene, settings, frames, paths, result) if resume else list(range(len(frames)))
+            for t, why in result.redone:
+                warn(f"--resume: rendering frame {t:g} again: {why}")
+            if client is not None:
+                from .distributed.pool import render_on_client
+
+                render_on_client(client, scene, scene_file or scene.source, frames, output, paths, todo, settings,
+                                 result, overwrite=overwrite,
+                                 fail_fast=fail_fast, chunk=chunk, strict=strict, show_progress=show_progress,
+                                 warn=warn)
+            elif todo:
+                _render_frames(scene, frames, (output, paths), todo, settings, result, show_progress, ctx, on_frame,
+                               on_plan, overwrite, fail_fast, device, warn)
+    result.wall_seconds = time.perf_counter() - start
+    if result.failed:
+        raise FramesFailed(result)
+    return result
+
+
+@contextmanager
+def sequence_output(output: str, frames: list[float], warn: Callable[[str], None]) -> Iterator[list[Path]]:
+    """The frames' paths, with the sequence's lock held and dead renders' temporary files cleared,
+    before and after (a worker killed mid-write leaves one); this process's own go on every way out."""
     paths = output_paths(output, frames)
     for path in paths:
         check_frame_path(path)
@@ -307,20 +391,53 @@ def render_sequence(scene: Scene, frames: list[float], output: str | None, setti
     with SequenceLock(lock_path(output), warn):
         try:
             remove_dead_temps(folder, warn)
-            return _render_frames(scene, frames, (output, paths), settings, show_progress, ctx, on_frame, on_plan,
-                                  overwrite, warn)
+            yield paths
         finally:
             remove_own_temps(folder)
+            remove_dead_temps(folder, logging.getLogger("luces").info)
 
 
-def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Path]] | None,
-                   settings: RenderSettings, show_progress: bool, ctx: moderngl.Context | None,
-                   on_frame: Callable[[float, np.ndarray], None] | None, on_plan: Callable[[Plan], None] | None,
-                   overwrite: bool, warn: Callable[[str], None]) -> RenderResult:
-    """The frame loop of ``render_sequence``; ``output`` is (pattern, one path per frame) or None."""
+def planned_kind(scene: Scene, frames: list[float], settings: RenderSettings) -> FrameKind:
+    """The FrameKind this job's frames will have, from the plan alone (no GL): what a client that
+    renders nothing itself checks the output folder against."""
+    camera = scene.camera(settings.camera)
+    plan = make_plan(scene, frames, settings.plan_settings(), camera)
+    output = FrameOutput(None, plan, scene, camera, settings, "")  # channel names need no main pass
+    return FrameKind(settings.width, settings.height, frozenset(output.channel_names()),
+                     json.loads(job_metadata(scene, settings)["luces:settings"]))
+
+
+def resume_frames(scene: Scene, settings: RenderSettings, frames: list[float], paths: list[Path],
+                  result: RenderResult) -> list[int]:
+    """Indices of the frames ``--resume`` must render; the others go to ``result.resumed``, and
+    frames there from another job, to be replaced, to ``result.redone`` with the reason."""
+    expected = job_metadata(scene, settings)
+    todo = []
+    for i, (t, path) in enumerate(zip(frames, paths)):
+        why = resume_reason(path, expected)
+        if why is None:
+            result.resumed.append(t)
+        else:
+            todo.append(i)
+            if why:
+                result.redone.append((t, why))
+    return todo
+
+
+def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Path]] | None, todo: list[int],
+                   settings: RenderSettings, result: RenderResult, show_progress: bool,
+                   ctx: moderngl.Context | None, on_frame: Callable[[float, np.ndarray], None] | None,
+                   on_plan: Callable[[Plan], None] | None, overwrite: bool, fail_fast: bool, device: int | None,
+                   warn: Callable[[str], None]) -> None:
+    """The in-process frame loop of ``render_sequence``: the frames at ``todo``; ``output`` is
+    (pattern, one path per frame) or None."""
     start = time.perf_counter()
+    device = egl_device(device)
+    own_ctx = ctx is None and device is not None
+    if own_ctx:
+        ctx = create_context(device)
     renderer = Renderer(scene, settings, ctx, frames)
-    result = RenderResult(gl_renderer=renderer.gl_renderer, setup_seconds=time.perf_counter() - start)
+    result.gl_renderer, result.setup_seconds = renderer.gl_renderer, time.perf_counter() - start
     writer = None
     try:
         if on_plan is not None:
@@ -328,26 +445,13 @@ def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Pa
         if output is not None:
             kind = FrameKind(settings.width, settings.height, frozenset(renderer.channel_names()),
                              json.loads(renderer.settings_json()))
-            check_existing(output[0], output[1], kind, overwrite, warn)
+            check_existing(output[0], output[1], kind, overwrite, warn,
+                           replaced={output[1][frames.index(t)].name for t, _ in result.redone})
             writer = BackgroundWriter()
-        with progress("render", len(frames), enabled=show_progress) as bar:
-            for i, t in enumerate(frames):
-                t0 = time.perf_counter()
-                pixels = renderer.frame(t, half=settings.half and writer is not None)
-                if pixels.dtype != np.float16 and not np.isfinite(pixels[..., :4]).all():
-                    raise _non_finite_frame(renderer, t, pixels)
-                result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
-                if writer is not None:
-                    half = settings.half and (pixels.dtype == np.float16 or not overflows_half(pixels))
-                    if settings.half and not half:
-                        result.float_frames.append(t)
-                    writer.submit(output[1][i], pixels, renderer.channel_names(), renderer.metadata(t), half)
-                    result.files.append(output[1][i])
-                else:
-                    result.frames[t] = pixels
-                if on_frame is not None:
-                    on_frame(t, pixels)
-                bar.advance(f"frame {t:g}")
+        items = [(frames[i], output[1][i] if output else None) for i in todo]
+        with progress("render", len(items), enabled=show_progress) as bar:
+            render_frames_into(renderer, items, writer, result, fail_fast=fail_fast, on_frame=on_frame,
+                               advance=bar.advance, extra=device_metadata(device))
         if writer is not None:
             writer.close()
     except BaseException as exc:
@@ -356,9 +460,50 @@ def _render_frames(scene: Scene, frames: list[float], output: tuple[str, list[Pa
         raise
     finally:
         renderer.release()
+        if own_ctx:
+            ctx.release()
     result.counters = renderer.counters
-    result.wall_seconds = time.perf_counter() - start
-    return result
+
+
+def device_metadata(device: int | None) -> dict[str, Any]:
+    """The EXR metadata naming the EGL device a frame was rendered on (none for the default display)."""
+    return {} if device is None else {"luces:eglDevice": int(device)}
+
+
+def render_frames_into(renderer: Renderer, items: list[tuple[float, Path | None]], writer: BackgroundWriter | None,
+                       result: RenderResult, *, fail_fast: bool = False,
+                       on_frame: Callable[[float, np.ndarray], None] | None = None,
+                       advance: Callable[[str], None] = lambda note: None,
+                       extra: dict[str, Any] | None = None) -> None:
+    """Render each (time, path) with ``renderer`` and hand it to ``writer`` (or keep the pixels in
+    ``result.frames`` where there is no writer). The one loop of every render, in-process or on a
+    Dask worker. A frame whose rendering raises a LucesError (a non-finite frame, say) goes to
+    ``result.failed`` and the loop goes on, or, with ``fail_fast``, stops there."""
+    settings = renderer.settings
+    for t, path in items:
+        t0 = time.perf_counter()
+        try:
+            pixels = renderer.frame(t, half=settings.half and writer is not None)
+            if pixels.dtype != np.float16 and not np.isfinite(pixels[..., :4]).all():
+                raise _non_finite_frame(renderer, t, pixels)
+        except LucesError as exc:
+            result.failed.append(FrameFailure(t, str(exc), exc.where or ""))
+            advance(f"frame {t:g} failed")
+            if fail_fast:
+                return
+            continue
+        result.ms_per_frame.append((time.perf_counter() - t0) * 1e3)
+        if writer is not None and path is not None:
+            half = settings.half and (pixels.dtype == np.float16 or not overflows_half(pixels))
+            if settings.half and not half:
+                result.float_frames.append(t)
+            writer.submit(path, pixels, renderer.channel_names(), renderer.metadata(t, extra), half)
+            result.files.append(path)
+        else:
+            result.frames[t] = pixels
+        if on_frame is not None:
+            on_frame(t, pixels)
+        advance(f"frame {t:g}")
 
 
 def _emission_fits(emitted: Emission) -> bool:

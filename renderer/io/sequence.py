@@ -87,16 +87,46 @@ def read_kind(path: Path) -> FrameKind | None:
         inp.close()
 
 
+def resume_reason(path: Path, expected: dict[str, str]) -> str | None:
+    """For ``--resume``: None when ``path`` holds a frame of this job (its ``expected`` metadata,
+    settings compared as JSON values), "" when there is no frame, else why it must be rendered again."""
+    if not path.exists():
+        return ""
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        return f"{path.name} is not a readable EXR ({oiio.geterror() or 'no reason given'})"
+    try:
+        spec = inp.spec()
+        found = {key: spec.getattribute(key) for key in expected}
+    finally:
+        inp.close()
+    differs = [f"{key} {found[key]!r}, this job {want!r}" for key, want in expected.items()
+               if key != "luces:settings" and found[key] != want]
+    if "luces:settings" in expected:
+        want = json.loads(expected["luces:settings"])
+        try:
+            have = json.loads(found["luces:settings"] or "")
+        except (TypeError, ValueError):
+            have = None
+        if not isinstance(have, dict):
+            differs.append("no luces:settings")
+        else:
+            keys = sorted(k for k in have.keys() | want.keys() if have.get(k) != want.get(k))
+            differs += [f"{k} {have.get(k)!r}, this job {want.get(k)!r}" for k in keys]
+    return f"{path.name}: " + "; ".join(differs) if differs else None
+
+
 def check_existing(pattern: str, paths: list[Path], kind: FrameKind, overwrite: bool,
-                   warn: Callable[[str], None]) -> None:
+                   warn: Callable[[str], None], replaced: set[str] = frozenset()) -> None:
     """Refuse (RenderError) when the folder holds frames of ``pattern`` made by a render of another
-    kind, unless ``overwrite``; then warn about those that ``paths`` will not replace."""
+    kind, unless ``overwrite``; then warn about those that ``paths`` will not replace. ``replaced``:
+    names ``--resume`` has already reported it renders again, which are not refused."""
     folder = Path(pattern).parent
     regex = pattern_regex(pattern)
     rewritten = {p.name for p in paths}
     other: dict[str, str] = {}  # file name -> how it differs
     for entry in sorted(folder.iterdir()) if folder.is_dir() else ():
-        if not regex.match(entry.name) or not entry.is_file():
+        if not regex.match(entry.name) or not entry.is_file() or entry.name in replaced:
             continue
         existing = read_kind(entry)
         why = ["not a readable EXR"] if existing is None else kind.differences(existing)
