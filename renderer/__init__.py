@@ -3,6 +3,7 @@
     import renderer
     scene = renderer.load("scenes/courtyard.usda")
     renderer.render(scene, frames=[1, 2, 3], output="out/courtyard.####.exr")
+    renderer.render("scenes/courtyard.usda", output="out/c.####.exr", client=dask_client)  # on a Dask cluster
 """
 from __future__ import annotations
 
@@ -48,17 +49,37 @@ def load_with_settings(path: str | Path, camera: str | None = None,
 
 def render(scene, frames=None, output: str | None = None, *, width: int = 1280, height: int = 720,
            camera: str | None = None, half: bool = True, show_progress: bool = False, overwrite: bool = False,
+           resume: bool = False, fail_fast: bool = False, client: Any = None, chunk: int | None = None,
            **settings: Any):
     """Render ``frames`` (default: the scene's range) to ``output`` (a ``####`` pattern) or memory.
-    ``overwrite``: replace frames of the pattern that another render wrote with other settings."""
+
+    ``scene``: a Scene, or the path of a scene file or render job (loaded here). ``overwrite``:
+    replace frames of the pattern that another render wrote with other settings. ``resume``: skip
+    frames already written by this job. A frame that fails does so alone; FramesFailed then lists
+    the failures (``fail_fast``: stop at the first). ``client``: a ``distributed.Client``; its
+    workers render contiguous chunks of ``chunk`` frames, each reading the scene file by its path
+    (docs/distributed.md), so in-memory edits of a Scene do not reach them."""
     from .frame_loop import RenderSettings, render_sequence
 
+    scene_file = None
+    if isinstance(scene, (str, Path)):
+        scene_file, scene = scene, load(scene, camera)
     if frames is None:
         frames = [float(f) for f in range(int(scene.start), int(scene.end) + 1)]
     opts = RenderSettings(width=width, height=height, camera=camera, half=half, **settings)
     return render_sequence(scene, [float(f) for f in frames], output, opts, show_progress=show_progress,
-                           overwrite=overwrite)
+                           overwrite=overwrite, resume=resume, fail_fast=fail_fast, client=client, chunk=chunk,
+                           scene_file=scene_file)
 
 
-__all__ = ["load", "load_with_settings", "render", "LucesError", "RenderError", "SceneError", "ShaderError", "UsageError",
+def batch(jobs: list[str | Path], client: Any = None, **options: Any):
+    """Render many render-job files as one pool of work (on ``client``'s workers, else here, one
+    after another): a list of renderer.batch_jobs.JobOutcome, one per job, each with its result or its
+    located error. ``options``: resume, fail_fast, overwrite, chunk, show_progress."""
+    from .batch_jobs import batch as run_batch
+
+    return run_batch(jobs, client, **options)
+
+
+__all__ = ["load", "load_with_settings", "render", "batch", "LucesError", "RenderError", "SceneError", "ShaderError", "UsageError",
            "__version__"]

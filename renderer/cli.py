@@ -25,6 +25,7 @@ from .errors import LucesError
 # name -> module with ``add_arguments(parser)`` and ``run(args) -> int``.
 COMMANDS = {
     "render": "renderer.commands.render",
+    "batch": "renderer.commands.batch",
     "inspect": "renderer.commands.inspect",
     "quality": "renderer.commands.quality",
     "diff": "renderer.commands.diff",

@@ -7,6 +7,7 @@ dead worker had already renamed into place stay, and the chunk's rerun rewrites 
 from __future__ import annotations
 
 import math
+import time
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,6 +74,7 @@ def run_pool(client: Any, entries: list[PoolEntry], chunk: int | None = None, fa
     raises ends its job (``entry.error``) and the other jobs go on; ``fail_fast`` cancels everything
     at the first failed frame. Ctrl-C cancels the tasks and waits for the frames in flight."""
     ensure_plugin(client)
+    start = time.perf_counter()
     workers = len(client.scheduler_info(n_workers=-1)["workers"])
     owner: dict[Any, tuple[PoolEntry, list[int]]] = {}
     for entry in entries:
@@ -92,6 +94,7 @@ def run_pool(client: Any, entries: list[PoolEntry], chunk: int | None = None, fa
                 _fail_job(client, entry, piece, exc)
                 continue
             entry.result.add(part)
+            entry.result.wall_seconds = time.perf_counter() - start
             for t in [entry.job.frames[i] for i in piece][:len(part.files) + len(part.failed)]:
                 entry.advance(f"frame {t:g}")
             if fail_fast and part.failed:

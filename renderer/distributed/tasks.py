@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import socket
 import threading
@@ -30,6 +31,7 @@ from ..gl.context import create_context, egl_device
 from ..gl.counters import Counters
 from ..gl.frame_output import scene_hash
 from ..io.exr import BackgroundWriter
+from ..io.sequence import remove_dead_temps
 from .devices import worker_device
 
 PLUGIN = "luces-renderers"
@@ -142,6 +144,8 @@ class RendererCache(WorkerPlugin):
         """Render the job's frames at ``indices`` into their files (GL thread only)."""
         start = time.perf_counter()
         renderer = self.renderer(job)
+        # A worker killed mid-write on this host left a temporary file; only this host can tell it is dead.
+        remove_dead_temps(Path(job.paths[indices[0]]).parent, logging.getLogger("luces").info)
         result = RenderResult(gl_renderer=renderer.gl_renderer, setup_seconds=time.perf_counter() - start)
         writer = BackgroundWriter()
         items = [(job.frames[i], Path(job.paths[i])) for i in indices]
