@@ -33,7 +33,7 @@ STAGES = [
     ("writer", "frame.####.exr", ["io/exr.py", "io/sequence"]),
 ]
 AROUND = [("lighting", ["lighting/"]), ("reference", ["reference/"]),
-          ("tools", ["tools/"]), ("commands", ["commands/", "cli.py"]),
+          ("tools", ["tools/"]), ("commands", ["commands/", "cli.py"]), ("distributed", ["distributed/", "batch_jobs.py"]),
           ("shared", ["errors.py", "limits.py", "frames.py", "resources.py", "progress.py", "version.py"])]
 
 

@@ -126,6 +126,28 @@ def test_scheduler_with_a_worker_killed_mid_run(tmp_path, serial):
                 proc.wait(timeout=30)
 
 
+def test_ctrl_c_stops_a_workers_render_leaving_only_whole_frames(tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C: the client cancels the tasks, the
+    workers finish the frames in flight, and the run ends with one line, exit code 130."""
+    out = tmp_path / "out"
+    render = subprocess.Popen([sys.executable, "-m", "renderer.cli", "render", str(SCENE), "-o",
+                               str(out / "f.####.exr"), "--frames", "1:24", *SMALL, "--workers", "2"], cwd=REPO,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120
+    while len(frames_in(out)) < 2:
+        assert render.poll() is None and time.monotonic() < deadline, render.communicate()
+        time.sleep(0.005)
+    os.killpg(render.pid, signal.SIGINT)
+    _, err = render.communicate(timeout=120)
+    assert render.returncode == 130 and err.strip().splitlines()[-1] == "luces render: interrupted (SIGINT)", err
+    assert "Traceback" not in err, err
+    left = sorted(p.name for p in out.iterdir())
+    assert left == frames_in(out) and 2 <= len(left) < 24, left
+    for name in left:
+        assert np.isfinite(read_exr(out / name)[0]).all()
+
+
 def _flare_stage(folder: Path) -> Path:
     """A stage whose light is fine until frame 11 and beyond float32 at frame 12 (exposure 200)."""
     return write_stage(folder, ground(), material(), camera(),

@@ -48,9 +48,9 @@ def run(args: argparse.Namespace) -> int:
         table.add_row(Path(o.job).name, f"{len(o.result.files)}/{o.frames}", str(len(o.result.failed)),
                       str(len(o.result.resumed)), f"{o.seconds:.1f}", o.error or "-")
     console.print(table)
-    failures = [f for o in outcomes for f in o.result.failed]
-    if failures:
-        print_failures(failures)
+    failed = [(Path(o.job).name, f) for o in outcomes for f in o.result.failed]
+    if failed:
+        print_failures([f for _, f in failed], [job for job, _ in failed])
     code = 0 if all(o.ok for o in outcomes) else 1
     if report is not None:
         report.parent.mkdir(parents=True, exist_ok=True)

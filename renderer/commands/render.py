@@ -73,15 +73,17 @@ def warn(text: str) -> None:
     console.print(f"[yellow]warning:[/] {text}", highlight=False, soft_wrap=True)
 
 
-def print_failures(failures: list) -> None:
-    """The failed frames (renderer.frame_loop.FrameFailure) as a table: frame, where, error."""
+def print_failures(failures: list, jobs: list[str] | None = None) -> None:
+    """The failed frames (renderer.frame_loop.FrameFailure) as a table: frame, where, error; with
+    ``jobs`` (one name per failure) a job column first."""
     from rich.table import Table
 
     table = Table(title=f"{len(failures)} failed frames", title_justify="left")
-    for column in ("frame", "where", "error"):
+    columns = (["job"] if jobs else []) + ["frame", "where", "error"]
+    for column in columns:
         table.add_column(column, overflow="fold")
-    for failure in failures:
-        table.add_row(f"{failure.frame:g}", failure.where or "-", failure.error)
+    for i, failure in enumerate(failures):
+        table.add_row(*([jobs[i]] if jobs else []), f"{failure.frame:g}", failure.where or "-", failure.error)
     console.print(table)
 
 

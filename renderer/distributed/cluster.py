@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -72,9 +74,10 @@ def open_client(workers: int | None = None, scheduler: str | None = None,
 
     with ExitStack() as stack:
         if workers is not None:
-            cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
-                dashboard_address=":8787" if _has_bokeh() else None, env=worker_env(workers)))
+            with _children_ignore_sigint():
+                cluster = stack.enter_context(distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
+                    dashboard_address=":8787" if _has_bokeh() else None, env=worker_env(workers)))
             client = stack.enter_context(distributed.Client(cluster))
         elif scheduler is not None and Path(scheduler).suffix.lower() in (".yaml", ".yml", ".json"):
             name, jobs, kwargs = read_jobqueue_config(Path(scheduler))
@@ -94,6 +97,22 @@ def open_client(workers: int | None = None, scheduler: str | None = None,
             raise UsageError("open_client needs workers or a scheduler", hint="pass --workers N or --scheduler ADDRESS")
         client.register_plugin(RendererCache(gpus), name=PLUGIN)
         yield client
+
+
+@contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """Start local workers with SIGINT ignored (a disposition they inherit): Ctrl-C in a terminal
+    reaches the whole process group, and it is the client that stops the run (cancels the tasks,
+    lets the frames in flight finish, then shuts the workers down). A Ctrl-C in these seconds of
+    start-up is lost."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _has_bokeh() -> bool:
