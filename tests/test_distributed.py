@@ -235,3 +235,18 @@ def test_gpus_are_parsed_and_assigned_and_device_0_renders(tmp_path, capsys, mon
     assert read_exr(out / "f.0001.exr")[1].getattribute("luces:eglDevice") == 0
     code, err = luces(capsys, "render", SCENE, "-o", out / "g.####.exr", "--frames", "1", *SMALL, "--gpus", "7")
     assert code == 1 and "no EGL device 7" in err, err
+
+
+def test_jobqueue_config_is_read_and_its_mistakes_located(tmp_path):
+    from renderer.distributed.cluster import read_jobqueue_config
+
+    good = tmp_path / "slurm.yaml"
+    good.write_text("jobqueue: slurm\njobs: 16\ncluster:\n  cores: 1\n  memory: 4GB\n")
+    assert read_jobqueue_config(good) == ("SLURMCluster", 16, {"cores": 1, "memory": "4GB"})
+    for text, what in (("jobqueue: kubernetes\n", "/jobqueue 'kubernetes'"), ("jobqueue: pbs\njobs: 0\n", "/jobs 0"),
+                       ("jobqueue: sge\ncluster: [1]\n", "/cluster"), ("- 1\n", "not a mapping")):
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(text)
+        with pytest.raises(UsageError) as info:
+            read_jobqueue_config(bad)
+        assert what in str(info.value) and str(bad) in str(info.value), info.value
