@@ -111,6 +111,7 @@ def main() -> None:
     parser.add_argument("--height", type=int, default=720)
     args = parser.parse_args()
     w, h = args.width, args.height
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         runs = {"in-process": command(w, h, tmp / "a"),
@@ -123,8 +124,8 @@ def main() -> None:
     lines = ["## Distributed rendering (benchmarks/distributed_bench.py)", "",
              f"Made by `python benchmarks/distributed_bench.py --width {w} --height {h}` on "
              f"{datetime.date.today().isoformat()}; {platform.machine()}, {os.cpu_count()} cores, "
-             f"GL renderer `{gl}`. One run each on a machine shared with other work: read the ratios, "
-             "not the last digit.", "",
+             f"GL renderer `{gl}`. One run each on a machine shared with other work (load average "
+             f"{load:.1f} at the start): read the ratios, not the last digit.", "",
              f"The demo (`scenes/courtyard.usda`, {len(FRAMES)} frames, {w}x{h}, half EXRs). A local worker's "
              "llvmpipe gets cores / workers rasterizer threads; the in-process render uses them all.", "",
              "| run | frames/s (render, the CLI's own) | vs in-process | whole command s (start-up included) |",
@@ -153,7 +154,10 @@ def main() -> None:
               "frame (half floats, no AOVs). "
               + (f"By this model the render stops scaling with the cores at {stops} cores, on the "
                  f"{lines[-3:][(8, 64, 512).index(stops)].rsplit('|', 2)[-2].strip()}."
-                 if stops else "By this model it still scales with the cores at 512.")]
+                 if stops else "By this model it still scales with the cores at 512.")
+              + f" The filesystem bound is met at about {FS_GBPS * 1e9 / size * cpu_s:.0f} cores, the scheduler's "
+                f"at about {32 / (d['overhead'] / 1e3) * cpu_s:.0f}: where it stops scaling, it stops on the "
+                "filesystem."]
     write_section(ROOT / "docs" / "BENCHMARKS.md", "distributed", "\n".join(lines))
     print("\n".join(lines))
 
