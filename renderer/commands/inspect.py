@@ -11,7 +11,7 @@ from pathlib import Path
 from rich.console import Console
 
 from ..frames import frame_label, outside_range_warning
-from .job import add_default_light_argument, job_frames, job_settings
+from .job import add_scene_arguments, job_frames, job_settings
 
 console = Console()  # the plan is the command's output: stdout, so `luces inspect s > plan.txt` works
 
@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="stable JSON for pipelines")
     parser.add_argument("--strict", action="store_true",
                         help="USD composition errors (missing sublayers, references, payloads; cycles) are errors")
-    add_default_light_argument(parser)
+    add_scene_arguments(parser)
 
 
 def _mib(n: int) -> str:
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
                                                    default_light=args.default_light)
     frames = job_frames(scene, args.frames, from_file)
     settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
-                            aovs=tuple(args.aov) or None)
+                            aovs=tuple(args.aov) or None, shader_paths=tuple(args.shader_path))
     plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(settings.camera))
     report = plan_report(plan, scene)
     report["user_shaders"] = user_shader_report(scene, tuple(Path(p) for p in settings.shader_paths),

@@ -13,12 +13,16 @@ from ..lighting.default_light import DEFAULT_LIGHTS
 from ..scene import Scene
 
 
-def add_default_light_argument(parser: argparse.ArgumentParser) -> None:
-    """``--default-light``, passed to ``renderer.load_with_settings(default_light=...)``: what lights
-    a scene with no lights (renderer/lighting/default_light.py); the file's setting, else camera."""
+def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+    """What render, validate and inspect read a scene with: ``--default-light``, passed to
+    ``renderer.load_with_settings(default_light=...)`` (renderer/lighting/default_light.py; the
+    file's setting, else camera), and ``--shader-path`` for job_settings(shader_paths=...)."""
     parser.add_argument("--default-light", choices=DEFAULT_LIGHTS,
                         help="a scene with no lights: camera (a distant light from the camera, the default) "
                              "or none (it renders black)")
+    parser.add_argument("--shader-path", action="append", default=[], metavar="DIR",
+                        help="a folder user shader files are looked up in, after the scene file's own "
+                             "(docs/shaders.md); repeat for several")
 
 
 def job_frames(scene: Scene, spec: str | None, from_file: dict[str, Any] | None) -> list[float]:

@@ -14,7 +14,7 @@ from typing import Any, Iterator
 from ..errors import UsageError
 from ..frames import outside_range_warning
 from ..progress import console
-from .job import job_frames, job_settings
+from .job import add_scene_arguments, job_frames, job_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,6 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "luces:version); render the others, naming those it replaces")
     parser.add_argument("--fail-fast", action="store_true",
                         help="stop at the first frame that fails (default: render the others, then list the failures)")
+    add_scene_arguments(parser)
     add_cluster_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -113,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
             from ..io import usd  # noqa: F401
 
     logging.basicConfig(level=logging.WARNING, format="luces: %(message)s")
-    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict)
+    scene, from_file = renderer.load_with_settings(args.scene, camera=args.camera, strict=args.strict,
+                                                   default_light=args.default_light)
     from_file = from_file or {}  # a JSON scene's or job's render settings; the command line wins
     for warning in scene.warnings:
         warn(warning)
@@ -128,7 +130,8 @@ def run(args: argparse.Namespace) -> int:
                             shadow_budget_mib=args.shadow_budget,
                             shadow_reuse=False if args.no_shadow_reuse else None,
                             shadow_slope_clamp=False if args.no_shadow_slope_clamp else None,
-                            aovs=tuple(args.aov) or None, supersample=args.supersample)
+                            aovs=tuple(args.aov) or None, supersample=args.supersample,
+                            shader_paths=tuple(args.shader_path))
     workers, scheduler, gpus = cluster_request(args)
     device = gpus[0] if gpus and workers is None and scheduler is None else None
     with cluster_client(workers, scheduler, gpus) as client:

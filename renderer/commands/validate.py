@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import LucesError
 from ..scene import Scene
-from .job import add_default_light_argument, job_frames, job_settings
+from .job import add_scene_arguments, job_frames, job_settings
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strict", action="store_true",
                         help="USD composition errors (missing sublayers, references, payloads; cycles) and "
                              "missing dome maps are errors")
-    add_default_light_argument(parser)
+    add_scene_arguments(parser)
 
 
 def load_any(path: Path, strict: bool = False, default_light: str | None = None) -> tuple[str, Scene, dict | None]:
@@ -36,7 +36,7 @@ def load_any(path: Path, strict: bool = False, default_light: str | None = None)
     return (kind, *renderer.load_with_settings(path, strict=strict, default_light=default_light))
 
 
-def plan_warnings(scene: Scene, settings: dict | None) -> list[str]:
+def plan_warnings(scene: Scene, settings: dict | None, shader_paths: tuple[str, ...] = ()) -> list[str]:
     """Plan the render as ``luces render`` would with the file's own settings; what the plan
     refuses raises here (a LucesError), what it changes comes back as warnings. User shaders
     are read and their uniforms checked as render checks them (GLSL compiles need a GL: render)."""
@@ -44,7 +44,7 @@ def plan_warnings(scene: Scene, settings: dict | None) -> list[str]:
     from ..usershaders.report import user_shader_report
 
     frames = job_frames(scene, None, settings)
-    opts = job_settings(scene, settings)
+    opts = job_settings(scene, settings, shader_paths=shader_paths)
     user_shader_report(scene, tuple(Path(p) for p in opts.shader_paths), opts.shader_remap)
     return make_plan(scene, frames, opts.plan_settings(), scene.camera(opts.camera)).warnings
 
@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         path = Path(name)
         try:
             kind, scene, settings = load_any(path, args.strict, args.default_light)
-            planned = plan_warnings(scene, settings)
+            planned = plan_warnings(scene, settings, tuple(args.shader_path))
         except LucesError as err:
             failed += 1
             print(f"{name}: not usable")
