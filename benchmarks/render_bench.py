@@ -1,9 +1,9 @@
 """Times the demo scene and writes docs/BENCHMARKS.md (run: python benchmarks/render_bench.py).
 
 Medians of >= 20 frames, every comparison measured in the same run on the same context:
-main pass vs a trivial 4-light Lambert floor, readback, EXR write, whole `luces render` frames/s
-(writing overlapped), shadow passes per light type and size, shadows on vs off, and shadow-map
-reuse on vs off. GPU work is fenced with ctx.finish() so each timing covers its own pass.
+main pass vs a trivial 4-light Lambert floor, the shipped surface model bound as a user file vs
+built in, readback, EXR write, whole `luces render` frames/s (writing overlapped), shadow passes
+per light type and size, shadows on vs off, and shadow-map reuse on vs off. GPU work is fenced with ctx.finish() so each timing covers its own pass.
 """
 from __future__ import annotations
 
@@ -31,7 +31,9 @@ from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.gl.registry import ShaderRegistry  # noqa: E402
 from renderer.io.exr import write_exr  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings, render_sequence  # noqa: E402
+from renderer.resources import shaders_dir  # noqa: E402
 from renderer.scene import Track  # noqa: E402
+from renderer.usershaders.binding import ShaderBinding  # noqa: E402
 
 SCENE = ROOT / "scenes" / "courtyard.usda"
 
@@ -128,6 +130,36 @@ def bench(width: int, height: int, runs: int) -> list[str]:
               f"| readback (RGBA, converted to half by the GL) | {readback:.1f} |",
               f"| EXR write (half pixels in, zip, metadata) | {write:.1f} |",
               f"| whole frame in memory (prepare + main + readback) | {whole:.1f} |", ""]
+
+    # --- the shipped model as a user file: the contract's hook costs what the built-in pays ---------
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "blinn_phong_copy.glsl"  # its own text, so its own program (not the cached one)
+        copy.write_text("// a user's copy of the built-in model\n" + (shaders_dir() / "models" / "blinn_phong.glsl").read_text())
+        scene = without_shadows(renderer.load(SCENE))
+        for material in scene.materials:
+            material.shaders = {"surface": ShaderBinding("surface", copy.name, "benchmark", Path(tmp))}
+        built_in = Renderer(without_shadows(renderer.load(SCENE)), RenderSettings(width, height), ctx, frames)
+        bound = Renderer(scene, RenderSettings(width, height), ctx, frames)
+        built_in_state, bound_state = built_in.prepare(1.0), bound.prepare(1.0)
+
+        def built_in_main() -> None:
+            built_in.main_pass.light_ubo.bind_to_uniform_block(0)  # each renderer's frame binds its own block
+            built_in.draw_main(built_in_state)
+
+        def bound_main() -> None:
+            bound.main_pass.light_ubo.bind_to_uniform_block(0)
+            bound.draw_main(bound_state)
+        built_in_ms, bound_ms = paired_ms([built_in_main, bound_main], ctx, runs)
+        assert bound.registry.compiles == built_in.registry.compiles + 1  # the copy is compiled on its own
+        bound.release()
+        built_in.release()
+    lines += ["## The shipped surface model bound as a user file (docs/shaders.md)", "",
+              "Every material of the demo bound to a copy of `shaders/models/blinn_phong.glsl` (its own program), "
+              "against the built-in binding; timed in turn, frame by frame.", "",
+              "| what | ms (median) |", "|---|---|",
+              f"| main pass, built-in Blinn-Phong | {built_in_ms:.1f} |",
+              f"| main pass, the same model as a user file | {bound_ms:.1f} |",
+              f"| ratio user file / built-in (target <= 1.03) | {bound_ms / built_in_ms:.3f} |", ""]
 
     # --- whole luces render with the background writer --------------------------------------------
     scene = without_shadows(renderer.load(SCENE))

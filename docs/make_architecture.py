@@ -26,7 +26,7 @@ STAGES = [
     ("loaders", "Scene", ["io/usd.py", "io/json", "io/usd_"]),
     ("Scene", "plain timed data", ["scene/model.py", "scene/track.py", "scene/shapes.py", "scene/meshprep.py",
                                    "scene/inputs.py", "scene/checks.py", "scene/camera.py"]),
-    ("registry", "light + shadow states, overrides", ["gl/registry.py"]),
+    ("registry", "light + shadow states, user shaders", ["gl/registry.py", "usershaders/"]),
     ("FrameState", "frozen per-frame records", ["scene/frame.py", "scene/radiometry.py", "scene/shading.py"]),
     ("plan", "variant, tiles, reuse", ["plan", "shadows/"]),
     ("passes", "pixels", ["frame_loop.py", "gl/"]),

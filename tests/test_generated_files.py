@@ -84,3 +84,21 @@ def test_architecture_module_table_is_current():
     run = subprocess.run([sys.executable, str(ROOT / "docs" / "make_architecture.py"), "--check"],
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
+
+
+def test_shader_docs_tables_are_current():
+    """docs/shaders.md's hook, input and uniform-type tables are what docs/make_shader_docs.py
+    writes from the contract files, the block declarations and the uniform type tables."""
+    run = subprocess.run([sys.executable, str(ROOT / "docs" / "make_shader_docs.py"), "--check"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+
+
+def test_the_gobo_example_is_what_its_generator_writes(tmp_path):
+    """examples/shaders/gobo.usda (with the spot's projection matrix) and slide.png."""
+    _generator("make_gobo", ROOT / "examples" / "shaders").build(tmp_path)
+    committed = ROOT / "examples" / "shaders"
+    problem = content_difference((committed / "gobo.usda").read_text(), (tmp_path / "gobo.usda").read_text())
+    assert problem is None, f"gobo.usda is stale ({problem}): run examples/shaders/make_gobo.py"
+    from renderer.gl.textures import read_rgba
+    np.testing.assert_array_equal(read_rgba(committed / "slide.png", "u_gobo"), read_rgba(tmp_path / "slide.png", "u_gobo"))

@@ -401,6 +401,8 @@ class ShaderRegistry:
             if copies:
                 includes.update(glue(kind, copies)[1])
                 defines[DEFINES[kind]] = ""
+                if kind == SHADOW_FILTER:  # the contract's ShadowLookup.slope is real for user filters
+                    defines["SHADOW_RECEIVER_PLANE"] = ""
             else:  # the #include sits under #ifdef, but is expanded before GLSL's preprocessor runs
                 includes[GLUE[kind][0]] = "// no user shaders of this kind\n"
         return self.program("surface", defines, includes)

@@ -28,7 +28,7 @@ PREFIX = "luces:shader:"
 UNIFORM_PREFIX = PREFIX + "uniform:"
 DATA = PREFIX + "data"
 # USD value type -> (uniform category, components)
-_TYPES: dict[str, tuple[str, int]] = {
+USD_UNIFORM_TYPES: dict[str, tuple[str, int]] = {
     **{name: (FLOAT, 1) for name in ("float", "double", "half")},
     **{f"{base}{n}": (FLOAT, n) for base in ("float", "double", "half") for n in (2, 3, 4)},
     **{name: (FLOAT, 3) for name in ("color3f", "color3d", "vector3f", "vector3d", "point3f", "normal3f")},
@@ -82,10 +82,10 @@ def _uniform(attr: Usd.Attribute, file: str) -> UniformValue:
     name = attr.GetName()[len(UNIFORM_PREFIX):]
     where = f"{attr.GetPrim().GetPath()}.{attr.GetName()}"
     type_name = str(attr.GetTypeName().scalarType)
-    if type_name not in _TYPES:
+    if type_name not in USD_UNIFORM_TYPES:
         raise SceneError(f"uniform {name!r} has USD type {attr.GetTypeName()}, which no GLSL uniform takes",
-                         file=file, where=where, hint=f"use one of {', '.join(sorted(_TYPES))}")
-    category = _TYPES[type_name][0]
+                         file=file, where=where, hint=f"use one of {', '.join(sorted(USD_UNIFORM_TYPES))}")
+    category = USD_UNIFORM_TYPES[type_name][0]
     if category == TEXTURE:
         texture, anchor = _asset_file(attr, file)
         return UniformValue(name, TEXTURE, 1, where, texture=anchor / texture)

@@ -76,7 +76,7 @@ struct ShadowLookup {
     int tile;      // the shadow tile the receiver falls in: tiles[tile]
     vec2 uv;       // the receiver's atlas uv
     float depth;   // the receiver's depth in the tile, [0, 1], depth bias applied
-    vec2 slope;    // receiver-plane depth change per unit of atlas uv (0 unless wide kernels need it)
+    vec2 slope;    // receiver-plane depth change per unit of atlas uv (0 unless wide kernels or user filters need it)
     float taps;    // the light's luces:shadow:kernel
 };
 
