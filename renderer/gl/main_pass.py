@@ -45,7 +45,8 @@ FIRST_USER_TEXTURE_UNIT = 3
 
 def _f4(value: Any) -> bytes:
     """float32 bytes, as the GL reads uniforms."""
-    return np.asarray(value, dtype=np.float32).tobytes()
+    with np.errstate(over="ignore"):  # beyond float32 is inf, as the GL would read it (the frame check names it)
+        return np.asarray(value, dtype=np.float32).tobytes()
 
 
 def _pad(coeffs: np.ndarray, count: int) -> np.ndarray:

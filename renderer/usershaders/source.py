@@ -49,6 +49,14 @@ class ShaderSource:
         return hashlib.sha256(self.text.encode()).hexdigest()[:16]
 
 
+def is_file(path: Path) -> bool:
+    """Whether ``path`` names a readable file; a name the OS cannot hold (a NUL byte) names none."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve_shader_path(asset: str, anchor: Path | None, search_paths: tuple[Path, ...], where: str) -> Path:
     """The file a scene's shader reference names: relative to ``anchor`` (the authoring layer's
     folder), else in a search path, else in the built-in shaders/. Refused outside all of them."""
@@ -57,7 +65,7 @@ def resolve_shader_path(asset: str, anchor: Path | None, search_paths: tuple[Pat
     given = Path(asset)
     roots = tuple(r.resolve() for r in ((anchor,) if anchor else ()) + tuple(search_paths) + (shaders_dir(),))
     candidates = [given] if given.is_absolute() else [root / given for root in roots]
-    found = next((c.resolve() for c in candidates if c.is_file()), None)
+    found = next((c.resolve() for c in candidates if is_file(c)), None)
     if found is None:
         looked = ", ".join(str(r) for r in roots)
         raise ShaderError(f"shader file {asset!r} not found", file=where, hint=f"looked in {looked}; "

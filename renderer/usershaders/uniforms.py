@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SceneError, ShaderError
 from ..scene.track import HELD, Track
-from .source import ShaderSource, UniformDecl
+from .source import ShaderSource, UniformDecl, is_file
 
 log = logging.getLogger("luces")
 
@@ -89,9 +89,9 @@ def read_data_file(path: Path, start: float, where: str) -> list[UniformValue]:
     time code ``start``; texture paths in it are relative to the file."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SceneError(f"cannot read shader data file {path}: {exc.strerror or exc}", where=where,
-                         hint="check the file exists") from exc
+    except (OSError, ValueError) as exc:  # ValueError: a name the OS cannot hold (a NUL byte)
+        raise SceneError(f"cannot read shader data file {path}: {getattr(exc, 'strerror', None) or exc}",
+                         where=where, hint="check the file exists") from exc
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise SceneError(f"shader data file {path} is not JSON: {exc}", where=where,
                          hint="a JSON object of uniform name -> value") from exc
@@ -159,7 +159,7 @@ def _check_type(source: ShaderSource, decl: UniformDecl, value: UniformValue) ->
     if not fits:
         raise ShaderError(f"uniform {declared} gets a {value.category} value from {value.where}",
                           file=str(source.path), line=decl.line, hint=f"give it a {category} value")
-    if category == TEXTURE and not value.texture.is_file():
+    if category == TEXTURE and not is_file(value.texture):
         raise ShaderError(f"texture for uniform {declared} not found: {value.texture}", file=str(source.path),
                           line=decl.line, hint=f"check the image path given at {value.where}")
     if category != TEXTURE and value.components != expected:
