@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
+from ..gl.blocks import LIGHT_BLOCK
 from ..lighting.environment import needs_sh
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
 from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
@@ -27,9 +28,9 @@ from ..shadows.settings import validate_settings
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
-# The light block's size (renderer/gl/light_block.py, shaders/include/lights.glsl): a 16-byte header,
-# then MAX_LIGHTS records of six vec4 and one zero record after them; tests/test_layers.py checks it.
-LIGHT_BLOCK_BYTES = 16 + (MAX_LIGHTS + 1) * 6 * 16
+# The light block's size, from its declaration (renderer/gl/blocks.py: pure numpy, no GL): a 16-byte
+# header, then MAX_LIGHTS records and one zero record after them; tests/test_layers.py checks it.
+LIGHT_BLOCK_BYTES = LIGHT_BLOCK.dtype(MAX_LIGHTS=MAX_LIGHTS).itemsize
 
 
 @dataclass
