@@ -40,6 +40,7 @@ from .io.sequence import FrameKind, check_existing, remove_dead_temps, remove_ow
 from .io.sequence_lock import SequenceLock, lock_path
 from .limits import FLOAT32_MAX, MAX_RESOLUTION
 from .plan import FrameWork, Plan, PlanSettings, make_plan
+from .plan.textures import DEFAULT_TEXTURE_BUDGET_BYTES
 from .progress import progress
 from .scene import DOME, Light, Scene, ShadowSettings
 from .scene.frame import FrameState, frame_state
@@ -61,6 +62,8 @@ class RenderSettings:
     shadow_filter: str | None = None  # None: each light's luces:shadow:filter
     shadow_budget_mib: int = DEFAULT_BUDGET_BYTES >> 20
     shadow_reuse: bool = True
+    texture_budget_mib: int = DEFAULT_TEXTURE_BUDGET_BYTES >> 20  # GPU memory for material textures
+    texture_anisotropy: float = 16.0  # most anisotropic taps (clamped to the GL's); 1: trilinear only
     aovs: tuple[str, ...] = ()
     sh_per_vertex: bool | None = None  # None: as the DomeLights say
     supersample: int = 1  # k: render k x k samples per pixel and average them
@@ -73,7 +76,8 @@ class RenderSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
                             shadow_resolution=self.shadow_resolution, shadow_filter=self.shadow_filter,
                             shadow_budget_bytes=self.shadow_budget_mib << 20, shadow_reuse=self.shadow_reuse,
-                            aovs=tuple(self.aovs), sh_per_vertex=self.sh_per_vertex)
+                            aovs=tuple(self.aovs), sh_per_vertex=self.sh_per_vertex,
+                            texture_budget_bytes=self.texture_budget_mib << 20)
 
     def validate(self) -> None:
         for name in ("width", "height"):
@@ -139,7 +143,8 @@ class Renderer:
         transfers = compute_transfer(scene) if variant.sh_shadowed else None
         if transfers is not None:
             self.plan.left_out.extend(transfers.left_out)
-        self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers, variant.vertex_color)
+        self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers, variant.vertex_color,
+                                      variant.textures)
         self.counters.bytes_uploaded += self.geometry.bytes_uploaded
         self.shadow_pass = None if depth_program is None else ShadowPass(
             self.ctx, scene, self.plan, self._plan_settings, self.camera, self.scene_light_ids, depth_program,

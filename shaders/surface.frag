@@ -25,6 +25,17 @@ in vec3 v_normal;
 #ifdef VERTEX_COLOR
 in vec3 v_color;  // displayColor: multiplies the material's diffuse colour
 #endif
+#ifdef TEXTURES
+#include "textures.glsl"
+in vec2 v_uv;
+in vec4 v_tangent;
+// The material's UsdPreviewSurface inputs as authored: the textured ones are replaced per pixel,
+// then mapped to kd, ks and the exponent as renderer/scene/shading.py maps them (preview_terms).
+uniform vec3 u_diffuse_color;
+uniform vec3 u_specular_color;
+uniform float u_metallic;
+uniform bool u_specular_workflow;
+#endif
 
 uniform vec3 u_eye;
 uniform vec3 u_kd;
@@ -94,14 +105,39 @@ void main() {
     vec3 n = normalize(dot(v_normal, v_normal) > 1e-8 ? v_normal : facet);  // one normalize for either
     vec3 to_eye = normalize(eye_offset);
     bool back_side = u_double_sided && dot(n, to_eye) < 0.0;
+#ifdef TEXTURES
+    if (slot_on(SLOT_NORMAL)) n = mapped_normal(n, v_tangent, v_uv);
+#endif
     if (back_side) n = -n;
 
-#ifdef VERTEX_COLOR
-    vec3 kd = u_kd * v_color;
+#ifdef TEXTURES
+    vec3 diffuse = slot_on(SLOT_DIFFUSE_COLOR)
+        ? slot_rgb(sample_slot(u_texture_diffuse_color, SLOT_DIFFUSE_COLOR, v_uv), SLOT_DIFFUSE_COLOR) : u_diffuse_color;
+    vec3 specular = slot_on(SLOT_SPECULAR_COLOR)
+        ? slot_rgb(sample_slot(u_texture_specular_color, SLOT_SPECULAR_COLOR, v_uv), SLOT_SPECULAR_COLOR)
+        : u_specular_color;
+    float metallic = slot_on(SLOT_METALLIC)
+        ? slot_float(sample_slot(u_texture_metallic, SLOT_METALLIC, v_uv), SLOT_METALLIC) : u_metallic;
+    float roughness = slot_on(SLOT_ROUGHNESS)
+        ? slot_float(sample_slot(u_texture_roughness, SLOT_ROUGHNESS, v_uv), SLOT_ROUGHNESS) : u_roughness;
+    vec3 kd, ks;
+    float exponent;
+    preview_terms(diffuse, specular, metallic, roughness, u_specular_workflow, kd, ks, exponent);
+    vec3 emissive = slot_on(SLOT_EMISSIVE_COLOR) ? max(slot_rgb(sample_slot(u_texture_emissive_color,
+        SLOT_EMISSIVE_COLOR, v_uv), SLOT_EMISSIVE_COLOR), vec3(0.0)) : u_emissive;
+    // UsdPreviewSurface occlusion darkens the indirect light only: the ambient and SH terms
+    float occlusion = slot_on(SLOT_OCCLUSION) ? clamp(slot_float(sample_slot(u_texture_occlusion,
+        SLOT_OCCLUSION, v_uv), SLOT_OCCLUSION), 0.0, 1.0) : 1.0;
+    roughness = clamp(roughness, 0.0, 1.0);
 #else
-    vec3 kd = u_kd;
+    vec3 kd = u_kd, ks = u_ks, emissive = u_emissive;
+    float exponent = u_exponent, roughness = u_roughness;
+    const float occlusion = 1.0;
 #endif
-    vec3 color = u_emissive + kd * u_ambient;
+#ifdef VERTEX_COLOR
+    kd *= v_color;
+#endif
+    vec3 color = emissive + kd * u_ambient * occlusion;
 #ifdef SH_LIGHTING
 #ifdef SH_PER_VERTEX
     vec3 sh_e = back_side ? v_sh_irradiance_back : v_sh_irradiance;
@@ -111,12 +147,17 @@ void main() {
 #ifdef SH_SHADOWED
     if (u_has_transfer) sh_e = back_side ? v_transfer_irradiance_back : v_transfer_irradiance;
 #endif
-    color += kd * (sh_e / PI);
+    color += kd * (sh_e / PI) * occlusion;
 #endif
 #ifdef SHADOW_AOV_TARGETS
     for (int i = 0; i < 4 * SHADOW_AOV_TARGETS; ++i) shadow_aov[i] = 1.0;
 #endif
-    Surface s = Surface(v_position, n, to_eye, dot(n, to_eye), kd, u_ks, u_exponent, u_roughness);
+#ifdef TEXTURES
+    vec2 uv = v_uv;
+#else
+    const vec2 uv = vec2(0.0);
+#endif
+    Surface s = Surface(v_position, n, to_eye, dot(n, to_eye), kd, ks, exponent, roughness, uv);
 #ifdef SHADOWS
     // The shadowed slots end at light_count.y, read at run time: a shadow a script creates on a
     // light moves that light into the shadowed group without a recompile.

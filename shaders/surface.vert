@@ -12,6 +12,12 @@ out vec3 v_normal;
 layout(location = 8) in vec3 in_color;  // displayColor (renderer/gl/geometry.py: white where a mesh has none)
 out vec3 v_color;
 #endif
+#ifdef TEXTURES
+layout(location = 9) in vec2 in_uv;        // texture coordinates (renderer/gl/geometry.py: 0 where a mesh has none)
+layout(location = 10) in vec4 in_tangent;  // object-space tangent along +u, w: handedness
+out vec2 v_uv;
+out vec4 v_tangent;  // world space
+#endif
 #ifdef SH_PER_VERTEX
 #include "sh.glsl"
 out vec3 v_sh_irradiance;       // Gouraud SH, as the original design evaluated it
@@ -47,6 +53,12 @@ void main() {
     v_normal = u_normal_matrix * in_normal;
 #ifdef VERTEX_COLOR
     v_color = in_color;
+#endif
+#ifdef TEXTURES
+    v_uv = in_uv;
+    mat3 linear = mat3(u_model);
+    // a mirroring transform turns the frame's handedness (the normal matrix keeps the normal outward)
+    v_tangent = vec4(linear * in_tangent.xyz, determinant(linear) < 0.0 ? -in_tangent.w : in_tangent.w);
 #endif
 #ifdef SH_PER_VERTEX
     v_sh_irradiance = sh_irradiance(normalize(v_normal));

@@ -139,6 +139,7 @@ NOT_PROPERTIES = {
     "extracted_from": "set by renderer/lighting/environment.py for suns cut out of a dome",
     "render_defaults": "render.samples (as a stage's luces:supersample)",
     "part_materials": "GeomSubset material bindings (USD only)", "framing": "the loader's framing camera",
+    "textures": "UsdUVTexture networks (USD only, docs/textures.md)",
 }
 
 

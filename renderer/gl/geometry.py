@@ -1,6 +1,7 @@
 """The scene's geometry on the GPU: each mesh uploaded once, with the vertex arrays the main and
-depth programs draw it through, the per-instance transfer buffers of shadowed SH, and the
-per-vertex displayColor where the main program takes one (white for meshes without).
+depth programs draw it through, the per-instance transfer buffers of shadowed SH, the
+per-vertex displayColor where the main program takes one (white for meshes without), and texture
+coordinates with tangents where it samples textures (zeros for meshes without).
 
 Uploaded before the first frame and never touched again: a frame only picks which vertex array
 draws an instance. A vertex array belongs to one program in moderngl, so each surface program
@@ -23,6 +24,7 @@ class GpuMesh:
     buffers: list[moderngl.Buffer]  # interleaved positions and normals, then triangle indices (then colours)
     depth_vao: moderngl.VertexArray | None = None
     color_format: tuple = ()  # the vertex colours as a vertex array's buffer format, where there are any
+    uv_format: tuple = ()  # texture coordinates and tangents, likewise
 
 
 class SceneGeometry:
@@ -30,10 +32,10 @@ class SceneGeometry:
     per-vertex transfer vectors of the instances that have them."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, depth_program: moderngl.Program | None,
-                 transfers: Any = None, vertex_colors: bool = False) -> None:
+                 transfers: Any = None, vertex_colors: bool = False, texture_coordinates: bool = False) -> None:
         self.ctx, self.scene = ctx, scene
         self.bytes_uploaded = 0
-        self.meshes = [self._upload(mesh, depth_program, vertex_colors) for mesh in scene.meshes]
+        self.meshes = [self._upload(mesh, depth_program, vertex_colors, texture_coordinates) for mesh in scene.meshes]
         self.transfers: dict[int, moderngl.Buffer] = {}
         for index, transfer in (transfers.per_instance.items() if transfers is not None else ()):
             vbo = ctx.buffer(np.ascontiguousarray(transfer, dtype=np.float32).tobytes())
@@ -41,7 +43,8 @@ class SceneGeometry:
             self.transfers[index] = vbo
         self._vaos: dict[tuple[int, int], moderngl.VertexArray] = {}
 
-    def _upload(self, mesh: Any, depth_program: moderngl.Program | None, vertex_colors: bool) -> GpuMesh:
+    def _upload(self, mesh: Any, depth_program: moderngl.Program | None, vertex_colors: bool,
+                texture_coordinates: bool) -> GpuMesh:
         interleaved = np.hstack([mesh.points, mesh.normals]).astype(np.float32)
         vbo = self.ctx.buffer(interleaved.tobytes())
         ibo = self.ctx.buffer(mesh.triangles.astype(np.uint32).tobytes())
@@ -51,12 +54,19 @@ class SceneGeometry:
             colors = mesh.colors if mesh.colors is not None else np.ones((len(mesh.points), 3))
             buffers.append(self.ctx.buffer(np.ascontiguousarray(colors, dtype=np.float32).tobytes()))
             color_format = (buffers[2], "3f", "in_color")
+        uv_format: tuple = ()
+        if texture_coordinates:  # the TEXTURES variant: (u, v, tangent xyz, handedness) per vertex
+            n = len(mesh.points)
+            uvs = mesh.uvs if mesh.uvs is not None else np.zeros((n, 2))
+            tangents = mesh.tangents if mesh.tangents is not None else np.zeros((n, 4))
+            buffers.append(self.ctx.buffer(np.hstack([uvs, tangents]).astype(np.float32).tobytes()))
+            uv_format = (buffers[-1], "2f 4f", "in_uv", "in_tangent")
         self.bytes_uploaded += sum(buf.size for buf in buffers)
         depth_vao = None
         if depth_program is not None:
             depth_vao = self.ctx.vertex_array(depth_program, [(vbo, "3f 12x", "in_position")],
                                               index_buffer=ibo, index_element_size=4)
-        return GpuMesh(buffers, depth_vao, color_format)
+        return GpuMesh(buffers, depth_vao, color_format, uv_format)
 
     def main_vao(self, index: int, program: moderngl.Program) -> tuple[moderngl.VertexArray, bool]:
         """The vertex array ``program`` draws instance ``index`` with, and whether it carries
@@ -73,6 +83,8 @@ class SceneGeometry:
                                 "in_transfer_back0", "in_transfer_back1", "in_transfer_back2"))
             if mesh.color_format:
                 content.append(mesh.color_format)
+            if mesh.uv_format:
+                content.append(mesh.uv_format)
             vao = self._vaos[key] = self.ctx.vertex_array(program, content, index_buffer=mesh.buffers[1],
                                                           index_element_size=4)
         return vao, transfer is not None

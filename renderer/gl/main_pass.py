@@ -25,6 +25,8 @@ from ..plan import Variant
 from ..scene import Scene
 from ..scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from ..scene.frame import CameraState, FrameState, InstanceState, LightState, MaterialState
+from ..scene.model import CHANNELS, TEXTURED_INPUTS, WRAPS
+from ..plan.textures import plan_textures
 from ..scene.shading import surface_terms
 from .counters import Counters
 from .depth import MainDepth
@@ -39,8 +41,11 @@ if TYPE_CHECKING:
 
 # Uniform block bindings of shaders/surface.*
 LIGHT_BINDING, SHADOW_BINDING, SH_BINDING, TRANSFER_BINDING = 0, 1, 2, 3
-# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths); user textures start here.
-FIRST_USER_TEXTURE_UNIT = 3
+# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths); material textures (one unit
+# per slot of shaders/include/textures.glsl) 3..10; user textures start after them.
+FIRST_MATERIAL_TEXTURE_UNIT = 3
+TEXTURE_SLOTS = tuple(TEXTURED_INPUTS)  # slot k of shaders/include/textures.glsl: its input
+FIRST_USER_TEXTURE_UNIT = FIRST_MATERIAL_TEXTURE_UNIT + len(TEXTURE_SLOTS)
 
 
 def _f4(value: Any) -> bytes:
@@ -66,7 +71,9 @@ class MainPass:
         self.geometry, self.settings, self.counters = geometry, settings, counters
         self.defines = variant.defines()
         self._uniform_cache: dict[tuple, dict[str, Any]] = {}
-        self.textures = TextureCache(ctx, counters)
+        levels = plan_textures(scene, settings.texture_budget_mib << 20).levels if variant.textures else {}
+        self.textures = TextureCache(ctx, counters, levels, settings.texture_anisotropy)
+        self._texture_uniforms: dict[int, dict[str, bytes]] = {}
         self._frame_values: dict[str, Any] = {}  # this frame's uniforms, written to each program it uses
         self._atlas: ShadowAtlas | None = None
         self._time = 0.0
@@ -192,6 +199,8 @@ class MainPass:
                 for name, value in uniforms.items():
                     if name in prog:  # the GLSL compiler drops what a surface model does not read
                         prog[name].write(value)
+                if self.variant.textures:
+                    self._bind_material_textures(prog, material)
                 self._write_user_uniforms(prog, self.registry.material_uniforms(material, self._time),
                                           FIRST_USER_TEXTURE_UNIT + self._light_textures)
                 if inst.double_sided:
@@ -224,6 +233,38 @@ class MainPass:
             self._atlas.bind(prog, SHADOW_BINDING, compare_unit=1, raw_unit=2)
         self._light_textures = self._write_user_uniforms(prog, lights, FIRST_USER_TEXTURE_UNIT)
         return prog
+
+    def _bind_material_textures(self, prog: moderngl.Program, material: int) -> None:
+        """The material's textures on their slots' units and their sampling parameters (the
+        TEXTURES variant; slots without a texture are marked off)."""
+        textures = self.scene.materials[material].textures
+        for k, name in enumerate(TEXTURE_SLOTS):
+            texture = textures.get(name)
+            sampler = f"u_texture_{name}"
+            if sampler in prog:  # every slot's sampler on its own unit, used or not: no unit holds two types
+                prog[sampler].value = FIRST_MATERIAL_TEXTURE_UNIT + k
+                if texture is not None:
+                    self.textures.material(texture.image, texture.where).use(FIRST_MATERIAL_TEXTURE_UNIT + k)
+        values = self._texture_uniforms.get(material)
+        if values is None:
+            mode, st_s, st_t = np.zeros((8, 4), np.int32), np.zeros((8, 4)), np.zeros((8, 4))
+            scale, bias = np.ones((8, 4)), np.zeros((8, 4))
+            for k, name in enumerate(TEXTURE_SLOTS):
+                texture = textures.get(name)
+                st_s[k], st_t[k] = (1.0, 0.0, 0.0, 1.0), (0.0, 1.0, 0.0, 1.0)
+                if texture is None:
+                    continue
+                cols, rows = texture.image.udim_grid
+                mode[k] = (1, CHANNELS.index(texture.channel), WRAPS.index(texture.wrap[0]),
+                           WRAPS.index(texture.wrap[1]))
+                st_s[k], st_t[k] = (*texture.st_transform[0], cols), (*texture.st_transform[1], rows)
+                scale[k], bias[k] = texture.scale, texture.bias
+            values = self._texture_uniforms[material] = {
+                "u_tex_mode": mode.tobytes(), "u_tex_st_s": _f4(st_s), "u_tex_st_t": _f4(st_t),
+                "u_tex_scale": _f4(scale), "u_tex_bias": _f4(bias)}
+        for name, data in values.items():
+            if name in prog:  # the compiler may keep only the slots up to the last one it reads
+                prog[name].write(data[: 16 * prog[name].array_length])
 
     def _write_user_uniforms(self, prog: moderngl.Program, values: UniformData, first_unit: int) -> int:
         """User-shader uniforms into ``prog``: numbers as float32 (or int32 for ints and bools,
@@ -277,6 +318,9 @@ class MainPass:
                       "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
                       "u_roughness": _f4(material.roughness),
                       "u_emissive": _f4(material.emissive_color),
+                      "u_diffuse_color": _f4(material.diffuse_color), "u_specular_color": _f4(material.specular_color),
+                      "u_metallic": _f4(material.metallic),
+                      "u_specular_workflow": np.int32(material.use_specular_workflow).tobytes(),
                       "u_double_sided": np.int32(inst.double_sided).tobytes()}
             if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
                 self._uniform_cache.clear()  # animated scenes: keep memory flat

@@ -25,11 +25,13 @@ from ..frames import MAX_FRAMES
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
+from ..scene.model import TEXTURED_INPUTS
 from ..scene.camera import ORTHOGRAPHIC, framing_camera
 from ..scene.meshprep import build_mesh, fits_float32, flatten_primvar, topology_problem
 from ..scene.track import HELD, LINEAR
 from ..usershaders import LIGHT, SHADOW_FILTER, SURFACE
 from .usd_shaders import read_bindings
+from .usd_textures import TextureReader, value_source
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 _LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": RECT, "DiskLight": DISK,
@@ -69,6 +71,7 @@ class _Loader:
         self.material_kinds: set[str] = set()  # non-UsdPreviewSurface material types warned about
         self.subdivided: list[tuple[str, str]] = []  # (mesh, subdivisionScheme) drawn as the control cage
         self.prototype_cache: dict[Any, list] = {}
+        self.textures = TextureReader(self.file, strict, self.warnings)
 
     # -- stage ---------------------------------------------------------------------------------
     def open(self) -> Usd.Stage:
@@ -476,15 +479,36 @@ class _Loader:
             colors = colour[0]
             color_faces = None if shown.all() else shown[face_parts]
         resolved = tuple(display if m is None else m for m in materials)
+        uvs, uv_interpolation = self.texture_coordinates(prim, resolved, len(points), counts)
         result, notes = build_mesh(where, points, counts, indices, normals=normals, interpolation=interpolation,
                                    left_handed=left, smooth=smooth, colors=colors,
                                    color_interpolation=colour[1] if colour else "vertex", color_faces=color_faces,
-                                   face_parts=face_parts if len(materials) > 1 else None, part_count=len(materials))
+                                   face_parts=face_parts if len(materials) > 1 else None, part_count=len(materials),
+                                   uvs=uvs, uv_interpolation=uv_interpolation)
         self.warnings.extend(f"{where}: {note}" for note in notes)
         if len(result.triangles) == 0:
             self.warnings.append(f"{where}: mesh has no non-degenerate triangles, skipped")
             return None
         return result, resolved
+
+    def texture_coordinates(self, prim: Usd.Prim, materials: tuple[int, ...], n_points: int,
+                            counts: np.ndarray) -> tuple[np.ndarray | None, str]:
+        """(uvs, interpolation) of the primvar the mesh's textured materials read (their
+        UsdPrimvarReader_float2 varname); (None, ...) where no texture reads any. One primvar per
+        mesh: where materials name different ones the first is used, with a warning."""
+        names = [t.primvar for m in materials for t in self.scene.materials[m].textures.values()]
+        if not names:
+            return None, "vertex"
+        where = str(prim.GetPath())
+        if len(set(names)) > 1:
+            self.warnings.append(f"{where}: its textures read primvars {', '.join(sorted(set(names)))}; one set of "
+                                 f"texture coordinates per mesh is drawn: {names[0]}")
+        found = self.read_primvar(prim, names[0], 2, n_points, counts)
+        if found is None:
+            self.warnings.append(f"{where}: textured, but has no usable primvars:{names[0]} (texture "
+                                 "coordinates): textures are read at st = (0, 0)")
+            return np.zeros((1, 2)), "constant"
+        return found
 
     def read_subsets(self, prim: Usd.Prim, n_faces: int) -> tuple[np.ndarray, list[int | None]]:
         """(part of each face, material of each part): part 0 is the mesh's own binding, part k
@@ -718,20 +742,59 @@ class _Loader:
                                      f"{kind} materials)")
             return None
         out = Material(name=str(material.GetPath()))
+        connected: dict[str, tuple] = {}
 
         def unconnected(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
             inp = shader.GetInput(name.removeprefix("inputs:"))
             if not inp:
                 return None
-            if inp.HasConnectedSource():
-                self.warnings.append(f"{shader.GetPath()}: {name} is connected (texture); using its default value")
+            source = value_source(inp)
+            if source is not None:
+                connected[name.removeprefix("inputs:")] = source
                 return None
             return inp.GetAttr()
 
         self.read_inputs(shader.GetPrim(), "material", out, attribute=unconnected)
+        for extra in ("occlusion", "normal"):  # inputs Luces has no constant for: textures only
+            inp = shader.GetInput(extra)
+            source = value_source(inp) if inp else None
+            if source is not None:
+                connected[extra] = source
+        self.read_textures(shader, out, connected)
         out.shaders = shaders
         self.scene.materials.append(out)
         return len(self.scene.materials) - 1
+
+    def read_textures(self, shader: UsdShade.Shader, out: Material, connected: dict[str, tuple]) -> None:
+        """The textures of the connected inputs of ``shader`` into ``out.textures``; an input
+        whose texture cannot be drawn takes the texture's fallback (warned, or an error when strict)."""
+        by_usd = {usd: field for field, usd in TEXTURED_INPUTS.items()}
+        for name, source in connected.items():
+            field = by_usd.get(name)
+            if field is None:
+                self.warnings.append(f"{shader.GetPath()}: inputs:{name} is connected; Luces draws no texture "
+                                     "there and uses its value")
+                continue
+            texture, fallback = self.textures.read(shader, name, source)
+            if texture is not None:
+                out.textures[field] = texture
+                if field == "opacity" and "opacity texture" not in self.unsupported:
+                    self.unsupported.add("opacity texture")
+                    self.warnings.append(f"{shader.GetPath()}: inputs:opacity is textured; it is read and drawn "
+                                         "opaque: Luces has no transparency (and any other opacity textures)")
+            elif fallback is None and hasattr(out, field):  # the input's own authored value, if any
+                own = shader.GetInput(name).GetAttr()
+                self.read_inputs(shader.GetPrim(), "material", out,
+                                 attribute=lambda prim, usd, n=name, a=own: a if usd == f"inputs:{n}" else None)
+            elif fallback is not None and hasattr(out, field):
+                row = next(r for r in inputs.rows_for("material") if r.scene_name == field)
+                if row.type == inputs.COLOR:
+                    value: Any = fallback if len(fallback) == 3 else fallback * 3
+                else:
+                    value = fallback[0]
+                track = Track.constant(np.asarray(inputs.convert(row, value, self.mpu), dtype=np.float64))
+                setattr(out, field, inputs.check(row, track, file=self.file, where=str(shader.GetPath()),
+                                                 animated=False, warnings=self.warnings))
 
     # -- cameras -------------------------------------------------------------------------------
     def add_camera(self, prim: Usd.Prim) -> None:

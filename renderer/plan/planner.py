@@ -24,6 +24,7 @@ from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
 from ..shadows.frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
                               world_box)
 from ..shadows.settings import validate_settings
+from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
@@ -46,6 +47,7 @@ class PlanSettings:
     aovs: tuple[str, ...] = ()
     sh_per_vertex: bool | None = None  # None: as the DomeLights say (luces:sh:perVertex)
     script_shadows: bool = False  # compile every shadow filter in, so scripts may add any shadow
+    texture_budget_bytes: int = DEFAULT_TEXTURE_BUDGET_BYTES  # GPU memory for material textures
 
 
 @dataclass
@@ -270,11 +272,18 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     fields["vertex_color"] = any(m.colors is not None for m in scene.meshes)
     if not fields["vertex_color"]:
         planner.left_out.append("vertex colour attribute: no mesh has a per-vertex displayColor")
+    textures = plan_textures(scene, settings.texture_budget_bytes)
+    fields["textures"] = bool(textures.images)
+    if not textures.images:
+        planner.left_out.append("texture code, texture coordinates and tangents: no material reads a texture")
+    planner.warnings.extend(textures.warnings)
     variant = Variant(**fields)
-    geometry = sum(m.points.shape[0] * 24 + m.triangles.shape[0] * 12 for m in scene.meshes)
+    geometry = sum(m.points.shape[0] * (24 + (24 if variant.textures else 0)) + m.triangles.shape[0] * 12
+                   for m in scene.meshes)
     pixels = settings.width * settings.height
     memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
               "framebuffer": pixels * (16 * variant.color_targets + 4), "light_block": LIGHT_BLOCK_BYTES,
-              "sh_block": 16 * (variant.sh_order + 1) ** 2 if variant.sh_order is not None else 0}
+              "sh_block": 16 * (variant.sh_order + 1) ** 2 if variant.sh_order is not None else 0,
+              "textures": textures.bytes}
     work = planner.frame_work(shadowed)
     return Plan(variant, shadowed, work, side, memory, planner.left_out, planner.warnings)

@@ -35,6 +35,7 @@ class Variant:
     sh_shadowed: bool = False  # per-vertex transfer vectors (renderer/lighting/sh_transfer.py)
     geometry_aov: bool = False  # one colour target of N and Z after the shadow ones
     vertex_color: bool = False  # per-vertex displayColor multiplies the diffuse colour
+    textures: bool = False  # UsdUVTexture sampling, texture coordinates and tangents (renderer/plan/textures.py)
 
     @property
     def color_targets(self) -> int:
@@ -50,6 +51,7 @@ class Variant:
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
                     "SH_SHADOWED": self.sh_shadowed, "VERTEX_COLOR": self.vertex_color,
+                    "TEXTURES": self.textures,
                     **{f"SHADOW_FILTER_{filt.upper()}": True for filt in self.shadow_filters}}
         out.update({name: "" for name, on in switches.items() if on})
         counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,

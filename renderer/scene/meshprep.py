@@ -115,7 +115,8 @@ def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.nd
                left_handed: bool = False, smooth: bool = True,
                colors: np.ndarray | None = None, color_interpolation: str = "vertex",
                color_faces: np.ndarray | None = None,
-               face_parts: np.ndarray | None = None, part_count: int = 0) -> tuple[Mesh, list[str]]:
+               face_parts: np.ndarray | None = None, part_count: int = 0,
+               uvs: np.ndarray | None = None, uv_interpolation: str = "vertex") -> tuple[Mesh, list[str]]:
     """Clean triangle mesh and the repairs made (for warnings).
 
     ``interpolation`` says how ``normals`` map: "vertex"/"varying" (per point), "faceVarying"
@@ -124,7 +125,9 @@ def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.nd
     ``color_interpolation``) become per-vertex colours on the faces ``color_faces`` selects (all
     when None) and white elsewhere. ``face_parts`` (a part number below ``part_count`` per face:
     GeomSubsets) orders the triangles part by part, and ``Mesh.parts`` says where each part's
-    triangles are, so that each can be drawn as one range of the index buffer.
+    triangles are, so that each can be drawn as one range of the index buffer. ``uvs`` (texture
+    coordinates, mapped by ``uv_interpolation``) split vertices where they differ, and give the
+    mesh its tangents (``uv_tangents``).
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     indices = np.asarray(indices, dtype=np.int64)
@@ -175,13 +178,49 @@ def build_mesh(name: str, points: np.ndarray, counts: np.ndarray, indices: np.nd
         if color_faces is not None:
             corner_colors = np.where(np.asarray(color_faces)[face][:, None, None], corner_colors, 1.0)
         columns.append(corner_colors.reshape(-1, 3))
+    if uvs is not None:
+        corner_uvs = corner_values(np.asarray(uvs, dtype=np.float64).reshape(-1, 2), uv_interpolation,
+                                   tri_points, corners, face)
+        columns.append(corner_uvs.reshape(-1, 2))
     unique, inverse = np.unique(np.concatenate(columns, axis=1), axis=0, return_inverse=True)
     parts: tuple[tuple[int, int], ...] = ()
     if face_parts is not None:
         sizes = np.bincount(np.asarray(face_parts)[face], minlength=part_count)
         firsts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         parts = tuple((int(f), int(n)) for f, n in zip(firsts, sizes))
+    uv_column = 7 if colors is not None else 4
     mesh = Mesh(name=name, points=points[unique[:, 0].astype(np.int64)], normals=unique[:, 1:4],
                 triangles=inverse.reshape(-1, 3).astype(np.int32),
-                colors=unique[:, 4:7] if colors is not None else None, parts=parts)
+                colors=unique[:, 4:7] if colors is not None else None, parts=parts,
+                uvs=unique[:, uv_column:uv_column + 2] if uvs is not None else None)
+    if mesh.uvs is not None:
+        mesh.tangents = uv_tangents(mesh.points, mesh.normals, mesh.uvs, mesh.triangles)
     return mesh, notes
+
+
+def uv_tangents(points: np.ndarray, normals: np.ndarray, uvs: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(N, 4) unit tangents along +u, orthogonal to each vertex normal, with the handedness w (+-1)
+    that makes bitangent = w * cross(normal, tangent) point along +v: what a tangent-space normal
+    map needs. Each triangle's dP/du, dP/dv (from its UV parallelogram) is summed per vertex, then
+    Gram-Schmidt against the normal; where the UVs are degenerate any tangent of the normal's plane
+    is used (a normal map there has no defined frame)."""
+    p0, p1, p2 = (points[triangles[:, k]] for k in range(3))
+    t0, t1, t2 = (uvs[triangles[:, k]] for k in range(3))
+    e1, e2 = p1 - p0, p2 - p0
+    d1, d2 = t1 - t0, t2 - t0
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    r = np.where(np.abs(det) > 1e-20, 1.0 / np.where(np.abs(det) > 1e-20, det, 1.0), 0.0)[:, None]
+    du = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r  # dP/du
+    dv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r  # dP/dv
+    tan, bit = np.zeros_like(points), np.zeros_like(points)
+    for k in range(3):
+        np.add.at(tan, triangles[:, k], du)
+        np.add.at(bit, triangles[:, k], dv)
+    tan -= normals * np.sum(tan * normals, axis=1, keepdims=True)
+    tan, ok = _unit(tan)
+    # any unit vector of the normal's plane where the UVs give none
+    helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    spare, _ = _unit(np.cross(helper, normals))
+    tan = np.where(ok[:, None], tan, spare)
+    w = np.where(np.sum(np.cross(normals, tan) * bit, axis=1) < 0.0, -1.0, 1.0)
+    return np.hstack([tan, w[:, None]])

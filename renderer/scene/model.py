@@ -39,11 +39,66 @@ class Mesh:
     # GeomSubsets: (first triangle, triangle count) of each part; part k draws with the instance's
     # ``part_materials[k]``. Empty: the whole mesh is one part.
     parts: tuple[tuple[int, int], ...] = ()
+    # Texture coordinates (the primvar a textured material's UsdPrimvarReader_float2 names) and
+    # tangents (xyz, handedness w) computed from them, per vertex; None where no texture reads them.
+    uvs: np.ndarray | None = None  # (N, 2)
+    tangents: np.ndarray | None = None  # (N, 4)
 
     @cached_property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Object-space box; cached, as every frame's draw order and clipping range read it."""
         return self.points.min(axis=0), self.points.max(axis=0)
+
+
+# UsdUVTexture wrap modes and outputs (docs/textures.md); the shaders use the index of each.
+WRAPS = ("repeat", "mirror", "clamp", "black")
+CHANNELS = ("rgb", "r", "g", "b", "a")
+
+
+@dataclass(frozen=True)
+class TextureImage:
+    """One image a texture reads: a file, or the tiles of a ``<UDIM>`` path, decoded in one colour
+    space. ``digest`` hashes the files' contents and the colour space, so two paths holding the
+    same bytes are one image on the GPU (renderer/gl/textures.py)."""
+
+    tiles: tuple[tuple[int, str], ...]  # (UDIM tile number, or 0 for a single file; file path)
+    sizes: tuple[tuple[int, int], ...]  # (width, height) of each tile, from the file headers
+    srgb: bool  # decode the RGB channels with the sRGB transfer curve (sourceColorSpace resolved)
+    eight_bit: bool  # every tile is 8 bits per channel (kept 8-bit on the GPU)
+    digest: str
+
+    @property
+    def udim_grid(self) -> tuple[int, int]:
+        """(columns, rows) of UDIM tiles, 1001 at the bottom left; (1, 1) for a single file."""
+        if self.tiles[0][0] == 0:
+            return 1, 1
+        return (max((t - 1001) % 10 for t, _ in self.tiles) + 1, max((t - 1001) // 10 for t, _ in self.tiles) + 1)
+
+    @property
+    def tile_size(self) -> tuple[int, int]:
+        """Each tile's size on the GPU before any budget downsampling: the largest tile's."""
+        return max(w for w, _ in self.sizes), max(h for _, h in self.sizes)
+
+
+@dataclass(frozen=True)
+class Texture:
+    """A UsdUVTexture driving one material input: value = texel * scale + bias, of ``channel``,
+    at st' = st_transform @ (st, 1) (UsdTransform2d), wrapped by ``wrap`` (s, t)."""
+
+    image: TextureImage
+    where: str  # the UsdUVTexture prim, for messages
+    channel: str = "rgb"  # one of CHANNELS
+    wrap: tuple[str, str] = ("repeat", "repeat")
+    scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    bias: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    st_transform: tuple[tuple[float, float, float], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # 2x3 affine
+    primvar: str = "st"  # the texture-coordinate primvar (UsdPrimvarReader_float2 inputs:varname)
+
+
+# Material inputs a texture may drive: Material field -> UsdPreviewSurface input name.
+TEXTURED_INPUTS = {"diffuse_color": "diffuseColor", "emissive_color": "emissiveColor", "roughness": "roughness",
+                   "metallic": "metallic", "specular_color": "specularColor", "opacity": "opacity",
+                   "occlusion": "occlusion", "normal": "normal"}
 
 
 @dataclass
@@ -59,6 +114,7 @@ class Material:
     emissive_color: Track = _track((0.0, 0.0, 0.0))
     opacity: Track = _track(1.0)
     shaders: dict[str, Any] = field(default_factory=dict)  # "surface" -> its ShaderBinding (renderer/usershaders)
+    textures: dict[str, Texture] = field(default_factory=dict)  # a TEXTURED_INPUTS key -> its texture
 
 
 @dataclass

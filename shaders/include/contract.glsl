@@ -1,7 +1,9 @@
 // The inputs of the surface-model hook (docs/shaders.md). A surface model defines
 //     vec3 luces_shade(Surface s, LightSample l)
 // and returns the radiance the surface reflects towards the eye from that one light; the main
-// pass sums it over every light that reaches the pixel. Built-in and user models alike.
+// pass sums it over every light that reaches the pixel. Built-in and user models alike. Textured
+// inputs (docs/textures.md) are already applied to normal, diffuse_color, specular_color, exponent
+// and roughness.
 struct Surface {
     vec3 position;        // world space (m)
     vec3 normal;          // unit shading normal, turned towards the eye on a double-sided surface
@@ -11,6 +13,7 @@ struct Surface {
     vec3 specular_color;  // specular reflectance (specularColor, or F0 of the metallic workflow)
     float exponent;       // Blinn-Phong exponent from roughness (docs/radiometry.md)
     float roughness;      // UsdPreviewSurface roughness
+    vec2 uv;              // texture coordinates (the textured material's primvar); 0 in a scene without textures
 };
 
 struct LightSample {
