@@ -320,3 +320,22 @@ def test_same_content_under_two_names_is_one_texture(tmp_path, gl_ctx):
     img, r = render_stage(stage, gl_ctx, size=16)
     assert r.plan.memory["textures"] == (8 * 8 * 8 * 4) // 3  # one image: sRGB (auto), as half floats
     assert r.main_pass.textures.resident_bytes == r.plan.memory["textures"]
+
+
+@pytest.mark.parametrize("mode, at_1_25, at_minus_0_75", [
+    ("repeat", "A", "A"), ("mirror", "B", "B"), ("clamp", "B", "A"), ("black", None, None)])
+def test_wrap_modes_outside_the_unit_square(tmp_path, gl_ctx, mode, at_1_25, at_minus_0_75):
+    a, b = np.array([0.8, 0.2, 0.1]), np.array([0.1, 0.3, 0.9])
+    write_image(tmp_path / "ab.png", np.array([[a, a, b, b]]))  # one row: A on the left half, B on the right
+    st = [(-1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (-1.0, 1.0)]  # u from -1 to 2 across the quad
+    stage = write_stage(tmp_path, quad(st), textured_material(
+        "ab.png", "diffuseColor", "rgb", 'token inputs:sourceColorSpace = "raw"', f'token inputs:wrapS = "{mode}"',
+        'token inputs:wrapT = "clamp"'), *LIT)
+    img, r = render_stage(stage, gl_ctx, size=96, texture_anisotropy=1.0)
+    inside, st_px = quad_st(r)
+    u = -1.0 + 3.0 * st_px[..., 0]
+    colour = {"A": np.floor(a * 255 + 0.5) / 255, "B": np.floor(b * 255 + 0.5) / 255, None: np.zeros(3)}  # as OIIO rounds
+    for where, expected in ((1.25, at_1_25), (-0.75, at_minus_0_75)):
+        near = inside & (np.abs(u - where) < 0.08)
+        assert near.sum() > 5
+        np.testing.assert_allclose(img[..., :3][near], np.broadcast_to(colour[expected], (near.sum(), 3)), atol=3e-3)
