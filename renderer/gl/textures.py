@@ -30,6 +30,7 @@ from ..scene.model import TextureImage
 from .counters import Counters
 
 _INTEGER = (oiio.UINT8, oiio.UINT16, oiio.INT8, oiio.INT16)
+_SRGB_8BIT = srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)
 
 
 class _Unreadable(Exception):
@@ -93,7 +94,9 @@ def image_pixels(image: TextureImage, level: int) -> np.ndarray:
     atlas = np.zeros((rows * tile_h, cols * tile_w, 4), dtype=np.float32)
     for number, path in image.tiles:
         data, _ = _read_encoded(Path(path))
-        if image.srgb:
+        if image.srgb and image.eight_bit:  # a table of the 256 codes: the curve per texel costs seconds at 2k
+            data[..., :3] = _SRGB_8BIT[np.round(data[..., :3] * 255.0).astype(np.uint8)]
+        elif image.srgb:
             data[..., :3] = srgb_to_linear(data[..., :3])
         data = _resize(data, (tile_w, tile_h))
         col, row = ((number - 1001) % 10, (number - 1001) // 10) if number else (0, 0)
