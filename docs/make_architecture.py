@@ -34,7 +34,7 @@ STAGES = [
 ]
 AROUND = [("lighting", ["lighting/"]), ("reference", ["reference/"]),
           ("tools", ["tools/"]), ("commands", ["commands/", "cli.py"]), ("distributed", ["distributed/", "batch_jobs.py"]),
-          ("shared", ["errors.py", "limits.py", "frames.py", "resources.py", "progress.py", "version.py"])]
+          ("shared", ["blocks.py", "errors.py", "limits.py", "frames.py", "resources.py", "progress.py", "version.py"])]
 
 
 def modules() -> list[tuple[str, str]]:

@@ -3,7 +3,7 @@ docs/make_shader_docs.py; --check exits 1 if the sections are stale, without ren
 
 The sections come from the code: the hook table from renderer/usershaders/contract.py, the
 fields of ``Surface`` and ``LightSample`` from shaders/include/contract.glsl, those of
-``ShadowLookup`` from shaders/include/shadows.glsl, the light record from renderer/gl/blocks.py,
+``ShadowLookup`` from shaders/include/shadows.glsl, the light record from renderer/blocks.py,
 and the uniform types from renderer/usershaders/uniforms.py and renderer/io/usd_shaders.py. The
 pictures are the examples in examples/shaders/, each rendered by Luces at 480 x 270.
 """
@@ -20,7 +20,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.doc_sections import write_section  # noqa: E402
-from renderer.gl.blocks import LIGHT  # noqa: E402
+from renderer.blocks import LIGHT  # noqa: E402
 from renderer.io.usd_shaders import USD_UNIFORM_TYPES as USD_TYPES  # noqa: E402
 from renderer.usershaders.contract import HOOKS  # noqa: E402
 from renderer.usershaders.uniforms import GLSL_TYPES  # noqa: E402
@@ -52,7 +52,7 @@ def inputs_tables() -> str:
         rows = "\n".join(f"| `{t} {n}` | {c} |" for t, n, c in struct_fields(ROOT / "shaders" / "include" / path, struct))
         parts.append(f"`{struct}` (shaders/include/{path}):\n\n| member | what it holds |\n|---|---|\n{rows}")
     light = "\n".join(f"| `{f.type} {f.name}` | {f.comment} |" for f in LIGHT.fields)
-    parts.append("`lights[i]`, the light block's record (declared in renderer/gl/blocks.py):\n\n"
+    parts.append("`lights[i]`, the light block's record (declared in renderer/blocks.py):\n\n"
                  f"| member | what it holds |\n|---|---|\n{light}")
     return "\n\n".join(parts)
 

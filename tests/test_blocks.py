@@ -1,4 +1,4 @@
-"""The std140 declarations of renderer/gl/blocks.py: their offsets against hand-computed ones,
+"""The std140 declarations of renderer/blocks.py: their offsets against hand-computed ones,
 and, rendering for real, that a shader compiled through the registry with the generated includes
 reads every field where the numpy packer wrote it.
 
@@ -14,9 +14,9 @@ import moderngl
 import numpy as np
 import pytest
 
-from renderer.gl.blocks import (INCLUDES, LIGHT_BLOCK, SH_BLOCK, SH_RADIANCE_BLOCK, SHADOW_BLOCK, Block, Field,
+from renderer.blocks import (INCLUDES, LIGHT_BLOCK, SH_BLOCK, SH_RADIANCE_BLOCK, SHADOW_BLOCK, Block, Field,
                                 Struct, length)
-from renderer.gl.registry import ShaderRegistry, assemble
+from renderer.gl.registry import LINE_BASE, ShaderRegistry, assemble
 from renderer.limits import MAX_LIGHTS, MAX_SH_ORDER, MAX_SHADOW_TILES
 
 
@@ -92,8 +92,9 @@ def test_the_generated_include_keeps_line_numbers_of_the_file_around_it(tmp_path
     (tmp_path / "probe.frag").write_text('// one\n#include "generated/SHRadianceBlock.glsl"\nnot glsl;\n')
     source = assemble(tmp_path / "probe.frag", {}, tmp_path)
     lines = source.text.splitlines()
-    assert lines[lines.index("not glsl;") - 1] == "#line 3 0"  # back in file 0 at its line 3
+    assert lines[lines.index("not glsl;") - 1] == "#line 3"  # back in file 0 at its line 3
     assert "generated/SHRadianceBlock.glsl" in str(source.files[1])
+    assert f"#line {LINE_BASE + 1}" in lines  # the included file's lines: from file 1's base
 
 
 # -- the probe: what GLSL reads where numpy wrote -------------------------------------------------

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import renderer
-from renderer.gl.blocks import LIGHT_BLOCK
+from renderer.blocks import LIGHT_BLOCK
 from renderer.gl.light_block import NO_SHADOW, ShadowSlot, inert_record, light_record, pack
 from renderer.scene.frame import evaluate_light
 from renderer.scene.radiometry import Emission

@@ -1,4 +1,4 @@
-"""Packs the frame's light states into the std140 ``LightBlock`` (declared in renderer/gl/blocks.py).
+"""Packs the frame's light states into the std140 ``LightBlock`` (declared in renderer/blocks.py).
 
 Lights with a shadow map come first, in a fixed number of slots (the plan's shadowed lights, an
 inert record where one is off this frame), then the lights without one. So the main pass knows at
@@ -18,7 +18,7 @@ import numpy as np
 from ..limits import MAX_LIGHTS
 from ..scene import DISK, DISTANT, DOME, RECT
 from ..scene.frame import LightState
-from .blocks import LIGHT_BLOCK
+from ..blocks import LIGHT_BLOCK
 
 HARD_CONE_SCALE = 1e30
 
@@ -42,7 +42,7 @@ RECORD = LIGHT_BLOCK.dtype(MAX_LIGHTS=MAX_LIGHTS)["lights"].base  # one Light st
 
 
 def light_record(light: LightState, shadow: ShadowSlot = NO_SHADOW) -> np.ndarray:
-    """One light's ``Light`` struct (renderer/gl/blocks.py), a 0-d record filled by field name.
+    """One light's ``Light`` struct (renderer/blocks.py), a 0-d record filled by field name.
 
     The values are worked out in float64 and rounded once, when stored. A light without a shadow
     state keeps zero shadow colour, distance and falloff: it is in the unshadowed group, which

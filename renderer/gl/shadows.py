@@ -17,7 +17,7 @@ from ..scene.frame import ShadowState
 from ..shadows.frusta import ShadowView
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from ..shadows.settings import FILTERS
-from .blocks import SHADOW_BLOCK
+from ..blocks import SHADOW_BLOCK
 from .entry_points import gl_function
 
 FILTER_USER = len(FILTERS)  # user shadow filter k has code FILTER_USER + k (shaders/include/shadows.glsl)
@@ -80,7 +80,7 @@ class ShadowAtlas:
         return self.side * self.side * BYTES_PER_TEXEL
 
     def set_tile(self, index: int, view: ShadowView, settings: ShadowState, soft_size: float) -> None:
-        """Fill one tile's ``ShadowTile`` record (declared in renderer/gl/blocks.py) by field name."""
+        """Fill one tile's ``ShadowTile`` record (declared in renderer/blocks.py) by field name."""
         tile, inv = self.tiles[index], 1.0 / self.side
         rec = self.records["tiles"][index]
         rec["view_projection"] = view.view_projection.T  # GLSL's mat4 is stored column by column

@@ -50,17 +50,17 @@ def read_bindings(prim: Usd.Prim, kinds: tuple[str, ...], start: float, file: st
     data: list[UniformValue] = []
     data_attr = prim.GetAttribute(DATA)
     if data_attr and data_attr.HasAuthoredValue():
-        data_file, anchor = _asset_file(data_attr, file)
+        data_file, anchor = asset_file(data_attr, file)
         data = read_data_file(anchor / data_file, start, f"{where}.{DATA}")
     values = merge(data, [_uniform(a, file) for a in prim.GetAttributes() if a.GetName().startswith(UNIFORM_PREFIX)])
     out = {}
     for kind, attr in authored.items():
-        asset, anchor = _asset_file(attr, file)
+        asset, anchor = asset_file(attr, file)
         out[kind] = ShaderBinding(kind, str(asset), f"{where}.{PREFIX}{kind}", anchor, values)
     return out
 
 
-def _asset_file(attr: Usd.Attribute, file: str) -> tuple[Path, Path]:
+def asset_file(attr: Usd.Attribute, file: str) -> tuple[Path, Path]:
     """The file an asset attribute names, and the folder of the layer that authored it: resolved
     as USD does (usdz members copied out), or as written where USD found nothing (the shader
     search paths may still hold it)."""
@@ -87,7 +87,7 @@ def _uniform(attr: Usd.Attribute, file: str) -> UniformValue:
                          file=file, where=where, hint=f"use one of {', '.join(sorted(USD_UNIFORM_TYPES))}")
     category = USD_UNIFORM_TYPES[type_name][0]
     if category == TEXTURE:
-        texture, anchor = _asset_file(attr, file)
+        texture, anchor = asset_file(attr, file)
         return UniformValue(name, TEXTURE, 1, where, texture=anchor / texture)
     times = attr.GetTimeSamples()
     samples = [attr.Get(t) for t in times] if times else [attr.Get()]

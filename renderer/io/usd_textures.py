@@ -19,7 +19,7 @@ from pxr import Sdf, UsdShade
 
 from ..errors import SceneError
 from ..scene.model import CHANNELS, WRAPS, Texture, TextureImage
-from .usd_shaders import _asset_file
+from .usd_shaders import asset_file
 
 UDIM = "<UDIM>"
 # OIIO's "wrapmodes" metadata words -> UsdUVTexture wrap modes (for wrapS/wrapT = useMetadata)
@@ -140,7 +140,8 @@ class TextureReader:
         value = attr.Get() if attr is not None and attr.HasValue() else None
         if not isinstance(value, Sdf.AssetPath) or not value.path:
             raise TextureUnusable("inputs:file names no file")
-        path = _asset_file(attr, self.file)
+        asset, anchor = asset_file(attr, self.file)
+        path = anchor / asset  # as written, beside its layer, where USD resolved nothing (UDIM patterns)
         if UDIM in value.path:
             tiles = _udim_tiles(path)
             if not tiles:

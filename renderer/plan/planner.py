@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
-from ..gl.blocks import LIGHT_BLOCK
+from ..blocks import LIGHT_BLOCK
 from ..lighting.environment import needs_sh
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
 from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
@@ -29,7 +29,7 @@ from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
-# The light block's size, from its declaration (renderer/gl/blocks.py: pure numpy, no GL): a 16-byte
+# The light block's size, from its declaration (renderer/blocks.py: pure numpy, no GL): a 16-byte
 # header, then MAX_LIGHTS records and one zero record after them; tests/test_layers.py checks it.
 LIGHT_BLOCK_BYTES = LIGHT_BLOCK.dtype(MAX_LIGHTS=MAX_LIGHTS).itemsize
 

@@ -89,12 +89,12 @@ def read_data_file(path: Path, start: float, where: str) -> list[UniformValue]:
     time code ``start``; texture paths in it are relative to the file."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:  # before ValueError: they are ValueErrors
+        raise SceneError(f"shader data file {path} is not JSON: {exc}", where=where,
+                         hint="a JSON object of uniform name -> value") from exc
     except (OSError, ValueError) as exc:  # ValueError: a name the OS cannot hold (a NUL byte)
         raise SceneError(f"cannot read shader data file {path}: {getattr(exc, 'strerror', None) or exc}",
                          where=where, hint="check the file exists") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SceneError(f"shader data file {path} is not JSON: {exc}", where=where,
-                         hint="a JSON object of uniform name -> value") from exc
     if not isinstance(data, dict):
         raise SceneError(f"shader data file {path} holds {type(data).__name__}, not an object", where=where,
                          hint='a JSON object such as {"u_bands": 3, "u_tint": [1, 0.5, 0]}')

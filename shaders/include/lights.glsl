@@ -1,4 +1,4 @@
-// The light block: one std140 struct per light, declared in renderer/gl/blocks.py and packed by
+// The light block: one std140 struct per light, declared in renderer/blocks.py and packed by
 // renderer/gl/light_block.py (SHADOWED_SLOTS lights with a shadow map first, then the rest).
 #include "generated/LightBlock.glsl"
 

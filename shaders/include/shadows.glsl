@@ -5,7 +5,7 @@ const int FILTER_PCF = 1;
 const int FILTER_PCSS = 2;
 const float PCF_TAP_DIAGONAL = 1.41421356;  // texels from a hardware PCF tap's point to its farthest texel centre
 
-// The ShadowBlock of ShadowTile records, declared in renderer/gl/blocks.py:
+// The ShadowBlock of ShadowTile records, declared in renderer/blocks.py:
 #include "generated/ShadowBlock.glsl"
 
 uniform sampler2DShadow u_shadow_compare;  // the atlas with hardware depth compare (PCF)
