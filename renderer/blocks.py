@@ -161,12 +161,18 @@ LIGHT = Struct("Light", (
     Field("axis_cos_outer", "vec4", comment="xyz unit emission axis (distant: unit direction towards the light), "
                                             "w cos(cone angle)"),
     Field("color_diffuse", "vec4", comment="rgb J (point-like) or E (distant), a inputs:diffuse"),
-    Field("cone", "vec4", comment="x cone scale 1 / (cos inner - cos outer angle), y focus (+1 for rect/disk), "
+    Field("cone", "vec4", comment="x cone scale 1 / (cos inner - cos outer angle), y focus, "
                                   "z inputs:specular, w first shadow tile (-1: none)"),
     Field("shadow_color", "vec4", comment="rgb ShadowAPI shadow:color, a shadow:falloffGamma"),
     Field("shadow_info", "vec4", comment="x 1 = six cube tiles, y shadow AOV channel (-1: none), "
                                          "z shadow:distance, w shadow:falloff"),
     Field("model", "vec4", comment="x user light model (0: the built-in one, docs/shaders.md), yzw unused"),
+    Field("area_u", "vec4", comment="xyz half the emitter along its local X (rect: width/2, disk: radius, "
+                                    "cylinder: length/2; world m), w shape (AREA_* of shaders/include/area_lights.glsl, "
+                                    "0: point-like)"),
+    Field("area_v", "vec4", comment="xyz half the emitter along its local Y (rect: height/2, disk: radius), "
+                                    "w radius (sphere, cylinder; m)"),
+    Field("area_scale", "vec4", comment="x 1 / the projected area J refers to (L = J x), yzw unused"),
 ))
 
 LIGHT_BLOCK = Block("LightBlock", (

@@ -3,6 +3,9 @@
 #include "lights.glsl"
 #include "contract.glsl"
 #include "luces/surface_model.glsl"
+#ifdef LIGHT_AREA_SHAPES
+#include "area_lights.glsl"
+#endif
 #ifdef SHADOWS
 #include "shadows.glsl"
 #endif
@@ -66,16 +69,24 @@ void add_light(int i, bool shadowed, Surface s, inout vec3 color) {
     l.index = i;
     l.irradiance = light_incident(i, s.position, l.to_light);
     l.n_dot_l = dot(s.normal, l.to_light);
+    l.cosine_irradiance = l.irradiance * max(l.n_dot_l, 0.0);
+    l.solid_angle = 0.0;
+#ifdef LIGHT_AREA_SHAPES
+    area_light(i, s, l);  // an area emitter's integral replaces the point-like values
+#endif
     l.visibility = 1.0;
 #ifdef SHADOWS
     if (shadowed) {
         // Only where the light arrives: outside cones and on back faces the lookup is skipped.
-        bool lit = l.n_dot_l > 0.0 && max(l.irradiance.r, max(l.irradiance.g, l.irradiance.b)) > 0.0;
-        l.visibility = lit ? shadow_visibility(i, s.position, s.normal, l.n_dot_l) : 0.0;
+        vec3 arriving = l.cosine_irradiance + (l.n_dot_l > 0.0 ? l.irradiance : vec3(0.0));
+        bool lit = max(arriving.r, max(arriving.g, arriving.b)) > 0.0;
+        l.visibility = lit ? shadow_visibility(i, s.position, s.normal, max(l.n_dot_l, 0.0)) : 0.0;
 #ifdef SHADOW_AOV_TARGETS
         if (lights[i].shadow_info.y >= 0.0) shadow_aov[int(lights[i].shadow_info.y)] = l.visibility;
 #endif
-        l.irradiance *= mix(lights[i].shadow_color.rgb, vec3(1.0), l.visibility);
+        vec3 shadowing = mix(lights[i].shadow_color.rgb, vec3(1.0), l.visibility);
+        l.irradiance *= shadowing;
+        l.cosine_irradiance *= shadowing;
     }
 #endif
     l.diffuse = lights[i].color_diffuse.a;

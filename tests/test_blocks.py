@@ -64,8 +64,8 @@ def test_the_shipped_blocks_layouts():
     light = LIGHT_BLOCK.dtype(MAX_LIGHTS=MAX_LIGHTS)
     assert offsets(light) == {"light_count": 0, "lights": 16}
     record = light["lights"].base
-    assert [record.fields[n][1] for n in record.names] == [0, 16, 32, 48, 64, 80, 96] and record.itemsize == 112
-    assert light.itemsize == 16 + (MAX_LIGHTS + 1) * 112
+    assert [record.fields[n][1] for n in record.names] == [0, 16, 32, 48, 64, 80, 96, 112, 128, 144] and record.itemsize == 160
+    assert light.itemsize == 16 + (MAX_LIGHTS + 1) * 160
     tile = SHADOW_BLOCK.dtype(MAX_SHADOW_TILES=MAX_SHADOW_TILES)["tiles"].base
     assert offsets(tile) == {"view_projection": 0, "rect": 64, "filter_params": 80, "projection": 96, "soft": 112}
     assert tile.itemsize == 128

@@ -154,8 +154,8 @@ def test_highlight_at_the_mirror_point(tmp_path, gl_ctx, model):
     roughness = 0.2  # alpha = 0.04, n = 2 / alpha^2 - 2 = 1248
     n = 2.0 / (roughness ** 2) ** 2 - 2.0
     stage = write_stage(tmp_path, ground(), material(diffuse=(0, 0, 0), specular=(1, 1, 1), roughness=roughness),
-                        camera(eye=EYE), light("SphereLight", "/L", translate(HIGHLIGHT_LIGHT), intensity=4.0,
-                                               normalize=True), layer_data={"luces:specularModel": model})
+                        camera(eye=EYE), light("SphereLight", "/L", translate(HIGHLIGHT_LIGHT), "bool treatAsPoint = 1",
+                                               intensity=4.0, normalize=True), layer_data={"luces:specularModel": model})
     img, r = render(stage, gl_ctx, size=96)
     points = plane_points(r)
     to_light = HIGHLIGHT_LIGHT - points
@@ -316,33 +316,6 @@ def test_registry_scene_light_disable_enable_delete(tmp_path, gl_ctx):
     r.registry.delete_light(id_a)
     assert_close(rgb(r.frame(1.0)), only_b, what="scene light A deleted")
     assert r.registry.compiles == compiles
-
-
-AREA_POS = np.array([0.3, 2.5, -0.2])
-AREA_AIM = np.array([0.8, 0.0, 0.4])
-
-
-@pytest.mark.parametrize("kind, size, area, normalize", [
-    ("RectLight", dict(width=0.5, height=0.8), 0.4, False),
-    ("RectLight", dict(width=0.5, height=0.8), 0.4, True),
-    ("DiskLight", dict(radius=0.3), math.pi * 0.09, False),
-    ("DiskLight", dict(radius=0.3), math.pi * 0.09, True),
-])
-def test_rect_and_disk_are_one_sided_cosine_emitters(tmp_path, gl_ctx, kind, size, area, normalize):
-    stage = lambert_stage(tmp_path, light(kind, "/Area", look_at(AREA_POS, AREA_AIM), intensity=6.0, color=COLOR,
-                                          normalize=normalize, **size))
-    img, r = render(stage, gl_ctx)
-    points = plane_points(r)
-    L = 6.0 * np.array(COLOR)
-    J0 = L if normalize else L * area
-    cos_emit = np.maximum(cos_to_axis(points, AREA_POS, AREA_AIM - AREA_POS), 0.0)[..., None]
-    assert_close(rgb(img), LAMBERT * point_irradiance(points, AREA_POS, J0) * cos_emit)
-
-    back = tmp_path / "back"  # the same light facing straight up: the ground is behind it, no light
-    back.mkdir()
-    away = look_at(AREA_POS, AREA_POS + np.array([0.0, 1.0, 0.0]))
-    img, _ = render(lambert_stage(back, light(kind, "/Area", away, intensity=6.0, normalize=normalize, **size)), gl_ctx)
-    assert np.all(rgb(img) == 0.0)
 
 
 def test_dome_and_ambient_light_a_lambertian_surface(tmp_path, gl_ctx):

@@ -63,15 +63,15 @@ def box(path: str, transform, centre=(0.0, 0.5, 0.0), size: float = 1.0) -> str:
 
 def spot(*lines: str, path: str = "/Spot", eye=(0.0, 6.0, 1.0), target=(0.0, 0.0, 0.0), cone: float = 30.0,
          **inputs) -> str:
-    """A small sphere light with a ShapingAPI cone, aimed from ``eye`` at ``target``."""
-    return light("SphereLight", path, look_at(eye, target), *lines, intensity=inputs.pop("intensity", 200.0),
+    """A small treatAsPoint sphere light with a ShapingAPI cone, aimed from ``eye`` at ``target``."""
+    return light("SphereLight", path, look_at(eye, target), "bool treatAsPoint = 1", *lines, intensity=inputs.pop("intensity", 200.0),
                  radius=0.1, normalize=True, shaping_cone_angle=cone, **inputs)
 
 
 def lamp(*lines: str, path: str = "/Lamp", transform=None, **inputs) -> str:
-    """A small point-like sphere light (cube shadow map: six tiles)."""
+    """A small point-like sphere light, treatAsPoint (no area code; cube shadow map: six tiles)."""
     transform = translate((2.0, 3.0, 0.0)) if transform is None else transform
-    return light("SphereLight", path, transform, *lines, intensity=inputs.pop("intensity", 100.0), radius=0.1,
+    return light("SphereLight", path, transform, "bool treatAsPoint = 1", *lines, intensity=inputs.pop("intensity", 100.0), radius=0.1,
                  normalize=True, **inputs)
 
 
@@ -115,7 +115,7 @@ FEATURES = {
     "two-filters": ([lamp(), spot('uniform token luces:shadow:filter = "hard"')], {},
                     ALWAYS | SHADOW_BITS | {"SHADOW_FILTER_HARD", "LIGHT_CONES"}),
     "rect": ([light("RectLight", "/Rect", look_at((0.0, 4.0, 1.0), (0.0, 0.0, 0.0)), intensity=10.0,
-                    shadow_enable=False)], {}, ALWAYS | {"LIGHT_AREA"}),
+                    shadow_enable=False)], {}, ALWAYS | {"LIGHT_AREA_SHAPES"}),
     "focus": ([spot(shadow_enable=False, shaping_focus=2.0)], {}, ALWAYS | {"LIGHT_CONES", "LIGHT_FOCUS"}),
     "off-every-frame": ([lamp(intensity=0.0)], {}, ALWAYS),
     "phong": ([lamp(shadow_enable=False)], {"specular_model": "phong"}, ALWAYS),  # a model file, not a define

@@ -1,5 +1,5 @@
 """What UsdLux says that Luces does not apply is never silent: one warning per kind, naming it
-(LightFilter, light:filters, CylinderLight, MeshLightAPI / VolumeLightAPI, collection:lightLink, IES
+(LightFilter, light:filters, MeshLightAPI / VolumeLightAPI, collection:lightLink, IES
 profiles), and geometry with MeshLightAPI is still drawn."""
 from __future__ import annotations
 
@@ -59,7 +59,9 @@ def test_ies_profiles_warn_once(tmp_path):
     assert "(inputs:shaping:ies:file A.ies)" in only(warnings, "IES profiles are not applied")
 
 
-def test_cylinder_light_is_named(tmp_path):
-    _, warnings = load(tmp_path, prim("CylinderLight", "/Tube", attr("float", "inputs:length", 2.0)),
-                       prim("CylinderLight", "/Tube2"))
-    assert "unsupported prim type CylinderLight" in only(warnings, "CylinderLight")
+def test_cylinder_light_is_supported(tmp_path):
+    """CylinderLight is an area light now (tests/test_area_lights.py shades it): loaded, no warning."""
+    scene, warnings = load(tmp_path, prim("CylinderLight", "/Tube", attr("float", "inputs:length", 2.0)),
+                           prim("CylinderLight", "/Tube2"))
+    assert not [w for w in warnings if "CylinderLight" in w]
+    assert [(light.kind, light.length.at(1.0)) for light in scene.lights] == [("cylinder", 2.0), ("cylinder", 1.0)]

@@ -16,11 +16,14 @@ from typing import Iterable
 import numpy as np
 
 from ..limits import MAX_LIGHTS
-from ..scene import DISK, DISTANT, DOME, RECT
+from ..scene import CYLINDER, DISK, DISTANT, DOME, RECT, SPHERE
 from ..scene.frame import LightState
+from ..scene.radiometry import shaded_as_area
 from ..blocks import LIGHT_BLOCK
 
 HARD_CONE_SCALE = 1e30
+# The shape codes of shaders/include/area_lights.glsl (AREA_RECT ...); 0: shaded as a point.
+AREA_SHAPES = {RECT: 1, DISK: 2, SPHERE: 3, CYLINDER: 4}
 
 
 def block_size(max_lights: int = MAX_LIGHTS) -> int:
@@ -62,10 +65,8 @@ def light_record(light: LightState, shadow: ShadowSlot = NO_SHADOW) -> np.ndarra
         cone_scale = 1.0 / (cos_inner - cos_outer) if cos_inner - cos_outer > 1e-12 else HARD_CONE_SCALE
     else:
         cos_outer, cone_scale = -2.0, 1.0
-    # Focus exponent; Rect and Disk lights, one-sided cosine emitters, add one power of cos (to the axis).
+    # Focus exponent, at the light's centre (area emitters: their own cosine is in the area integral).
     focus = 0.0 if light.kind == DISTANT else max(light.focus, 0.0)
-    if light.kind in (RECT, DISK):
-        focus += 1.0
     record = np.zeros((), RECORD)
     # Homogeneous position: a point (w = 1), or for a distant light the unit direction towards it
     # (w = 0), so that one branch-free formula lights both (shaders/include/lights.glsl).
@@ -77,9 +78,29 @@ def light_record(light: LightState, shadow: ShadowSlot = NO_SHADOW) -> np.ndarra
     if s is not None:
         record["shadow_color"] = (*s.color, s.falloff_gamma)
     record["model"] = (float(light.light_model), 0.0, 0.0, 0.0)
+    if shaded_as_area(light.kind, light.treat_as_point) and light.emission.projected_area > 0.0:
+        record["area_u"], record["area_v"], record["area_scale"] = _area(light)
     record["shadow_info"] = (float(shadow.cube), shadow.aov_channel, s.distance if s else 0.0,
                              s.falloff if s else 0.0)
     return record
+
+
+def _area(light: LightState) -> tuple[tuple, tuple, tuple]:
+    """The area emitter's shape: its half extents along local X and Y in world space, its code and
+    radius, and 1 / the projected area J refers to (renderer/scene/radiometry.py, positive here), so
+    the shader gets the radiance as J / that area without a second colour. A zero-size emitter
+    stays point-like."""
+    m = light.transform[:3, :3]
+    scale = np.linalg.norm(m, axis=0)
+    half = {RECT: (light.width / 2.0, light.height / 2.0), DISK: (light.radius, light.radius),
+            CYLINDER: (light.length / 2.0, 0.0), SPHERE: (0.0, 0.0)}[light.kind]
+    radius = 0.0
+    if light.kind == SPHERE:
+        radius = light.radius * float(np.mean(scale))
+    elif light.kind == CYLINDER:
+        radius = light.radius * float(scale[1] + scale[2]) / 2.0
+    return ((*(m[:, 0] * half[0]), float(AREA_SHAPES[light.kind])), (*(m[:, 1] * half[1]), radius),
+            (1.0 / light.emission.projected_area, 0.0, 0.0, 0.0))
 
 
 def inert_record() -> np.ndarray:

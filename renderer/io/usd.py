@@ -22,7 +22,7 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
-from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
+from ..scene import (CYLINDER, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
 from ..scene.model import TEXTURED_INPUTS
@@ -35,7 +35,7 @@ from .usd_textures import TextureReader, value_source
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 _LIGHT_KINDS = {"DistantLight": DISTANT, "SphereLight": SPHERE, "RectLight": RECT, "DiskLight": DISK,
-                "DomeLight": DOME}
+                "CylinderLight": CYLINDER, "DomeLight": DOME}
 _RENDERED_PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
 # Render contexts of surface outputs (outputs:<context>:surface) and the material types they name.
 _RENDER_CONTEXTS = {"mtlx": "MaterialX", "mdl": "MDL", "arnold": "Arnold", "ri": "RenderMan"}

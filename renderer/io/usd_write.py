@@ -19,12 +19,13 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade, Vt
 
 from ..errors import SceneError
-from ..scene import DISK, DISTANT, DOME, RECT, SPHERE, Camera, DomeSettings, Instance, Light, Material, Scene, Track
+from ..scene import CYLINDER, DISK, DISTANT, DOME, RECT, SPHERE, Camera, DomeSettings, Instance, Light, Material, Scene, Track
 from ..scene import inputs
 from ..scene.track import HELD
 
 _LIGHT_TYPES = {DISTANT: UsdLux.DistantLight, SPHERE: UsdLux.SphereLight, RECT: UsdLux.RectLight,
-                DISK: UsdLux.DiskLight, DOME: UsdLux.DomeLight}
+                DISK: UsdLux.DiskLight, CYLINDER: UsdLux.CylinderLight,
+                DOME: UsdLux.DomeLight}
 _BOOL = Sdf.ValueTypeNames.Bool
 
 

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
-from ..scene import DISK, DISTANT, DOME, RECT, Light, ShadowSettings, Track
+from ..scene import DISTANT, DOME, Light, ShadowSettings, Track
+from ..scene.radiometry import shaded_as_area
 from ..shadows.settings import MAX_SOFT_TEXELS
 
 
@@ -21,7 +22,7 @@ class Variant:
     unrolled_shadowed: int = 0  # shadowed lights with compile-time indices
     unrolled_lights: int = 0  # ... and unshadowed ones
     specular_phong: bool = False  # the built-in Phong surface model instead of Blinn-Phong (no define: a model file)
-    light_area: bool = False  # rect and disk emitters
+    light_area: bool = False  # area emitters (shaders/include/area_lights.glsl)
     light_cones: bool = False  # ShapingAPI cones
     light_focus: bool = False  # ShapingAPI focus
     shadows: bool = False  # the shadow atlas, its lookups and the depth pass
@@ -46,7 +47,7 @@ class Variant:
         """The ``#define``s of shaders/surface.*: a name with "" for a switch, with a number for a count."""
         out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
                                "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
-        switches = {"LIGHT_AREA": self.light_area,
+        switches = {"LIGHT_AREA_SHAPES": self.light_area,
                     "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
@@ -68,7 +69,7 @@ def light_features(lights: list[Light]) -> dict[str, bool]:
     """The Variant's light switches: cone, focus and area-emitter code only for scenes with such lights."""
     features: dict[str, bool] = {}
     for light in lights:
-        if light.kind in (RECT, DISK):
+        if shaded_as_area(light.kind, light.treat_as_point):
             features["light_area"] = True
         if light.kind != DOME and light.kind != DISTANT and np.any(light.cone_angle.values < 90.0):
             features["light_cones"] = True

@@ -13,7 +13,10 @@ import numpy as np
 
 from ..scene.frame import LightState
 from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene
+from ..scene.radiometry import shaded_as_area
 from ..scene.shading import surface_terms
+from .area import AREA_SAMPLES, area_light
+from .lobes import cone_factor, specular_lobe
 from .raycast import Hits, RayScene
 
 
@@ -45,21 +48,6 @@ class Reference:
     beauty: np.ndarray
     visibility: dict[str, np.ndarray]
     hits: Hits
-
-
-def cone_factor(light: LightState, cos_theta: np.ndarray) -> np.ndarray:
-    """UsdLuxShapingAPI cone times focus at angle theta off the light's -Z axis."""
-    out = np.power(np.maximum(cos_theta, 0.0), light.focus)
-    angle = light.cone_angle
-    if angle < 90.0:
-        lo = math.cos(math.radians(angle))
-        hi = math.cos(math.radians(angle * (1.0 - light.cone_softness)))
-        if hi > lo:
-            x = np.clip((cos_theta - lo) / (hi - lo), 0.0, 1.0)
-            out = out * x * x * (3.0 - 2.0 * x)
-        else:
-            out = out * (cos_theta >= lo)
-    return out
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -112,11 +100,13 @@ def _visibility(rays: RayScene, light: LightState, hits: Hits, ld: np.ndarray, d
 
 
 def render(scene: Scene, t: float, width: int, height: int, camera: str | None = None, *,
-           rays: RayScene | None = None, cull_back_faces: bool = True) -> Reference:
+           rays: RayScene | None = None, cull_back_faces: bool = True, area_samples: int = AREA_SAMPLES) -> Reference:
     """Exact beauty and per-light visibility of ``scene`` at time ``t`` through ``camera``
     (a prim path; the first camera when None). Pass ``rays`` to reuse a built RayScene of the
     same time. Double-sided surfaces face the viewer; the back of a single-sided one is culled
-    like the rasterizer does, or with ``cull_back_faces=False`` shaded with its own normal."""
+    like the rasterizer does, or with ``cull_back_faces=False`` shaded with its own normal.
+    Area lights are integrated with ``area_samples`` stratified samples of their surface per pixel
+    (renderer/reference/area.py); their visibility is the lit fraction of the diffuse irradiance."""
     rays = rays or RayScene(scene, t)
     state = rays.state
     wanted = scene.camera(camera)
@@ -148,17 +138,16 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
         if light.extracted_from is not None:
             continue  # its energy is in the dome's full map, integrated exactly above
         vis = np.full(len(p), np.nan)
-        if light.visible:
+        if light.visible and shaded_as_area(light.kind, light.treat_as_point) and light.emission.projected_area > 0:
+            lit, vis = area_light(rays, light, hits, n, view, k_d, k_s, expo, scene.specular_model == PHONG,
+                                  area_samples)
+            rgb += lit
+        elif light.visible:
             ld, dist, factor = _incidence(light, p)
             cos_n = _dot(n, ld)
             live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0))
             vis[live] = _visibility(rays, light, hits, ld, dist, live)
-            if scene.specular_model == PHONG:
-                lobe = _dot(2.0 * cos_n[live, None] * n[live] - ld[live], view[live])
-            else:
-                half = ld[live] + view[live]
-                lobe = _dot(n[live], half / np.maximum(np.linalg.norm(half, axis=1, keepdims=True), 1e-300))
-            lobe = np.power(np.maximum(lobe, 0.0), expo[live])
+            lobe = specular_lobe(scene.specular_model == PHONG, n[live], ld[live], view[live], expo[live])
             irradiance = light.emission.rgb * factor[live, None]
             lit = irradiance * (light.diffuse * k_d[live] / math.pi * cos_n[live, None]
                                 + light.specular * k_s[live] * lobe[:, None])

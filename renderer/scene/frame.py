@@ -73,6 +73,8 @@ class LightState:
     revision: int
     scripted: bool
     light_model: int = 0  # the light's user light-model copy (docs/shaders.md); 0: the built-in model
+    length: float = 1.0  # CylinderLight length (m, before the transform's scale)
+    treat_as_line: bool = False
 
     @property
     def shines(self) -> bool:
@@ -164,7 +166,8 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
                       float(values["cone_softness"]), float(values["focus"]), float(values["radius"]),
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
-                      shadow, source.dome, source.extracted_from, revision, scripted, light_model)
+                      shadow, source.dome, source.extracted_from, revision, scripted, light_model,
+                      float(values["length"]), bool(values["treat_as_line"]))
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import MAX_SHADOW_RESOLUTION
-from .model import DISK, DISTANT, DOME, RECT, SPHERE
+from .model import CYLINDER, DISK, DISTANT, DOME, RECT, SPHERE
 from .track import Track
 
 ERROR, CLAMP = "error", "clamp"
@@ -45,8 +45,8 @@ ERROR, CLAMP = "error", "clamp"
 FLOAT, DOUBLE, COLOR, BOOL, INT, TOKEN = "float", "double", "color3f", "bool", "int", "token"
 API_PREFIXES = {"inputs:shaping:": "ShapingAPI", "inputs:shadow:": "ShadowAPI"}
 
-ALL_LIGHTS = frozenset({DISTANT, SPHERE, RECT, DISK, DOME})
-SHAPED = frozenset({SPHERE, RECT, DISK})  # ShapingAPI: the kinds the JSON schema gives a cone
+ALL_LIGHTS = frozenset({DISTANT, SPHERE, RECT, DISK, CYLINDER, DOME})
+SHAPED = frozenset({SPHERE, RECT, DISK, CYLINDER})  # ShapingAPI: the kinds the JSON schema gives a cone
 SHADOWED = ALL_LIGHTS - {DOME}
 MATERIAL, CAMERA = frozenset({"material"}), frozenset({"camera"})
 
@@ -157,7 +157,10 @@ INPUTS: tuple[Input, ...] = (
     Input("inputs:normalize", "normalize", BOOL, False, "", ALL_LIGHTS, ANY, ERROR, "a switch", animated=False),
     Input("treatAsPoint", "treat_as_point", BOOL, False, "", frozenset({SPHERE}), ANY, ERROR,
           "a switch: keeps the radius for emission, drops it for shadows", animated=False),
-    Input("inputs:radius", "radius", FLOAT, 0.5, "m", frozenset({SPHERE, DISK}), NONNEG, ERROR, _SIZE),
+    Input("treatAsLine", "treat_as_line", BOOL, False, "", frozenset({CYLINDER}), ANY, ERROR,
+          "a switch: keeps the radius for emission, drops it for shadows", animated=False),
+    Input("inputs:radius", "radius", FLOAT, 0.5, "m", frozenset({SPHERE, DISK, CYLINDER}), NONNEG, ERROR, _SIZE),
+    Input("inputs:length", "length", FLOAT, 1.0, "m", frozenset({CYLINDER}), NONNEG, ERROR, _SIZE),
     Input("inputs:width", "width", FLOAT, 1.0, "m", frozenset({RECT}), NONNEG, ERROR, _SIZE),
     Input("inputs:height", "height", FLOAT, 1.0, "m", frozenset({RECT}), NONNEG, ERROR, _SIZE),
     Input("inputs:angle", "angle", FLOAT, 0.53, "deg", frozenset({DISTANT}), DISTANT_ANGLE, ERROR,

@@ -15,6 +15,7 @@ from .track import Track
 
 # Light kinds, also the integer codes the shaders use (shaders/include/lights.glsl).
 DISTANT, SPHERE, RECT, DISK, DOME = "distant", "sphere", "rect", "disk", "dome"
+CYLINDER = "cylinder"
 
 BLINN_PHONG, PHONG = "blinn-phong", "phong"
 
@@ -203,8 +204,10 @@ class Light:
     diffuse: Track = _track(1.0)
     specular: Track = _track(1.0)
     visible: Track = _track(True)
-    radius: Track = _track(0.5)  # sphere, disk (metres)
+    radius: Track = _track(0.5)  # sphere, disk, cylinder (metres)
     treat_as_point: bool = False
+    length: Track = _track(1.0)  # cylinder, along its local X (metres)
+    treat_as_line: bool = False
     angle: Track = _track(0.53)  # distant, degrees
     width: Track = _track(1.0)  # rect (metres)
     height: Track = _track(1.0)

@@ -12,7 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .model import DISK, DISTANT, DOME, RECT, SPHERE
+from .model import CYLINDER, DISK, DISTANT, DOME, RECT, SPHERE
 
 # Linear Rec.709/sRGB from CIE XYZ.
 _XYZ_TO_RGB = np.array([[3.2404542, -1.5371385, -0.4985314],
@@ -65,6 +65,8 @@ class LightInputs:
     height: float
     angle: float
     treat_as_point: bool
+    length: float = 1.0
+    treat_as_line: bool = False
 
 
 def emitted_radiance(light: LightInputs) -> np.ndarray:
@@ -92,7 +94,21 @@ def surface_area(light: LightInputs) -> float:
         return math.pi * float(light.radius) ** 2 * sx * sy
     if light.kind == RECT:
         return float(light.width) * float(light.height) * sx * sy
+    if light.kind == CYLINDER:  # the side only: UsdLux's cylinder does not emit from its caps
+        return 2.0 * math.pi * cylinder_radius(light) * float(light.length) * sx
     raise ValueError(f"{light.kind} lights have no surface area")
+
+
+def cylinder_radius(light: LightInputs) -> float:
+    """A CylinderLight's world radius: its axis is the local X, so Y and Z scale the radius."""
+    _, sy, sz = axis_scales(light.transform)
+    return float(light.radius) * (sy + sz) / 2.0
+
+
+def shaded_as_area(kind: str, treat_as_point: bool) -> bool:
+    """Whether the shaders integrate the light over its surface (docs/radiometry.md, "Area
+    lights"): rect, disk, cylinder, and a sphere unless ``treatAsPoint``."""
+    return kind in (RECT, DISK, CYLINDER) or (kind == SPHERE and not treat_as_point)
 
 
 @dataclass(frozen=True)
@@ -105,6 +121,9 @@ class Emission:
 
     rgb: np.ndarray
     shadow_radius: float  # size of the emitter for soft shadows (m, or radians for distant)
+    # Area emitters: the area J refers to (J = L * projected_area: pi r^2 for a sphere, the area
+    # for rect and disk, 2 r length for a cylinder seen side-on), so L = J / projected_area; 0 otherwise.
+    projected_area: float = 0.0
 
 
 def emission(light: LightInputs) -> Emission:
@@ -127,9 +146,14 @@ def _emission(light: LightInputs) -> Emission:
     if kind == SPHERE:
         r = math.sqrt(area / (4.0 * math.pi))
         J = L / 4.0 if light.normalize else L * math.pi * r * r
-        return Emission(J, 0.0 if light.treat_as_point else r)
+        return Emission(J, 0.0 if light.treat_as_point else r, math.pi * r * r)
     if kind in (RECT, DISK):
-        # One-sided cosine emitter at the centre: J(theta) = L * A * cos(theta), total power pi*L*A.
+        # One-sided cosine emitter: seen from afar J(theta) = L * A * cos(theta), total power pi*L*A.
         J = L if light.normalize else L * area
-        return Emission(J, math.sqrt(area / math.pi))
+        return Emission(J, math.sqrt(area / math.pi), area)
+    if kind == CYLINDER:
+        # Seen side-on from afar the side is a 2 r x length rectangle of radiance L: J = L * 2 r length.
+        side = 2.0 * cylinder_radius(light) * float(light.length) * axis_scales(light.transform)[0]
+        J = L * side / area if light.normalize else L * side
+        return Emission(J, 0.0 if light.treat_as_line else math.sqrt(side / math.pi), side)
     raise ValueError(f"unknown light kind {kind!r}")

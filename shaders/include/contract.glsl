@@ -18,9 +18,11 @@ struct Surface {
 
 struct LightSample {
     int index;            // the light's record in the light block: lights[index]
-    vec3 to_light;        // unit direction to the light
+    vec3 to_light;        // unit direction to the light (an area light's representative point, for the specular lobe)
     float n_dot_l;        // dot(normal, to_light); may be negative
-    vec3 irradiance;      // at normal incidence (W/m^2 per channel), shadow and shadow colour applied
+    vec3 irradiance;      // at normal incidence from to_light (W/m^2 per channel), shadow and shadow colour applied
+    vec3 cosine_irradiance;  // received, cosine included (the diffuse term's): irradiance * max(n_dot_l, 0), or an area light's exact integral
+    float solid_angle;    // the area light's solid angle (sr), 0 for point-like lights (area_lobe_scale, brdf.glsl)
     float visibility;     // the shadow filter's result, 1 for an unshadowed light
     float diffuse;        // the light's inputs:diffuse
     float specular;       // the light's inputs:specular

@@ -21,8 +21,8 @@ vec3 incident(int i, vec3 p, out vec3 to_light) {
     float t = clamp((cos_axis - axis_cos_outer.w) * lights[i].cone.x, 0.0, 1.0);
     shaping = t * t * (3.0 - 2.0 * t);
 #endif
-#if defined(LIGHT_FOCUS) || defined(LIGHT_AREA)
-    // ShapingAPI focus, and the cosine of a Rect or Disk light's one-sided emission (focus + 1).
+#ifdef LIGHT_FOCUS
+    // ShapingAPI focus (at an area light's centre: shaders/include/area_lights.glsl spreads it).
     float focus = lights[i].cone.y;
     if (focus > 0.0) shaping *= pow(max(cos_axis, 0.0), focus);
 #endif

@@ -6,6 +6,7 @@ vec3 luces_shade(Surface s, LightSample l) {
     // No early exit for back-facing lights: a CPU rasterizer would run the rest anyway.
     float facing = l.n_dot_l > 0.0 ? 1.0 : 0.0;
     float lobe = blinn_phong_lobe(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
-    return l.irradiance * (s.diffuse_color * (l.diffuse * max(l.n_dot_l, 0.0) / PI)
-                           + s.specular_color * (facing * l.specular * lobe));
+    return s.diffuse_color * (l.diffuse / PI) * l.cosine_irradiance
+           + l.irradiance * s.specular_color
+             * (facing * l.specular * lobe * blinn_phong_area_scale(s.exponent, l.solid_angle));
 }
