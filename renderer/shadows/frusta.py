@@ -93,7 +93,7 @@ def _near_far(eye: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]], tan_h
     far = float(np.linalg.norm(np.maximum(np.abs(lo - eye), np.abs(hi - eye)))) * 1.01 + 1e-6
     nearest = min(float(np.linalg.norm(np.clip(eye, b[0], b[1]) - eye)) for b in boxes)
     near = max(0.9 * nearest / math.sqrt(1.0 + 2.0 * tan_half * tan_half), far * 1e-5, 1e-6)
-    return near, far
+    return near, max(far, 2.0 * near)  # boxes within a micron of the light: still a depth range
 
 
 def distant_view(light: LightState, receivers: tuple[np.ndarray, np.ndarray],
