@@ -266,8 +266,10 @@ def test_inspect_prints_the_plan_for_people(capsys):
     assert "frames 1..3 (3)" in out
     assert "1: 4 lights on; shadow maps drawn 4, reused 0" in out
     assert "3: 4 lights on; shadow maps drawn 2, reused 2" in out
-    # frame 1: sun, two spots, lamp (1 + 1 + 1 + 6 tiles); frames 2, 3: sun and lamp (7 tiles each)
-    assert "totals shadow maps drawn 8 (23 tiles), reused 4" in out
+    # frame 1: sun (4 cascades at 1280x720), two spots, lamp (4 + 1 + 1 + 6 tiles); frames 2, 3: sun
+    # and lamp (10 tiles each)
+    assert "totals shadow maps drawn 8 (32 tiles), reused 4" in out
+    assert "1024px x4 pcf, 4 cascades" in out
 
 
 def test_inspect_outside_the_stage_range_plans_held_frames_without_error(capsys):

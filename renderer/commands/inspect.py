@@ -57,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
         shadow = light.get("shadow")
         detail = (f"shadow {shadow['map']} {shadow['resolution']}px x{shadow['tiles']} {shadow['filter']}"
                   if shadow else "no shadow")
+        if shadow and shadow.get("cascades", 1) > 1:
+            detail += f", {shadow['cascades']} cascades"
         out(f"  {light['path']:<40} {light['kind']:<8}{' spot' if light['spot'] else ''}"
             f"{' animated' if light['animated'] else ''}  {detail}", highlight=False)
     out("[bold]shader variant[/] " + " ".join(f"{k}={v}" if v != "" else k for k, v in report["variant"].items()),

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import RenderError
 from ..plan import FrameWork, Plan, PlanSettings, Planner, ShadowedLight
-from ..scene import Camera, Scene, in_shadow_link
+from ..scene import DISTANT, Camera, Scene, in_shadow_link
 from ..scene.frame import FrameState
 from ..shadows.frusta import uses_cube
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
@@ -52,18 +52,22 @@ class ShadowPass:
             if light.shadow is None or (planned is None and not light.scripted):
                 continue  # a scene light the plan leaves unshadowed (off on every frame, or past the limit)
             if light.scripted:
+                # a scripted light keeps the plan's cascades; a new shadow has one map
                 wanted[light.id] = (light, uses_cube(light),
-                                    int(self.settings.shadow_resolution or light.shadow.resolution))
+                                    int(self.settings.shadow_resolution or light.shadow.resolution),
+                                    planned.cascades if planned is not None and light.kind == DISTANT else 1)
             else:
-                wanted[light.id] = (light, planned.cube, planned.resolution)
-        if [(i, c, r) for i, (_, c, r) in wanted.items()] == [(i, s.cube, s.resolution) for i, s in self.layout.items()]:
+                wanted[light.id] = (light, planned.cube, planned.resolution, planned.cascades)
+        if [(i, c, r, n) for i, (_, c, r, n) in wanted.items()] == \
+                [(i, s.cube, s.resolution, s.cascades) for i, s in self.layout.items()]:
             return
         layout, tile = {}, 0
-        for light_id, (light, cube, resolution) in wanted.items():
+        for light_id, (light, cube, resolution, cascades) in wanted.items():
             planned = self.planned.get(light_id)
             index, aov = (planned.index, planned.aov_channel) if planned is not None else (-1, -1)
-            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, light.shadow.filter, aov)
-            tile += 6 if cube else 1
+            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, light.shadow.filter, aov,
+                                             cascades)
+            tile += 6 if cube else cascades
         self.layout = layout
         self._allocate_atlas()
 
@@ -86,6 +90,8 @@ class ShadowPass:
         """Render the shadow tiles of the lights that cast this frame; their slots by light id."""
         slots: dict[int, light_block.ShadowSlot] = {}
         lights = {light.id: light for light in state.lights}
+        if any(s.cascades > 1 for s in self.layout.values()):
+            self.atlas.view_plane = self.planner.frustum(state).depth_plane
         boxes = None
         for light_id, shadowed in self.layout.items():
             light = lights[light_id]
@@ -93,7 +99,8 @@ class ShadowPass:
                 continue
             if light.scripted:  # the plan's views are of the scene's light, not this one
                 boxes = self.planner.instance_boxes(state) if boxes is None else boxes
-                views, key = self.planner.light_work(light, shadowed.cube, shadowed.resolution, state, boxes)
+                views, key = self.planner.light_work(light, shadowed.cube, shadowed.resolution, state, boxes,
+                                                     shadowed.cascades)
             elif shadowed.index in work.views:
                 views, key = work.views[shadowed.index], work.keys[shadowed.index]
             else:
@@ -105,9 +112,10 @@ class ShadowPass:
             # The map in the atlas is reused only when it was drawn for the same key, whatever
             # order frames are rendered in.
             fresh = not self.settings.shadow_reuse or self.keys.get(light_id) != key
+            first_texel = views[0].texel_world if shadowed.cascades > 1 else None
             for face, view in enumerate(views):
                 index = shadowed.first_tile + face
-                self.atlas.set_tile(index, view, shadow, soft)
+                self.atlas.set_tile(index, view, shadow, soft, first_texel)
                 if fresh:
                     self.atlas.render_tile(index, view, lambda vp: self.draw_casters(vp, state, shadow.shadow_link),
                                            shadow.bias)

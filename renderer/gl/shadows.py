@@ -10,6 +10,7 @@ import ctypes
 from typing import Callable
 
 import moderngl
+import numpy as np
 
 from ..errors import RenderError
 from ..limits import MAX_SHADOW_TILES
@@ -74,22 +75,33 @@ class ShadowAtlas:
         self.records = SHADOW_BLOCK.zeros(MAX_SHADOW_TILES=MAX_SHADOW_TILES)
         self.block = ctx.buffer(reserve=self.records.nbytes)
         self.offset_clamp = polygon_offset_clamp(ctx) if slope_clamp else None
+        self.view_plane = np.zeros(4)  # the camera's view depth as a plane: where cascades split
 
     @property
     def bytes(self) -> int:
         return self.side * self.side * BYTES_PER_TEXEL
 
-    def set_tile(self, index: int, view: ShadowView, settings: ShadowState, soft_size: float) -> None:
-        """Fill one tile's ``ShadowTile`` record (declared in renderer/gl/blocks.py) by field name."""
+    def set_tile(self, index: int, view: ShadowView, settings: ShadowState, soft_size: float,
+                 first_texel: float | None = None) -> None:
+        """Fill one tile's ``ShadowTile`` record (declared in renderer/gl/blocks.py) by field name.
+
+        ``first_texel``: a cascade's first cascade's texel; the PCF kernel is that many texels of
+        the first cascade wide in every cascade (fewer taps of coarser texels, one at least), so
+        the penumbra keeps its world size across splits. PCSS sizes its kernel from each tile's
+        own texel and the light's size, so it does already; the normal offset stays in each
+        cascade's texels, since that is what keeps its acne away (docs/cascades.md)."""
         tile, inv = self.tiles[index], 1.0 / self.side
         rec = self.records["tiles"][index]
         rec["view_projection"] = view.view_projection.T  # GLSL's mat4 is stored column by column
         rec["rect"] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
         code = FILTER_USER + settings.user_filter if settings.user_filter >= 0 else FILTERS[settings.filter]
-        rec["filter_params"] = (code, int(settings.kernel), 0.0, float(settings.normal_offset))
+        taps = int(settings.kernel)
+        if first_texel is not None:
+            taps = max(1, round(taps * first_texel / view.texel_world))
+        rec["filter_params"] = (code, taps, 0.0, float(settings.normal_offset))
         rec["projection"] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         clamped = SLOPE_CLAMP_TEXELS if self.offset_clamp is not None else 0.0  # its floor for perspective maps
-        rec["soft"] = (soft_size, view.extent, clamped, 0.0)
+        rec["soft"] = (soft_size, view.extent, clamped, view.split)
 
     def render_tile(self, index: int, view: ShadowView, draw_casters, bias: float) -> None:
         """Depth-only pass of ``draw_casters(view_projection)`` into one tile."""
@@ -117,7 +129,8 @@ class ShadowAtlas:
         self.compare.use(compare_unit)
         self.raw.use(raw_unit)
         for name, value in (("u_shadow_compare", compare_unit), ("u_shadow_depth", raw_unit),
-                            ("u_atlas_texel", (1.0 / self.side, 1.0 / self.side))):
+                            ("u_atlas_texel", (1.0 / self.side, 1.0 / self.side)),
+                            ("u_view_plane", tuple(float(v) for v in self.view_plane))):
             if name in program:  # the GLSL compiler drops what a variant does not use
                 program[name].value = value
 

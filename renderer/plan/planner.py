@@ -21,11 +21,14 @@ from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
 from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
-from ..shadows.frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
+from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views,
+                              choose_cascades, cube_views, distant_view, spot_view, union_box, uses_cube,
                               world_box)
 from ..shadows.settings import validate_settings
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
+RECEIVER_BOXES = 64  # cascades clip the view to each seen box up to this many, to their bounds past it
+CASCADE_SAMPLE_FRAMES = 16  # the plan chooses a light's cascade count from at most this many of its frames
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
 # The light block's size (renderer/gl/light_block.py, shaders/include/lights.glsl): a 16-byte header,
 # then MAX_LIGHTS records of six vec4 and one zero record after them; tests/test_layers.py checks it.
@@ -57,10 +60,11 @@ class ShadowedLight:
     first_tile: int
     filter: str
     aov_channel: int
+    cascades: int = 1  # a distant light's maps along the view depth (renderer/shadows/frusta.py)
 
     @property
     def tiles(self) -> int:
-        return 6 if self.cube else 1
+        return 6 if self.cube else self.cascades
 
 
 @dataclass
@@ -134,10 +138,30 @@ class Planner:
                 self.warnings.append(f"{light.path}: renders without shadows: the shadow atlas holds at most "
                                      f"{MAX_SHADOW_TILES} tiles (6 per point light) and earlier lights use {tile}")
                 continue
+            cascades = self.cascade_count(i, res) if light.kind == DISTANT else 1
+            if tile + cascades > MAX_SHADOW_TILES:
+                cascades = MAX_SHADOW_TILES - tile
+                self.warnings.append(f"{light.path}: {cascades} shadow cascades: the shadow atlas holds at most "
+                                     f"{MAX_SHADOW_TILES} tiles and earlier lights use {tile}")
             filt = self.settings.shadow_filter or light.shadow.filter
-            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1))
-            tile += tiles
+            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1, cascades))
+            tile += 6 if cube else cascades
         return out
+
+    def cascade_count(self, index: int, resolution: int) -> int:
+        """Scene light ``index``'s cascades: ``luces:shadow:cascades``, or where that is 0 the most
+        any sampled frame needs for texels no larger than pixels (renderer/shadows/frusta.py)."""
+        authored = int(self.scene.lights[index].shadow.cascades)
+        if authored or not self.states:
+            return max(authored, 1)
+        step = max(1, len(self.states) // CASCADE_SAMPLE_FRAMES)
+        counts = []
+        for state in self.states[::step]:
+            light = state.lights[index]
+            receivers, casters = self.receivers_casters(light, state, self.instance_boxes(state))
+            counts.append(choose_cascades(light, self.frustum(state), receivers, casters, resolution,
+                                          light.shadow.cascade_split_lambda))
+        return max(counts)
 
     def fit_budget(self, shadowed: list[ShadowedLight]) -> int:
         """Atlas side; halves the largest maps (with a warning) until the atlas fits the budget."""
@@ -167,11 +191,11 @@ class Planner:
         return boxes
 
     def light_work(self, light: LightState, cube: bool, resolution: int, state: FrameState,
-                   boxes: list) -> tuple[list[ShadowView], str]:
+                   boxes: list, cascades: int = 1) -> tuple[list[ShadowView], str]:
         """The light's shadow views this frame and the key of its map: a digest of everything the
         map depends on (views, the casters they see and where, resolution, depth bias), so a map
         is reused exactly when it would be drawn the same."""
-        views, casters = self.views_for(light, cube, resolution, state, boxes)
+        views, casters = self.views_for(light, cube, resolution, state, boxes, cascades)
         digest = hashlib.sha1(f"{resolution}:{light.shadow.bias!r}".encode())
         for v in views:
             digest.update(v.view_projection.tobytes())
@@ -179,23 +203,41 @@ class Planner:
             digest.update(str(i).encode() + state.instances[i].transform.tobytes())
         return views, digest.hexdigest()
 
+    def frustum(self, state: FrameState) -> ViewFrustum:
+        """The main camera's frustum this frame (what cascades are fitted to)."""
+        cam = state.camera(self.camera.path)
+        return camera_frustum(view_matrix(cam), projection_matrix(cam, self.settings.width / self.settings.height),
+                              self.settings.height)
+
+    def caster_indices(self, light: LightState, state: FrameState, boxes: list) -> list[int]:
+        return [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
+                if b is not None and inst.cast_shadows and in_shadow_link(light.shadow.shadow_link, inst.path)
+                and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
+
+    def receivers_casters(self, light: LightState, state: FrameState,
+                          boxes: list) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray, np.ndarray]]]:
+        """A distant light's receivers (the boxes the camera sees; past RECEIVER_BOXES of them,
+        their bounds) and caster boxes."""
+        f = self.frustum(state)
+        seen = [b for b in boxes if b is not None and box_in_frustum(b, f.view_projection)]
+        if not seen:
+            seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
+        if len(seen) > RECEIVER_BOXES:
+            seen = [union_box(seen)]
+        return seen, [boxes[i] for i in self.caster_indices(light, state, boxes)]
+
     def views_for(self, light: LightState, cube: bool, resolution: int, state: FrameState,
-                  boxes: list) -> tuple[list[ShadowView], list[int]]:
-        """The light's shadow views this frame and the casters they can see."""
-        casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow.shadow_link, inst.path)
-                   and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
-        caster_boxes = [boxes[i] for i in casters]
+                  boxes: list, cascades: int = 1) -> tuple[list[ShadowView], list[int]]:
+        """The light's shadow views this frame (``cascades`` of them for a distant light) and the
+        casters they can see."""
+        casters = self.caster_indices(light, state, boxes)
         if light.kind == DISTANT:
-            cam = state.camera(self.camera.path)
-            aspect = self.settings.width / self.settings.height
-            cam_vp = projection_matrix(cam, aspect) @ view_matrix(cam)
-            seen = [b for b in boxes if b is not None and box_in_frustum(b, cam_vp)]
-            if not seen:
-                seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
-            lo = np.min([b[0] for b in seen], axis=0)
-            hi = np.max([b[1] for b in seen], axis=0)
-            views = [distant_view(light, (lo, hi), caster_boxes, resolution)]
+            receivers, caster_boxes = self.receivers_casters(light, state, boxes)
+            if cascades > 1:
+                views = cascade_views(light, self.frustum(state), receivers, caster_boxes, resolution, cascades,
+                                      light.shadow.cascade_split_lambda)
+            else:
+                views = [distant_view(light, union_box(receivers), caster_boxes, resolution)]
         elif cube:
             views = cube_views(light, [b for b in boxes if b is not None], resolution)
         else:
@@ -215,7 +257,7 @@ class Planner:
                 if s.index not in on or not light.shadow.enabled:
                     last.pop(s.index, None)
                     continue
-                views, key = self.light_work(light, s.cube, s.resolution, state, boxes)
+                views, key = self.light_work(light, s.cube, s.resolution, state, boxes, s.cascades)
                 work.views[s.index] = views
                 work.keys[s.index] = key
                 if self.settings.shadow_reuse and last.get(s.index) == key:
@@ -251,6 +293,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
             shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
         fields.update(shadow_features(shadows, filters))
         fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
+        fields["shadow_cascades"] = any(s.cascades > 1 for s in shadowed)
         if "shadow" in settings.aovs and shadowed:
             fields["shadow_aov_targets"] = max(1, math.ceil(len(shadowed) / 4))
     else:

@@ -21,11 +21,19 @@ def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
                                                               else "perspective"),
                                "resolution": s.resolution, "tiles": s.tiles, "filter": s.filter,
                                "bias": light.shadow.bias, "normal_offset": light.shadow.normal_offset,
-                               "kernel": light.shadow.kernel}
+                               "kernel": light.shadow.kernel, "cascades": s.cascades}
+            if s.cascades > 1:
+                entry["shadow"]["cascade_split_lambda"] = light.shadow.cascade_split_lambda
         lights.append(entry)
     frames = [{"time": w.time, "lights_on": [scene.lights[i].path for i in w.lights_on],
                "shadow_renders": [scene.lights[i].path for i in w.shadow_renders],
-               "shadow_reuses": [scene.lights[i].path for i in w.shadow_reuses]} for w in plan.frames]
+               "shadow_reuses": [scene.lights[i].path for i in w.shadow_reuses],
+               # each cascaded light's split depths (m along the view) and its tiles' texels (m)
+               "cascade_splits": {scene.lights[i].path: [v.split for v in views[:-1]]
+                                  for i, views in w.views.items() if shadowed[i].cascades > 1},
+               "cascade_texels": {scene.lights[i].path: [v.texel_world for v in views]
+                                  for i, views in w.views.items() if shadowed[i].cascades > 1}}
+              for w in plan.frames]
     total = {"shadow_renders": sum(len(w.shadow_renders) for w in plan.frames),
              "shadow_reuses": sum(len(w.shadow_reuses) for w in plan.frames),
              "shadow_tiles_drawn": sum(shadowed[i].tiles for w in plan.frames for i in w.shadow_renders)}

@@ -29,6 +29,7 @@ class Variant:
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
+    shadow_cascades: bool = False  # some distant light's shadow is split into cascades
     shadow_aov_targets: int = 0  # colour targets of four shadow AOV channels each
     sh_order: int | None = None  # SH lighting of this order; None: no SH code
     sh_per_vertex: bool = False  # SH evaluated per vertex
@@ -48,6 +49,7 @@ class Variant:
         switches = {"LIGHT_AREA": self.light_area,
                     "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
+                    "SHADOW_CASCADES": self.shadow_cascades,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
                     "SH_SHADOWED": self.sh_shadowed, "VERTEX_COLOR": self.vertex_color,
                     **{f"SHADOW_FILTER_{filt.upper()}": True for filt in self.shadow_filters}}

@@ -40,6 +40,9 @@ class ShadowState:
     falloff_gamma: float
     shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None
     user_filter: int = -1  # the light's user shadow filter copy (docs/shaders.md); -1: the built-in ``filter``
+    cascades: int = 0  # distant lights: luces:shadow:cascades (0: the plan chooses)
+    cascade_split_lambda: float = 0.75
+    contact: float = 0.0  # luces:shadow:contact (m); 0: no contact shadow
 
 
 @dataclass(frozen=True)
@@ -157,7 +160,8 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
         shadow = ShadowState(bool(s["enable"]) and shadow_enabled, int(s["resolution"]), str(s["filter"]),
                              int(s["kernel"]), float(s["bias"]), float(s["normal_offset"]),
                              tuple(float(c) for c in np.asarray(s["color"]).reshape(3)), float(s["distance"]),
-                             float(s["falloff"]), float(s["falloff_gamma"]), values["shadow_link"], user_filter)
+                             float(s["falloff"]), float(s["falloff_gamma"]), values["shadow_link"], user_filter,
+                             int(s["cascades"]), float(s["cascade_split_lambda"]), float(s["contact"]))
     emitted = emission(LightInputs(**{f.name: values[f.name] for f in fields(LightInputs)}))
     return LightState(light_id, source.path, source.kind, np.asarray(values["transform"], dtype=np.float64),
                       emitted, float(values["diffuse"]), float(values["specular"]), float(values["cone_angle"]),

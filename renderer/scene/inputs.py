@@ -80,6 +80,7 @@ class Range:
 ANY, NONNEG, POSITIVE, UNIT = Range(), Range(0.0), Range(0.0, open_min=True), Range(0.0, 1.0)
 CONE_ANGLE, DISTANT_ANGLE, KELVIN = Range(0.0, 90.0), Range(0.0, 180.0), Range(1000.0, 40000.0)
 SHADOW_RESOLUTION, SHADOW_KERNEL = Range(16.0, float(MAX_SHADOW_RESOLUTION)), Range(1.0, 8.0)
+CASCADES = Range(0.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -191,6 +192,15 @@ INPUTS: tuple[Input, ...] = (
     Input("luces:shadow:kernel", "shadow.kernel", INT, 1, "taps", SHADOWED, SHADOW_KERNEL, ERROR,
           "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8",
           animated=False),
+    Input("luces:shadow:cascades", "shadow.cascades", INT, 0, "maps", frozenset({DISTANT}), CASCADES, ERROR,
+          "0 lets the plan choose 1 to 4 maps along the view depth (renderer/shadows/frusta.py); more than 4 "
+          "cost more than they resolve", animated=False),
+    Input("luces:shadow:cascadeSplitLambda", "shadow.cascade_split_lambda", DOUBLE, 0.75, "", frozenset({DISTANT}),
+          UNIT, ERROR, "the blend of logarithmic (1) and uniform (0) cascade splits; outside 0..1 a split "
+                       "falls outside the view", animated=False),
+    Input("luces:shadow:contact", "shadow.contact", DOUBLE, 0.0, "m", SHADOWED, NONNEG, ERROR,
+          "the length of the screen-space contact-shadow march towards the light (0: off); a negative "
+          "length marches away from it", animated=False),
     Input("inputs:diffuseColor", "diffuse_color", COLOR, (0.18, 0.18, 0.18), "", MATERIAL, NONNEG, CLAMP,
           "UsdPreviewSurface gives no bound; a negative albedo reflects negative light, so Luces uses 0"),
     Input("inputs:specularColor", "specular_color", COLOR, (0.0, 0.0, 0.0), "", MATERIAL, NONNEG, CLAMP,

@@ -2,7 +2,9 @@
 
 Pure numpy (no GL), so the plan, the tests and the renderer agree on the same matrices.
 Distant lights get an orthographic box fitted to the receivers the camera can see and the casters
-between them and the light, snapped to whole texels so shadows do not shimmer; spot lights a
+between them and the light, snapped to whole texels so shadows do not shimmer, or cascades: one
+such box per slice of the view depth (practical split scheme), each fitted to its slice clipped to
+the receivers' bounds; spot lights a
 perspective frustum from the cone; point, rect and disk lights six cube faces slightly wider than
 90 degrees so filtering never crosses a face edge.
 """
@@ -14,9 +16,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene import DISTANT
+from ..scene.camera import _BOX_FACES, _clip_polygon
 from ..scene.frame import LightState
 
 CUBE_MARGIN_TEXELS = 6  # extra texels around each cube face: the widest filter that stays seamless
+CASCADE_MARGIN_TEXELS = 4  # texels around each cascade's slice: room for the filter and the normal offset
+# Each cascade's last CASCADE_BLEND of its far split's depth blends into the next cascade
+# (shaders/include/shadows.glsl), so the next one is fitted from there on.
+CASCADE_BLEND = 0.1
+MAX_CASCADES = 4
+LAST_SPLIT = 1e30  # the split of the last cascade: every depth is nearer
 # +X, -X, +Y, -Y, +Z, -Z: the axis each face looks along, and its up vector (OpenGL cube convention).
 CUBE_FACES = [((1, 0, 0), (0, -1, 0)), ((-1, 0, 0), (0, -1, 0)), ((0, 1, 0), (0, 0, 1)),
               ((0, -1, 0), (0, 0, -1)), ((0, 0, 1), (0, -1, 0)), ((0, 0, -1), (0, -1, 0))]
@@ -33,6 +42,8 @@ class ShadowView:
     orthographic: bool
     texel_world: float  # world size of one texel: at unit distance (perspective) or absolute (ortho)
     extent: float  # ortho: width of the box (m); perspective: 2*tan(fov/2)
+    split: float = 0.0  # a cascade's far end in view depth (LAST_SPLIT for the last); 0: not a cascade
+    nearest: float = 0.0  # a cascade's nearest receiver depth (where its texels are largest on screen)
 
     @property
     def view_projection(self) -> np.ndarray:
@@ -96,24 +107,28 @@ def _near_far(eye: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]], tan_h
     return near, far
 
 
-def distant_view(light: LightState, receivers: tuple[np.ndarray, np.ndarray],
-                 casters: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
-    """Orthographic box around the visible receivers, deep enough for every caster towards the light."""
-    m = light.transform
-    to_light = m[:3, 2] / np.linalg.norm(m[:3, 2])
-    view = _look(np.zeros(3), -to_light)
-    rc = box_corners(*receivers) @ view[:3, :3].T
-    x0, y0 = rc[:, 0].min(), rc[:, 1].min()
-    x1, y1 = rc[:, 0].max(), rc[:, 1].max()
-    z_lo, z_hi = rc[:, 2].min(), rc[:, 2].max()
+def _light_view(light: LightState) -> np.ndarray:
+    """World -> light space of a distant light: a rotation only, so texel snapping is world-fixed."""
+    to_light = light.transform[:3, 2] / np.linalg.norm(light.transform[:3, 2])
+    return _look(np.zeros(3), -to_light)
+
+
+def _fit_ortho(view: np.ndarray, points: np.ndarray, casters: list[tuple[np.ndarray, np.ndarray]],
+               span: float, resolution: int, margin: int = 0) -> ShadowView:
+    """Orthographic box around light-space ``points`` (the receivers to cover) of width ``span``
+    (quantised so it steps rarely, widened by ``margin`` texels), its centre snapped to whole texels,
+    deep enough for every caster towards the light."""
+    x0, y0 = points[:, 0].min(), points[:, 1].min()
+    x1, y1 = points[:, 0].max(), points[:, 1].max()
+    z_lo, z_hi = points[:, 2].min(), points[:, 2].max()
     for box in casters:
         cc = box_corners(*box) @ view[:3, :3].T
         if cc[:, 0].max() >= x0 and cc[:, 0].min() <= x1 and cc[:, 1].max() >= y0 and cc[:, 1].min() <= y1:
             z_hi = max(z_hi, cc[:, 2].max())
-    # Stable extent: the box's diagonal, quantised to 1/16 of its power of two, then texel-snapped.
-    span = max(math.hypot(x1 - x0, y1 - y0), 1e-6)
+    # Stable extent: quantised to 1/16 of its power of two, then texel-snapped.
+    span = max(span, 1e-6)
     step = 2.0 ** math.floor(math.log2(span)) / 16.0
-    extent = math.ceil(span / step) * step
+    extent = math.ceil(span / step) * step * resolution / (resolution - 2 * margin)
     texel = extent / resolution
     cx = math.floor(((x0 + x1) / 2) / texel) * texel
     cy = math.floor(((y0 + y1) / 2) / texel) * texel
@@ -121,6 +136,181 @@ def distant_view(light: LightState, receivers: tuple[np.ndarray, np.ndarray],
     near, far = -z_hi - 0.01 * depth, -z_lo + 0.01 * depth
     proj = _ortho(cx - extent / 2, cx + extent / 2, cy - extent / 2, cy + extent / 2, near, far)
     return ShadowView(view, proj, near, far, True, texel, extent)
+
+
+def union_box(boxes: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+
+def distant_view(light: LightState, receivers: tuple[np.ndarray, np.ndarray],
+                 casters: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
+    """Orthographic box around the visible receivers, deep enough for every caster towards the light.
+    Its width is the receivers' light-space diagonal, which turning the light changes little."""
+    view = _light_view(light)
+    rc = box_corners(*receivers) @ view[:3, :3].T
+    span = math.hypot(np.ptp(rc[:, 0]), np.ptp(rc[:, 1]))
+    return _fit_ortho(view, rc, casters, span, resolution)
+
+
+@dataclass(frozen=True)
+class ViewFrustum:
+    """The main camera's frustum, for fitting cascades: its corners at the near and the far plane
+    (each in the order (-1,-1), (1,-1), (1,1), (-1,1) of NDC), view depth as a world-space plane
+    (depth = plane . (p, 1)) and the world size of one pixel per unit depth (perspective) or in all."""
+
+    near_corners: np.ndarray
+    far_corners: np.ndarray
+    near: float
+    far: float
+    depth_plane: np.ndarray
+    side_planes: np.ndarray  # (4, 4) world-space planes, >= 0 inside
+    pixel_scale: float
+    perspective: bool
+    view_projection: np.ndarray  # world -> the camera's clip space
+
+    def pixel(self, depth: float) -> float:
+        """World size of one pixel (of the image's height) at view depth ``depth``."""
+        return self.pixel_scale * depth if self.perspective else self.pixel_scale
+
+    def slice_corners(self, d0: float, d1: float) -> np.ndarray:
+        """The eight corners of the frustum between view depths d0 and d1 (near four first)."""
+        def at(d: float) -> np.ndarray:
+            return self.near_corners + (self.far_corners - self.near_corners) * ((d - self.near) / (self.far - self.near))
+        return np.vstack([at(d0), at(d1)])
+
+    def slice_planes(self, d0: float, d1: float) -> np.ndarray:
+        """The six planes of the slice between d0 and d1, >= 0 inside."""
+        near = self.depth_plane - np.array([0.0, 0.0, 0.0, d0])
+        far = np.array([0.0, 0.0, 0.0, d1]) - self.depth_plane
+        return np.vstack([self.side_planes, near, far])
+
+
+def camera_frustum(view: np.ndarray, projection: np.ndarray, height: int) -> ViewFrustum:
+    """The camera's ViewFrustum from its world -> view and view -> clip matrices."""
+    inv = np.linalg.inv(projection @ view)
+    ndc = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
+
+    def corners(z: float) -> np.ndarray:
+        c = np.array([inv @ np.array([x, y, z, 1.0]) for x, y in ndc])
+        return c[:, :3] / c[:, 3:]
+
+    near_c, far_c = corners(-1.0), corners(1.0)
+    plane = -view[2]
+    near, far = float(plane[:3] @ near_c[0] + plane[3]), float(plane[:3] @ far_c[0] + plane[3])
+    m = projection @ view
+    sides = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1]])
+    perspective = abs(projection[3, 2]) > 0.5
+    scale = 2.0 / (projection[1, 1] * height)
+    return ViewFrustum(near_c, far_c, near, far, plane, sides, scale, perspective, m)
+
+
+def _slice_faces(corners: np.ndarray) -> list[list[np.ndarray]]:
+    quads = ((0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7))
+    return [[corners[i] for i in q] for q in quads]
+
+
+def _box_planes(lo: np.ndarray, hi: np.ndarray, slack: float) -> np.ndarray:
+    eye = np.eye(3)
+    return np.array([[*eye[a], -(lo[a] - slack)] for a in range(3)] + [[*-eye[a], hi[a] + slack] for a in range(3)])
+
+
+def clip_slice(frustum: ViewFrustum, d0: float, d1: float, box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Vertices of the view slice [d0, d1] intersected with the box (an (n, 3) array, empty when
+    they do not meet): the faces of each clipped by the planes of the other."""
+    lo, hi = box
+    corners = box_corners(lo, hi)
+    planes = frustum.slice_planes(d0, d1)
+    sides = corners @ planes[:, :3].T + planes[:, 3]  # (corner, plane), >= 0 inside
+    if np.any(np.all(sides < 0.0, axis=0)):
+        return np.zeros((0, 3))  # wholly outside one plane
+    if np.all(sides >= 0.0):
+        return corners  # wholly inside
+    slack = 1e-6 * max(float(np.max(np.abs(np.concatenate([lo, hi])))), 1.0)  # a flat box still has an inside
+    faces = [([corners[i] for i in f], planes) for f in _BOX_FACES]
+    faces += [(f, _box_planes(lo, hi, slack)) for f in _slice_faces(frustum.slice_corners(d0, d1))]
+    points: list[np.ndarray] = []
+    for polygon, planes in faces:
+        for plane in planes:
+            polygon = _clip_polygon(polygon, plane)
+            if not polygon:
+                break
+        points += polygon
+    return np.array(points).reshape(-1, 3)
+
+
+def clip_slice_boxes(frustum: ViewFrustum, d0: float, d1: float,
+                     boxes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Vertices of the view slice [d0, d1] intersected with each box (one (n, 3) array)."""
+    return np.vstack([clip_slice(frustum, d0, d1, box) for box in boxes] + [np.zeros((0, 3))])
+
+
+def cascade_splits(near: float, far: float, count: int, split_lambda: float) -> list[float]:
+    """The practical split scheme: view depths d_0 = near .. d_count = far, each a blend (weight
+    ``split_lambda``) of the logarithmic split near (far/near)^(i/count) and the uniform one."""
+    return [split_lambda * near * (far / near) ** (i / count) + (1.0 - split_lambda) * (near + (far - near) * i / count)
+            for i in range(count + 1)]
+
+
+def cascade_views(light: LightState, frustum: ViewFrustum, receivers: list[tuple[np.ndarray, np.ndarray]],
+                  casters: list[tuple[np.ndarray, np.ndarray]], resolution: int, count: int,
+                  split_lambda: float) -> list[ShadowView]:
+    """``count`` orthographic tiles along the view depth, each fitted to its slice of the view
+    clipped to the receivers' boxes (from the previous split's blend band on), texel-snapped. The
+    splits span the depths where the camera sees a receiver.
+
+    A slice's width is the diagonal of its unclipped light-space bounds at most (which moving the
+    camera does not change) and of the clipped ones where those are smaller; quantised, so it
+    steps rarely: between steps texel snapping keeps every texel where it was.
+    """
+    view = _light_view(light)
+    whole = clip_slice_boxes(frustum, frustum.near, frustum.far, receivers)
+    if len(whole) == 0:  # the camera sees no receiver: cascades over its whole range, over the receivers
+        near, far = frustum.near, frustum.far
+    else:
+        depths = whole @ frustum.depth_plane[:3] + frustum.depth_plane[3]
+        near, far = max(float(depths.min()), frustum.near), min(float(depths.max()), frustum.far)
+        far = max(far, near * 1.0001)
+    splits = cascade_splits(near, far, count, split_lambda)
+    out = []
+    for c in range(count):
+        d0 = splits[c] * (1.0 - CASCADE_BLEND) if c else splits[0]
+        d1 = splits[c + 1]
+        points = clip_slice_boxes(frustum, d0, d1, receivers)
+        if len(points) == 0:  # nothing seen in this slice: a texel's worth of its middle
+            points = frustum.slice_corners(d0, d1).mean(axis=0, keepdims=True)
+        nearest = float(np.min(points @ frustum.depth_plane[:3] + frustum.depth_plane[3]))
+        lp = points @ view[:3, :3].T
+        slice_lp = frustum.slice_corners(d0, d1) @ view[:3, :3].T
+        span = min(math.hypot(np.ptp(lp[:, 0]), np.ptp(lp[:, 1])),
+                   float(np.max(np.linalg.norm(slice_lp[:, None, :2] - slice_lp[None, :, :2], axis=-1))))
+        fitted = _fit_ortho(view, lp, casters, span, resolution, CASCADE_MARGIN_TEXELS)
+        split = d1 if c < count - 1 else LAST_SPLIT
+        out.append(ShadowView(fitted.view, fitted.projection, fitted.near, fitted.far, True, fitted.texel_world,
+                              fitted.extent, split, max(nearest, frustum.near)))
+    return out
+
+
+def texels_per_pixel(views: list[ShadowView], frustum: ViewFrustum) -> float:
+    """The largest ratio of a tile's texel to a pixel where its nearest receiver is seen: above 1
+    the shadow map, not the image, resolves the shadow's edges."""
+    return max(v.texel_world / frustum.pixel(max(v.nearest, frustum.near)) for v in views)
+
+
+def choose_cascades(light: LightState, frustum: ViewFrustum, receivers: list[tuple[np.ndarray, np.ndarray]],
+                    casters: list[tuple[np.ndarray, np.ndarray]], resolution: int, split_lambda: float) -> int:
+    """The fewest cascades (1 to MAX_CASCADES) whose texels are no larger than a pixel where the
+    camera sees them; where none is, the count whose worst texel is smallest."""
+    ratios = []
+    for count in range(1, MAX_CASCADES + 1):
+        views = cascade_views(light, frustum, receivers, casters, resolution, count, split_lambda)
+        if count == 1:  # one map: the whole view's receivers, as the single-map fit covers them
+            single = distant_view(light, union_box(receivers), casters, resolution)
+            views = [ShadowView(single.view, single.projection, single.near, single.far, True, single.texel_world,
+                                single.extent, 0.0, views[0].nearest)]
+        ratios.append(texels_per_pixel(views, frustum))
+        if ratios[-1] <= 1.0:
+            return count
+    return 1 + int(np.argmin(ratios))
 
 
 def box_in_frustum(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarray) -> bool:

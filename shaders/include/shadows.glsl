@@ -102,12 +102,10 @@ const int FILTER_USER = 3;  // user filter k has filter code FILTER_USER + k
 #include "luces/user_shadow_filters.glsl"
 #endif
 
-// Fraction of light number `light` reaching point p with normal n (1 lit, 0 shadowed).
-float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
+// Fraction of light number `light` reaching point p with normal n through shadow tile t.
+float tile_visibility(int light, int t, vec3 p, vec3 n, float n_dot_l) {
     vec3 light_position = lights[light].position.xyz;  // used by point-like lights only
     vec4 shadow_info = lights[light].shadow_info;
-    int t = int(lights[light].cone.w);
-    if (shadow_info.x > 0.5) t += cube_face(p - light_position);
     vec4 proj = tiles[t].projection;
     vec4 filter_params = tiles[t].filter_params;
     // Normal offset: move the lookup along the normal by a few texels' world size at p, scaled by
@@ -159,4 +157,29 @@ float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     }
 #endif
     return visibility;
+}
+
+#ifdef SHADOW_CASCADES
+uniform vec4 u_view_plane;  // the camera's view depth of p is dot(u_view_plane, vec4(p, 1))
+const float CASCADE_BLEND = 0.1;  // renderer/shadows/frusta.py: the band before a split that blends
+#endif
+
+// Fraction of light number `light` reaching point p with normal n (1 lit, 0 shadowed).
+float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
+    int t = int(lights[light].cone.w);
+    if (lights[light].shadow_info.x > 0.5) t += cube_face(p - lights[light].position.xyz);
+#ifdef SHADOW_CASCADES
+    // A distant light's cascades (soft.w: the view depth each ends at; 0: no cascades): the first
+    // whose split lies beyond p, and across the last CASCADE_BLEND before its split, the next.
+    if (tiles[t].soft.w > 0.0) {
+        float d = dot(u_view_plane, vec4(p, 1.0));
+        while (d > tiles[t].soft.w) ++t;
+        float split = tiles[t].soft.w;
+        float w = clamp((d - split * (1.0 - CASCADE_BLEND)) / (split * CASCADE_BLEND), 0.0, 1.0);
+        float v = tile_visibility(light, t, p, n, n_dot_l);
+        if (w > 0.0) v = mix(v, tile_visibility(light, t + 1, p, n, n_dot_l), w);
+        return v;
+    }
+#endif
+    return tile_visibility(light, t, p, n, n_dot_l);
 }
