@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import attr, box_mesh, ground, material, mesh, prim, write_stage, xform
+from conftest import attr, box_mesh, ground, light, material, mesh, prim, write_stage, xform
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.io.usd import load_usd
 from renderer.plan import PlanSettings, make_plan
@@ -190,3 +190,25 @@ def test_inspect_shows_the_cascades(tmp_path, authored):
     assert len(splits) == authored - 1 and splits == sorted(splits) and splits[0] > 0.5
     assert report["totals"]["shadow_tiles_drawn"] == authored
     assert "SHADOW_CASCADES" in report["variant"]
+
+
+def test_over_budget_the_maps_that_see_nothing_on_screen_are_halved_first(tmp_path):
+    """A sun in two cascades, a spot on the post and two spots aimed away from the view: five 1024
+    tiles, a 4096 atlas; in 16 MiB (2048^2) the two spots that light nothing the camera sees give
+    way and the others keep their 1024 texels."""
+    def spot(path: str, eye, target) -> str:
+        return light("SphereLight", path, look_at(eye, target), attr("float", "inputs:shaping:cone:angle", 30.0),
+                     intensity=5.0)
+    path = write_stage(tmp_path, ground(size=100.0), post("/Post", 0.3, -3.0), material(), cam(),
+                       sun(TO_SUN, attr("int", "luces:shadow:cascades", 2)),
+                       spot("/Seen", (0.3, 3.0, -2.0), (0.3, 0.0, -3.0)),
+                       spot("/AwayA", (0.0, 2.0, 5.0), (0.0, 0.0, 12.0)),
+                       spot("/AwayB", (3.0, 2.0, 5.0), (3.0, 0.0, 12.0)))
+    scene = load_usd(path)
+    plan = make_plan(scene, [1.0], PlanSettings(width=SIZE, height=SIZE, shadow_budget_bytes=16 << 20),
+                     scene.cameras[0])
+    assert {s.path: s.resolution for s in plan.shadowed} == {"/Sun": 1024, "/Seen": 1024, "/AwayA": 512,
+                                                             "/AwayB": 512}
+    assert plan.atlas_side == 2048
+    assert plan.warnings == [f"/Away{k}: shadow map lowered from 1024 to 512 to fit the 16 MiB shadow budget "
+                             "(its tiles see nothing the camera sees)" for k in "AB"]

@@ -207,7 +207,9 @@ def contact_gap(folder: Path, gl_ctx, zenith: float, resolution: int | None) -> 
     texel, finest): the farthest ground point beyond that face, within 8 texels of it and away from
     the shadow's sides, that the shadow map leaves lit although the reference has it in shadow
     (0 when none); the shadow texel's world size; the nearest compared point to the face."""
-    stage = box_stage(folder, *([attr("int", "luces:shadow:resolution", resolution)] if resolution else []),
+    # one map (no cascades): the texel the strip is measured in is the map's
+    stage = box_stage(folder, attr("int", "luces:shadow:cascades", 1),
+                      *([attr("int", "luces:shadow:resolution", resolution)] if resolution else []),
                       zenith=zenith, eye=(1.6, 1.0, 1.3), target=(0.6, 0.0, 0.0))
     scene = load_usd(stage)
     size = 128
@@ -442,15 +444,18 @@ def point_lights(folder: Path, count: int) -> Path:
 
 
 def test_a_shadow_budget_that_cannot_fit_lowers_the_largest_maps_with_a_warning(tmp_path, gl_ctx, capsys):
-    """The demo's nine 1024 tiles (a 4096^2 atlas, 64 MiB) in 1 MiB: maps are halved, largest first,
-    each step stated in plan.warnings, until the atlas fits (9 x 128^2 in 512^2: 1 MiB)."""
+    """The demo's nine 1024 tiles (a 4096^2 atlas, 64 MiB) in 1 MiB: maps are halved, the one whose
+    texels are smallest on screen first, each step stated in plan.warnings with its texels per
+    pixel, until the atlas fits in 512^2 (1 MiB)."""
     scene = load_usd(SCENES / "courtyard.usda")
     renderer, frames = shadowed_render(scene, gl_ctx, (64, 36), shadow_budget_mib=1)
     plan = renderer.plan
     assert plan.memory["shadow_atlas"] <= 1 << 20 and plan.atlas_side == 512
-    assert [s.resolution for s in plan.shadowed] == [128] * 4
-    assert len(plan.warnings) == 12 and all("to fit the 1 MiB shadow budget" in w for w in plan.warnings)
-    assert plan.warnings[0] == "/World/Lights/Sun: shadow map lowered from 1024 to 512 to fit the 1 MiB shadow budget"
+    # the spots' texels are the smallest on screen (they light a little of the view up close)
+    assert [s.resolution for s in plan.shadowed] == [256, 64, 64, 128]
+    assert len(plan.warnings) == 13 and all("to fit the 1 MiB shadow budget" in w for w in plan.warnings)
+    assert plan.warnings[0] == ("/World/Lights/SpotLeft: shadow map lowered from 1024 to 512 to fit the 1 MiB "
+                                "shadow budget (0.05 texels per pixel where seen)")
     assert np.all(np.isfinite(frames[1.0]))
     ref = reference(scene, 1.0, 64, 36)
     for s in plan.shadowed:  # coarse maps still shadow the right places
@@ -458,7 +463,8 @@ def test_a_shadow_budget_that_cannot_fit_lowers_the_largest_maps_with_a_warning(
     code = main(["render", str(SCENES / "courtyard.usda"), "-o", str(tmp_path / "f.####.exr"), "--frames", "1",
                  "--width", "32", "--height", "18", "--quiet", "--shadow-budget", "1"])
     err = " ".join(capsys.readouterr().err.split())  # rich wraps long lines
-    assert code == 0 and err.count("to fit the 1 MiB shadow budget") == 12
+    small = make_plan(scene, [1.0], PlanSettings(width=32, height=18, shadow_budget_bytes=1 << 20), scene.camera())
+    assert code == 0 and err.count("to fit the 1 MiB shadow budget") == len(small.warnings) > 10
 
 
 def test_a_shadow_budget_that_cannot_fit_even_64x64_maps_is_an_error(tmp_path, capsys):

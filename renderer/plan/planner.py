@@ -21,7 +21,7 @@ from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
 from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
-from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views,
+from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views, clip_slice_boxes,
                               choose_cascades, cube_views, distant_view, spot_view, union_box, uses_cube,
                               world_box)
 from ..shadows.settings import validate_settings
@@ -163,22 +163,63 @@ class Planner:
                                           light.shadow.cascade_split_lambda))
         return max(counts)
 
+    def texel_footprints(self, shadowed: list[ShadowedLight]) -> dict[int, float]:
+        """Each shadowed light's texels per pixel on the first frame: the largest ratio of a texel's
+        world size to a pixel's, over the receiver points the camera sees in its tiles (vertices of
+        the view clipped to the seen boxes, and their centres); 0 where its tiles see none of them.
+        Halving a map doubles it, so the map with the smallest ratio loses least."""
+        if not self.states or not shadowed:
+            return {}
+        state = self.states[0]
+        boxes = self.instance_boxes(state)
+        frustum = self.frustum(state)
+        seen = [b for b in boxes if b is not None and box_in_frustum(b, frustum.view_projection)]
+        points = clip_slice_boxes(frustum, frustum.near, frustum.far, seen)
+        points = np.vstack([points] + [np.clip((b[0] + b[1]) / 2, b[0], b[1])[None] for b in seen])
+        if len(points) == 0:
+            return {s.index: 0.0 for s in shadowed}
+        homogeneous = np.hstack([points, np.ones((len(points), 1))])
+        pixel = np.array([frustum.pixel(max(float(d), frustum.near))
+                          for d in homogeneous @ frustum.depth_plane])
+        out = {}
+        for s in shadowed:
+            light = state.lights[s.index]
+            views, _ = self.views_for(light, s.cube, s.resolution, state, boxes, s.cascades)
+            ratio = 0.0
+            for v in views:
+                clip = homogeneous @ v.view_projection.T
+                inside = (clip[:, 3] > 0) & np.all(np.abs(clip[:, :3]) <= clip[:, 3:4], axis=1)
+                if not inside.any():
+                    continue
+                texel = np.full(int(inside.sum()), v.texel_world) if v.orthographic else \
+                    v.texel_world * np.linalg.norm(points[inside] - light.transform[:3, 3], axis=1)
+                ratio = max(ratio, float(np.max(texel / pixel[inside])))
+            out[s.index] = ratio
+        return out
+
     def fit_budget(self, shadowed: list[ShadowedLight]) -> int:
-        """Atlas side; halves the largest maps (with a warning) until the atlas fits the budget."""
+        """Atlas side. Over budget, maps are halved (each with a warning) where that costs the
+        image least: the map whose texels are smallest on screen (texel_footprints) first, so the
+        budget goes where the camera looks; among equals, the largest."""
+        footprint = self.texel_footprints(shadowed)
         while True:
             sizes = [s.resolution for s in shadowed for _ in range(s.tiles)]
             side, _ = pack_tiles(sizes)
             if side * side * BYTES_PER_TEXEL <= self.settings.shadow_budget_bytes or not sizes:
                 return side
-            biggest = max(shadowed, key=lambda s: s.resolution)
-            if biggest.resolution <= 64:
+            candidates = [s for s in shadowed if s.resolution > 64]
+            if not candidates:
                 from ..errors import RenderError
                 raise RenderError("shadow maps do not fit the shadow memory budget even at 64x64",
                                   hint="raise --shadow-budget or disable some lights' shadows")
-            self.warnings.append(f"{biggest.path}: shadow map lowered from {biggest.resolution} to "
-                                 f"{biggest.resolution // 2} to fit the {self.settings.shadow_budget_bytes >> 20} MiB "
-                                 "shadow budget")
-            biggest.resolution //= 2
+            chosen = min(candidates, key=lambda s: (round(footprint.get(s.index, 0.0), 3), -s.resolution * s.tiles))
+            ratio = footprint.get(chosen.index, 0.0)
+            seen = f"{ratio:.2f} texels per pixel where seen" if ratio > 0 else "its tiles see nothing the camera sees"
+            self.warnings.append(f"{chosen.path}: shadow map lowered from {chosen.resolution} to "
+                                 f"{chosen.resolution // 2} to fit the {self.settings.shadow_budget_bytes >> 20} MiB "
+                                 f"shadow budget ({seen})")
+            chosen.resolution //= 2
+            footprint[chosen.index] = ratio * 2.0
 
     # -- per frame -----------------------------------------------------------------------------
     def instance_boxes(self, state: FrameState) -> list[tuple[np.ndarray, np.ndarray] | None]:
