@@ -560,7 +560,12 @@ def test_no_shadow_slope_clamp_on_the_command_line(tmp_path):
     unclamped caster offset: more light leaks along its inside corners than by default (EXRs read back)."""
     from renderer.io.exr import read_exr
 
-    room = SCENES / "stress" / "camera_inside_room.usda"
+    from renderer.io.usd_overrides import override_layer
+
+    # one map, as authored before cascades: the plan would split this sun's shadow
+    room = tmp_path / "one_map.usda"
+    room.write_text(override_layer(load_usd(SCENES / "stress" / "camera_inside_room.usda"),
+                                   str(SCENES / "stress" / "camera_inside_room.usda"), {"cascades": 1}, 1))
     lit = {}
     for flags in ([], ["--no-shadow-slope-clamp"]):
         out = tmp_path / ("unclamped" if flags else "default") / "f.####.exr"

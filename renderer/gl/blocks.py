@@ -182,7 +182,9 @@ SHADOW_TILE = Struct("ShadowTile", (
     Field("projection", "vec4", comment="x near, y far, z 1 = orthographic, w texel world size (ortho) or per "
                                         "metre (persp)"),
     Field("soft", "vec4", comment="x light size for PCSS (m, or tan(angle/2) for distant), y extent, z texels "
-                                  "the casters' slope offset is clamped to (0: unclamped), w unused"),
+                                  "the casters' slope offset is clamped to (0: unclamped), w a cascade's far "
+                                  "split in view depth (0: not a cascade)"),
+    Field("contact", "vec4", comment="x contact-shadow march length (m; 0: none), yzw unused"),
 ))
 
 SHADOW_BLOCK = Block("ShadowBlock", (

@@ -39,8 +39,9 @@ if TYPE_CHECKING:
 
 # Uniform block bindings of shaders/surface.*
 LIGHT_BINDING, SHADOW_BINDING, SH_BINDING, TRANSFER_BINDING = 0, 1, 2, 3
-# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths); user textures start here.
-FIRST_USER_TEXTURE_UNIT = 3
+# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths), the contact-shadow depth 3
+# (renderer/gl/contact.py); user textures start here.
+FIRST_USER_TEXTURE_UNIT = 4
 
 
 def _f4(value: Any) -> bytes:

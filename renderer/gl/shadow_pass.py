@@ -16,10 +16,12 @@ import numpy as np
 from ..errors import RenderError
 from ..plan import FrameWork, Plan, PlanSettings, Planner, ShadowedLight
 from ..scene import DISTANT, Camera, Scene, in_shadow_link
+from ..scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from ..scene.frame import FrameState
 from ..shadows.frusta import uses_cube
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from . import light_block
+from .contact import ContactDepth
 from .counters import Counters
 from .geometry import SceneGeometry
 from .shadows import ShadowAtlas
@@ -42,6 +44,7 @@ class ShadowPass:
         # light id -> the plan's tiles for the scene lights it shadows; layout: the tiles now, by light id
         self.planned = {light_ids[s.index]: s for s in plan.shadowed}
         self.layout = dict(self.planned)
+        self.contact = ContactDepth(ctx, (settings.width, settings.height)) if plan.variant.shadow_contact else None
         self._allocate_atlas()
 
     def sync_layout(self, state: FrameState) -> None:
@@ -84,6 +87,7 @@ class ShadowPass:
         if self.atlas is not None:
             self.atlas.release()
         self.atlas = ShadowAtlas(self.ctx, sizes, self.slope_clamp)
+        self.atlas.contact = self.contact
         self.keys.clear()
 
     def draw_shadows(self, work: FrameWork, state: FrameState) -> dict[int, light_block.ShadowSlot]:
@@ -126,7 +130,20 @@ class ShadowPass:
                 self.counters.shadow_reuses += 1
             slots[light_id] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube, shadowed.aov_channel)
         self.atlas.upload()
+        if self.contact is not None:
+            self.contact.draw(self.camera_view_projection(state), lambda vp: self.draw_casters(vp, state, None))
         return slots
+
+    def camera_view_projection(self, state: FrameState) -> np.ndarray:
+        """The main camera's world -> clip, its clipping range fitted to the casters it sees."""
+        cam = state.camera(self.planner.camera.path)
+        aspect = self.settings.width / self.settings.height
+        view = view_matrix(cam)
+        boxes = [(self.scene.meshes[data.mesh].bounds, view @ inst.transform)
+                 for inst, data in zip(state.instances, self.scene.instances)
+                 if inst.visible and data.cast_shadows and np.linalg.det(inst.transform[:3, :3]) != 0.0]
+        near, far = fitted_clipping_range(cam, aspect, boxes)
+        return projection_matrix(cam, aspect, near, far) @ view
 
     def draw_casters(self, view_projection: np.ndarray, state: FrameState,
                      shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None) -> None:
@@ -145,3 +162,5 @@ class ShadowPass:
     def release(self) -> None:
         if self.atlas is not None:
             self.atlas.release()
+        if self.contact is not None:
+            self.contact.release()

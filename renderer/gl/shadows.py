@@ -19,6 +19,7 @@ from ..shadows.frusta import ShadowView
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from ..shadows.settings import FILTERS
 from .blocks import SHADOW_BLOCK
+from .contact import ContactDepth
 from .entry_points import gl_function
 
 FILTER_USER = len(FILTERS)  # user shadow filter k has code FILTER_USER + k (shaders/include/shadows.glsl)
@@ -76,6 +77,7 @@ class ShadowAtlas:
         self.block = ctx.buffer(reserve=self.records.nbytes)
         self.offset_clamp = polygon_offset_clamp(ctx) if slope_clamp else None
         self.view_plane = np.zeros(4)  # the camera's view depth as a plane: where cascades split
+        self.contact: ContactDepth | None = None  # the contact-shadow depth, bound with the atlas
 
     @property
     def bytes(self) -> int:
@@ -102,6 +104,7 @@ class ShadowAtlas:
         rec["projection"] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         clamped = SLOPE_CLAMP_TEXELS if self.offset_clamp is not None else 0.0  # its floor for perspective maps
         rec["soft"] = (soft_size, view.extent, clamped, view.split)
+        rec["contact"] = (float(settings.contact), 0.0, 0.0, 0.0)
 
     def render_tile(self, index: int, view: ShadowView, draw_casters, bias: float) -> None:
         """Depth-only pass of ``draw_casters(view_projection)`` into one tile."""
@@ -125,7 +128,10 @@ class ShadowAtlas:
         self.block.write(self.records.tobytes())
 
     def bind(self, program: moderngl.Program, block_binding: int, compare_unit: int, raw_unit: int) -> None:
+        """The block and the atlas's samplers; the contact-shadow depth, where drawn, on ``raw_unit + 1``."""
         self.block.bind_to_uniform_block(block_binding)
+        if self.contact is not None:
+            self.contact.bind(program, raw_unit + 1)
         self.compare.use(compare_unit)
         self.raw.use(raw_unit)
         for name, value in (("u_shadow_compare", compare_unit), ("u_shadow_depth", raw_unit),

@@ -335,6 +335,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         fields.update(shadow_features(shadows, filters))
         fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
         fields["shadow_cascades"] = any(s.cascades > 1 for s in shadowed)
+        fields["shadow_contact"] = any(scene.lights[s.index].shadow.contact > 0 for s in shadowed)
         if "shadow" in settings.aovs and shadowed:
             fields["shadow_aov_targets"] = max(1, math.ceil(len(shadowed) / 4))
     else:

@@ -30,6 +30,7 @@ class Variant:
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
     shadow_cascades: bool = False  # some distant light's shadow is split into cascades
+    shadow_contact: bool = False  # some light marches contact shadows (a depth pre-pass)
     shadow_aov_targets: int = 0  # colour targets of four shadow AOV channels each
     sh_order: int | None = None  # SH lighting of this order; None: no SH code
     sh_per_vertex: bool = False  # SH evaluated per vertex
@@ -49,7 +50,7 @@ class Variant:
         switches = {"LIGHT_AREA": self.light_area,
                     "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
-                    "SHADOW_CASCADES": self.shadow_cascades,
+                    "SHADOW_CASCADES": self.shadow_cascades, "SHADOW_CONTACT": self.shadow_contact,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
                     "SH_SHADOWED": self.sh_shadowed, "VERTEX_COLOR": self.vertex_color,
                     **{f"SHADOW_FILTER_{filt.upper()}": True for filt in self.shadow_filters}}

@@ -164,9 +164,52 @@ uniform vec4 u_view_plane;  // the camera's view depth of p is dot(u_view_plane,
 const float CASCADE_BLEND = 0.1;  // renderer/shadows/frusta.py: the band before a split that blends
 #endif
 
+#ifdef SHADOW_CONTACT
+uniform sampler2D u_contact_depth;        // the casters' window depth from the camera (renderer/gl/contact.py)
+uniform mat4 u_contact_view_projection;   // world -> clip of that pass
+uniform vec4 u_contact_depth_params;      // its projection's m22, m23, m32, m33
+const int CONTACT_STEPS = 12;
+
+float contact_view_depth(float ndc_z) {
+    vec4 m = u_contact_depth_params;
+    return -(m.y - ndc_z * m.w) / (ndc_z * m.z - m.x);
+}
+
+// Contact shadow: 0 where a march of `len` metres from p towards the light passes behind a caster
+// in the camera's depth (by less than `len`: farther behind is another object's back), else 1.
+// Each step's tolerance is the depth buffer's own change over one texel there (plus 0.2 % of the
+// depth): a surface seen at a grazing angle spans a wide depth within a texel, and the march's
+// first steps, still over the receiver's own texel, would otherwise find it in front of them.
+float contact_visibility(vec3 p, vec3 to_light, float len) {
+    vec2 texel = 1.0 / vec2(textureSize(u_contact_depth, 0));
+    for (int i = 1; i <= CONTACT_STEPS; ++i) {
+        vec4 clip = u_contact_view_projection * vec4(p + to_light * (len * float(i) / float(CONTACT_STEPS)), 1.0);
+        if (clip.w <= 0.0) break;
+        vec3 ndc = clip.xyz / clip.w;
+        if (any(greaterThan(abs(ndc), vec3(1.0)))) break;  // off screen: nothing known there
+        vec2 uv = ndc.xy * 0.5 + 0.5;
+        float sample_depth = contact_view_depth(ndc.z);
+        float scene_depth = contact_view_depth(texture(u_contact_depth, uv).r * 2.0 - 1.0);
+        float across = contact_view_depth(texture(u_contact_depth, uv + vec2(texel.x, 0.0)).r * 2.0 - 1.0);
+        float up = contact_view_depth(texture(u_contact_depth, uv + vec2(0.0, texel.y)).r * 2.0 - 1.0);
+        float tolerance = max(abs(across - scene_depth), abs(up - scene_depth)) + 0.002 * sample_depth;
+        float gap = sample_depth - scene_depth;
+        if (gap > tolerance && gap < len) return 0.0;
+    }
+    return 1.0;
+}
+#endif
+
 // Fraction of light number `light` reaching point p with normal n (1 lit, 0 shadowed).
 float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {
     int t = int(lights[light].cone.w);
+#ifdef SHADOW_CONTACT
+    float contact = tiles[t].contact.x;
+    if (contact > 0.0) {
+        vec3 to_light = normalize(lights[light].position.xyz - p * lights[light].position.w);
+        if (contact_visibility(p, to_light, contact) == 0.0) return 0.0;
+    }
+#endif
     if (lights[light].shadow_info.x > 0.5) t += cube_face(p - lights[light].position.xyz);
 #ifdef SHADOW_CASCADES
     // A distant light's cascades (soft.w: the view depth each ends at; 0: no cascades): the first

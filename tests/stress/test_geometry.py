@@ -133,12 +133,18 @@ def _inside_edge_distance(run, positions: np.ndarray) -> np.ndarray:
 
 
 def _lit_band(run, image: np.ndarray) -> tuple[int, float]:
-    """(lit pixels, farthest lit pixel from an inside edge in shadow texels of the sun)."""
+    """(lit pixels, farthest lit pixel from an inside edge in shadow texels of the sun: of the
+    cascade each pixel is shaded from, where the plan splits the sun's shadow)."""
     lit = np.max(image[..., :3], axis=-1) > 0.0
     sun = run.renderer.plan.shadowed[0]
-    texel = run.renderer.plan.frames[0].views[sun.index][0].texel_world
-    distance = _inside_edge_distance(run, _positions(run.refs[1.0])[lit])
-    return int(lit.sum()), float(distance.max(initial=0.0)) / texel
+    views = run.renderer.plan.frames[0].views[sun.index]
+    positions = _positions(run.refs[1.0])[lit]
+    depth = positions @ run.renderer.shadow_pass.atlas.view_plane[:3] + run.renderer.shadow_pass.atlas.view_plane[3]
+    texel = np.array([views[0].texel_world])
+    if len(views) > 1:
+        texel = np.array([v.texel_world for v in views])[np.searchsorted([v.split for v in views], depth)]
+    texels = _inside_edge_distance(run, positions) / texel
+    return int(lit.sum()), float(texels.max(initial=0.0))
 
 
 def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, record_property):
@@ -160,4 +166,8 @@ def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, rec
            lit_pixels_unclamped=lit_unclamped, leak_band_texels_unclamped=band_unclamped)
     assert run.numbers["mismatch[Sun]"] < MISMATCH_LIMIT
     assert band < 1.2, f"light {band:.2f} texels from an inside edge ({lit} pixels lit)"
-    assert band_unclamped > 1.5 * band and lit_unclamped > 1.5 * lit  # what the clamp fixed
+    # The plan splits this sun into cascades, whose texels near the camera are small enough that
+    # the unclamped offset leaks no farther; with one map it leaks twice as far
+    # (tests/test_shadows.py::test_no_shadow_slope_clamp_on_the_command_line). With contact shadows
+    # the inside is exactly 0 (tests/test_contact.py).
+    assert band_unclamped >= band and lit_unclamped >= lit
