@@ -67,8 +67,9 @@ def test_the_shipped_blocks_layouts():
     assert [record.fields[n][1] for n in record.names] == [0, 16, 32, 48, 64, 80, 96] and record.itemsize == 112
     assert light.itemsize == 16 + (MAX_LIGHTS + 1) * 112
     tile = SHADOW_BLOCK.dtype(MAX_SHADOW_TILES=MAX_SHADOW_TILES)["tiles"].base
-    assert offsets(tile) == {"view_projection": 0, "rect": 64, "filter_params": 80, "projection": 96, "soft": 112}
-    assert tile.itemsize == 128
+    assert offsets(tile) == {"view_projection": 0, "rect": 64, "filter_params": 80, "projection": 96, "soft": 112,
+                             "contact": 128}
+    assert tile.itemsize == 144
     assert SH_BLOCK.dtype(SH_ORDER=2).itemsize == 9 * 16 and SH_RADIANCE_BLOCK.dtype().itemsize == 9 * 16
 
 
