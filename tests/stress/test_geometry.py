@@ -153,8 +153,8 @@ def test_camera_inside_a_double_sided_box_sees_only_shadow(gl_ctx, tmp_path, rec
     inside edge: the 2 x 2 texels of a PCF tap on the floor next to a sun-side wall straddle the
     box's silhouette in the map (the ground far below lies beyond it), which a floor point closer
     than one texel of the map, 1 / cos 30 deg = 1.15 texels on the floor, sees. Everywhere else the
-    image is exactly 0. Without the clamp on the casters' slope offset (shadow_slope_clamp=False)
-    the sun-side walls are pushed behind the floor they stand on and the leak is twice as wide."""
+    image is exactly 0. The band is measured in texels of the cascade each lit pixel is shaded
+    from (the plan splits this sun's shadow); contact shadows close it (tests/test_contact.py)."""
     run = run_case("camera_inside_room", gl_ctx, tmp_path, record_property)
     image, ref = run.frames[1.0], run.refs[1.0]
     assert np.all(ref.beauty[..., :3] == 0.0)
