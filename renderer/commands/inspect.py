@@ -61,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
         shadow = light.get("shadow")
         detail = (f"shadow {shadow['map']} {shadow['resolution']}px x{shadow['tiles']} {shadow['filter']}"
                   if shadow else "no shadow")
+        if shadow and shadow.get("cascades", 1) > 1:
+            detail += f", {shadow['cascades']} cascades"
         out(f"  {light['path']:<40} {light['kind']:<8}{' spot' if light['spot'] else ''}"
             f"{' animated' if light['animated'] else ''}  {detail}", highlight=False)
     for shader in report["user_shaders"]:

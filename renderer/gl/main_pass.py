@@ -41,9 +41,10 @@ if TYPE_CHECKING:
 
 # Uniform block bindings of shaders/surface.*
 LIGHT_BINDING, SHADOW_BINDING, SH_BINDING, TRANSFER_BINDING = 0, 1, 2, 3
-# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths); material textures (one unit
-# per slot of shaders/include/textures.glsl) 3..10; user textures start after them.
-FIRST_MATERIAL_TEXTURE_UNIT = 3
+# Texture units: the shadow atlas has 1 (compare) and 2 (raw depths), the contact-shadow depth 3
+# (renderer/gl/contact.py); material textures (one unit per slot of shaders/include/textures.glsl)
+# 4..11; user textures start after them.
+FIRST_MATERIAL_TEXTURE_UNIT = 4
 TEXTURE_SLOTS = tuple(TEXTURED_INPUTS)  # slot k of shaders/include/textures.glsl: its input
 FIRST_USER_TEXTURE_UNIT = FIRST_MATERIAL_TEXTURE_UNIT + len(TEXTURE_SLOTS)
 
