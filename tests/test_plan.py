@@ -256,6 +256,7 @@ def test_inspect_json_is_stable_and_is_the_plan():
     scene = renderer.load(COURTYARD)
     expected = plan_report(make_plan(scene, frames, RenderSettings().plan_settings(), scene.camera()), scene)
     expected["warnings"] = list(scene.warnings) + expected["warnings"]
+    expected["user_shaders"] = []  # the courtyard binds none (docs/shaders.md)
     assert json.loads(outputs[0]) == json.loads(json.dumps(expected))
 
 
@@ -266,10 +267,9 @@ def test_inspect_prints_the_plan_for_people(capsys):
     assert "frames 1..3 (3)" in out
     assert "1: 4 lights on; shadow maps drawn 4, reused 0" in out
     assert "3: 4 lights on; shadow maps drawn 2, reused 2" in out
-    # frame 1: sun (4 cascades at 1280x720), two spots, lamp (4 + 1 + 1 + 6 tiles); frames 2, 3: sun
-    # and lamp (10 tiles each)
-    assert "totals shadow maps drawn 8 (32 tiles), reused 4" in out
-    assert "1024px x4 pcf, 4 cascades" in out
+    # frame 1: sun, two spots, lamp (1 + 1 + 1 + 6 tiles); frames 2, 3: sun and lamp (7 tiles each)
+    assert "totals shadow maps drawn 8 (23 tiles), reused 4" in out
+    assert "orthographic 1024px x1 pcf" in out  # one map: the default (luces:shadow:cascades 0 asks the plan)
 
 
 def test_inspect_outside_the_stage_range_plans_held_frames_without_error(capsys):
