@@ -334,7 +334,7 @@ class FramesFailed(RenderError):
 def job_metadata(scene: Scene, settings: RenderSettings) -> dict[str, str]:
     """What every EXR of this job records about the job (renderer/gl/frame_output.py), known before
     any GL: ``--resume`` keeps an existing frame only when these match."""
-    return {"luces:sceneHash": scene_hash(scene.source), "luces:settings": json.dumps(asdict(settings), sort_keys=True),
+    return {"luces:sceneHash": scene_hash(scene), "luces:settings": json.dumps(asdict(settings), sort_keys=True),
             "luces:version": __version__}
 
 

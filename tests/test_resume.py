@@ -79,3 +79,20 @@ def test_resume_renders_again_and_names_frames_of_another_job(tmp_path, capsys):
     assert "--resume: rendering frame 2 again: f.0002.exr: shadow_filter 'hard', this job None" in err, err
     _, spec = read_exr(tmp_path / "out" / "f.0002.exr")
     assert '"shadow_filter": null' in spec.getattribute("luces:settings")
+
+
+def test_resume_redoes_frames_after_the_job_changed_a_light(tmp_path, capsys):
+    """luces:sceneHash covers the job files too: a job's light edit is another job's frames."""
+    import json
+    scene = write_stage(tmp_path, ground(), material(), camera(),
+                        light("SphereLight", "/L", np.eye(4), intensity=10.0), start=1.0, end=2.0)
+    job = tmp_path / "job.json"
+    job.write_text(json.dumps({"version": 1, "scene": scene.name, "lights": {"/L": {"intensity": 20.0}}}))
+    pattern = tmp_path / "out" / "f.####.exr"
+    assert luces(capsys, "render", job, "-o", pattern, *SMALL)[0] == 0
+    code, err = luces(capsys, "render", job, "-o", pattern, *SMALL, "--resume")
+    assert code == 0 and "rendered 0 frames, 2 skipped" in err, err
+    job.write_text(json.dumps({"version": 1, "scene": scene.name, "lights": {"/L": {"intensity": 40.0}}}))
+    code, err = luces(capsys, "render", job, "-o", pattern, *SMALL, "--resume")
+    assert code == 0 and "rendered 2 frames" in err and "skipped" not in err, err
+    assert "--resume: rendering frame 1 again: f.0001.exr: luces:sceneHash" in err, err

@@ -56,7 +56,7 @@ class PoolEntry:
 def sequence_job(scene: Scene, scene_file: str | Path, frames: list[float], paths: list[Path],
                  settings: RenderSettings, *, strict: bool, fail_fast: bool) -> SequenceJob:
     """The job as workers get it: the scene by absolute path, the hash the client read."""
-    return SequenceJob(scene_path=str(Path(scene_file).resolve()), scene_hash=scene_hash(scene.source),
+    return SequenceJob(scene_path=str(Path(scene_file).resolve()), scene_hash=scene_hash(scene),
                        camera=settings.camera, strict=strict, frames=tuple(frames),
                        paths=tuple(str(p.resolve()) for p in paths), settings=settings, run=uuid.uuid4().hex,
                        fail_fast=fail_fast)

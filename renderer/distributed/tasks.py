@@ -133,7 +133,7 @@ class RendererCache(WorkerPlugin):
             scene = renderer.load(path, camera=job.camera, strict=job.strict)
         except LucesError as exc:
             raise RenderError(f"{self.who()} cannot load the scene: {exc}", file=str(path), hint=_SHARED_FS) from None
-        found = scene_hash(scene.source)
+        found = scene_hash(scene)
         if found != job.scene_hash:
             raise RenderError(f"{self.who()} reads another version of the scene {scene.source} (hash {found!r}, "
                               f"the client's {job.scene_hash!r})", file=str(path),

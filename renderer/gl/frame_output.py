@@ -32,11 +32,16 @@ def overflows_half(pixels: np.ndarray) -> bool:
     return bool(finite.size and np.abs(finite).max() > HALF_MAX)
 
 
-def scene_hash(path: str) -> str:
-    p = Path(path)
-    if not p.is_file():
+def scene_hash(scene: Scene) -> str:
+    """luces:sceneHash: the scene file's bytes and those of the jobs that changed it (so --resume
+    redoes frames after a job's edit). Sublayers, references, textures and shaders are not in it."""
+    files = [p for p in (Path(n) for n in (*scene.job_files, scene.source)) if p.is_file()]
+    if not files:
         return ""
-    return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+    digest = hashlib.sha256()
+    for p in files:
+        digest.update(p.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 class FrameOutput:
@@ -107,7 +112,7 @@ class FrameOutput:
             "worldToNDC": projection_matrix(cam, w / h) @ view,
             "luces:frame": float(t),
             "luces:scene": self.scene.source,
-            "luces:sceneHash": scene_hash(self.scene.source),
+            "luces:sceneHash": scene_hash(self.scene),
             "luces:settings": self.settings_json(),
             "luces:version": __version__,
             "luces:glRenderer": self.gl_renderer,

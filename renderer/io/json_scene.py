@@ -145,6 +145,7 @@ def load_job(path: str | Path) -> tuple[Scene, dict[str, Any]]:
         from .usd import load_usd
 
         scene, settings = load_usd(scene_file), render_defaults()
+    scene.job_files = tuple(str(p) for p, _, _ in chain)
     for path, doc, text in reversed(chain):
         builder = _Builder(path, {})
         builder.override_lights(scene, doc.get("lights", {}))

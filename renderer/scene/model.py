@@ -231,6 +231,7 @@ class Scene:
     """Everything a render needs, over the whole frame range."""
 
     source: str
+    job_files: tuple[str, ...] = ()  # the render jobs that changed it, outermost first (their edits count too)
     meshes: list[Mesh] = field(default_factory=list)
     materials: list[Material] = field(default_factory=lambda: [Material()])
     instances: list[Instance] = field(default_factory=list)
