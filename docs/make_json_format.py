@@ -34,7 +34,7 @@ def type_of(prop: dict) -> str:
             return type_of(DEFS[name[5:]]) + ", animatable"
         if name in ("name",):
             return "name"
-        if name in ("transform", "shadow", "shadow_link", "dome", "render"):
+        if name in ("transform", "shadow", "shadow_link", "light_link", "dome", "render"):
             return f"[{name}](#{name.replace('_', '-')})"
         return type_of(DEFS[name])
     if "enum" in prop:
@@ -145,6 +145,7 @@ def sections() -> dict[str, str]:
         "light": light_table(),
         "shadow": table(DEFS["shadow"]["properties"]),
         "shadow_link": table(DEFS["shadow_link"]["properties"]),
+        "light_link": table(DEFS["light_link"]["properties"]),
         "dome": table(DEFS["dome"]["properties"]),
         "camera": table(DEFS["camera"]["properties"], DEFS["camera"]["required"]),
         "render": table(DEFS["render"]["properties"]),

@@ -239,8 +239,8 @@ class Renderer:
         self.main_pass.upload_environment(state.ambient, domes)
         # The plan's slots at least (the unrolled shadowed prefix reads them), more where scripts added shadows.
         slot_count = max(len(slots), self.plan.variant.shadowed_slots)
-        block = light_block.pack(lights, shadowed_slots=slot_count)
-        self.main_pass.upload_lights(block)
+        slots = light_block.slot_lights(lights, shadowed_slots=slot_count)
+        self.main_pass.upload_lights(light_block.pack(lights, shadowed_slots=slot_count), slots)
         if self.shadow_pass is not None:
             self.main_pass.bind_atlas(self.shadow_pass.atlas)
         self.main_pass.set_camera(state.camera(self.camera.path), state)

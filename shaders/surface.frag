@@ -45,6 +45,9 @@ uniform float u_roughness;
 uniform vec3 u_emissive;
 uniform vec3 u_ambient;       // scene ambient + constant dome radiance
 uniform bool u_double_sided;  // single-sided surfaces are back-face culled by GL state instead
+#ifdef LIGHT_LINKING
+uniform uvec4 u_unlinked;  // bit i: the light in slot i does not light this draw (collection:lightLink)
+#endif
 
 layout(location = 0) out vec4 out_color;
 #ifdef SHADOW_AOV_TARGETS
@@ -62,6 +65,9 @@ float shadow_aov[4 * SHADOW_AOV_TARGETS];  // each shadowed light's visibility, 
 
 // Adds light i's reflected radiance, from the surface model, to `color`.
 void add_light(int i, bool shadowed, Surface s, inout vec3 color) {
+#ifdef LIGHT_LINKING
+    if ((u_unlinked[i >> 5] & (1u << uint(i & 31))) != 0u) return;
+#endif
     LightSample l;
     l.index = i;
     l.irradiance = light_incident(i, s.position, l.to_light);

@@ -1,5 +1,5 @@
 """What UsdLux says that Luces does not apply is never silent: one warning per kind, naming it
-(LightFilter, light:filters, CylinderLight, MeshLightAPI / VolumeLightAPI, collection:lightLink, IES
+(LightFilter, light:filters, CylinderLight, MeshLightAPI / VolumeLightAPI, a DomeLight's collection:lightLink, IES
 profiles), and geometry with MeshLightAPI is still drawn."""
 from __future__ import annotations
 
@@ -37,13 +37,15 @@ def test_light_filters_warn_once(tmp_path):
     assert "not applied" in only(warnings, "LightFilter")
 
 
-def test_light_linking_warns_once_naming_the_collection(tmp_path):
-    def linked(path: str) -> str:
-        return light("SphereLight", path, None, "rel collection:lightLink:excludes = </Ground>", intensity=1.0,
+def test_dome_light_linking_warns_once_naming_the_collection(tmp_path):
+    """Light linking is applied (tests/test_light_linking.py) but for a DomeLight, whose light is
+    ambient and SH for the whole frame."""
+    def linked(type_name: str, path: str) -> str:
+        return light(type_name, path, None, "rel collection:lightLink:excludes = </Ground>", intensity=1.0,
                      meta='    prepend apiSchemas = ["CollectionAPI:lightLink"]')
 
-    _, warnings = load(tmp_path, linked("/A"), linked("/B"))
-    assert only(warnings, "collection:lightLink is not applied").startswith("/A:")
+    _, warnings = load(tmp_path, linked("SphereLight", "/S"), linked("DomeLight", "/A"), linked("DomeLight", "/B"))
+    assert only(warnings, "collection:lightLink of a DomeLight is not applied").startswith("/A:")
 
 
 def test_default_light_linking_is_not_warned(tmp_path):

@@ -85,7 +85,7 @@ def test_table_bounds_agree_with_the_json_schema(row):
 # Schema properties that are no input: names, structure, and what USD holds elsewhere than in an
 # input (visibility is UsdGeom's inherited attribute, near/far are the two ends of clippingRange,
 # user shaders and their uniforms are luces:shader:* attributes, docs/shaders.md).
-NOT_INPUTS = {"name", "kind", "transform", "visible", "shadow", "shadow_link", "dome", "near", "far",
+NOT_INPUTS = {"name", "kind", "transform", "visible", "shadow", "shadow_link", "light_link", "dome", "near", "far",
               "shaders", "uniforms", "shaderData"}
 OBJECTS = ["distant", "sphere", "rect", "disk", "dome", "shadow", "material", "camera"]
 

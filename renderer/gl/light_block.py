@@ -16,7 +16,7 @@ from typing import Iterable
 import numpy as np
 
 from ..limits import MAX_LIGHTS
-from ..scene import DISK, DISTANT, DOME, RECT
+from ..scene import DISK, DISTANT, DOME, RECT, in_collection
 from ..scene.frame import LightState
 from ..blocks import LIGHT_BLOCK
 
@@ -89,23 +89,41 @@ def inert_record() -> np.ndarray:
     return record
 
 
+def slot_lights(lights: Iterable[tuple[LightState, ShadowSlot]], shadowed_slots: int = 0,
+                max_lights: int = MAX_LIGHTS) -> list[tuple[LightState | None, ShadowSlot]]:
+    """The block's slots in order: the shadowed lights, an inert (None) record for each shadowed
+    slot unused this frame, then the lights without a shadow map; domes are not in the block.
+    The main pass's light-linking mask numbers lights by these slots."""
+    pairs = [(light, slot) for light, slot in lights if light.kind != DOME]
+    shadowed = [(light, slot) for light, slot in pairs if slot.first_tile >= 0]
+    unshadowed = [(light, slot) for light, slot in pairs if slot.first_tile < 0]
+    if len(shadowed) > shadowed_slots:
+        raise ValueError(f"{len(shadowed)} shadowed lights exceed the block's {shadowed_slots} shadowed slots")
+    if shadowed_slots + len(unshadowed) > max_lights:
+        raise ValueError(f"{shadowed_slots + len(unshadowed)} lights exceed the light block's {max_lights}")
+    return shadowed + [(None, NO_SHADOW)] * (shadowed_slots - len(shadowed)) + unshadowed
+
+
 def pack(lights: Iterable[tuple[LightState, ShadowSlot]], shadowed_slots: int = 0,
          max_lights: int = MAX_LIGHTS) -> bytes:
-    """std140 bytes of the block for (light state, shadow slot) pairs; domes are not in the block.
+    """std140 bytes of the block for (light state, shadow slot) pairs, in ``slot_lights`` order.
 
     The header is (end of the lights in use, ``shadowed_slots``, 0, 0). Past the end the block is
     zeros: the main pass shades a few entries past it unguarded, and a zero record adds exactly 0."""
-    pairs = [(light, slot) for light, slot in lights if light.kind != DOME]
-    shadowed = [light_record(light, slot) for light, slot in pairs if slot.first_tile >= 0]
-    unshadowed = [light_record(light, slot) for light, slot in pairs if slot.first_tile < 0]
-    if len(shadowed) > shadowed_slots:
-        raise ValueError(f"{len(shadowed)} shadowed lights exceed the block's {shadowed_slots} shadowed slots")
-    end = shadowed_slots + len(unshadowed)
-    if end > max_lights:
-        raise ValueError(f"{end} lights exceed the light block's {max_lights}")
+    slots = slot_lights(lights, shadowed_slots, max_lights)
     block = LIGHT_BLOCK.zeros(MAX_LIGHTS=max_lights)
-    block["light_count"] = (end, shadowed_slots, 0, 0)
-    records = shadowed + [inert_record()] * (shadowed_slots - len(shadowed)) + unshadowed
-    if records:
-        block["lights"][:end] = records
+    block["light_count"] = (len(slots), shadowed_slots, 0, 0)
+    if slots:
+        block["lights"][:len(slots)] = [inert_record() if light is None else light_record(light, slot)
+                                        for light, slot in slots]
     return block.tobytes()
+
+
+def unlinked_mask(slots: list[tuple[LightState | None, ShadowSlot]], path: str) -> np.ndarray:
+    """The light-linking mask of the instance at prim ``path``: bit ``i`` of the four uint32 is
+    set when the light in slot ``i`` does not light it (its ``collection:lightLink`` leaves it out)."""
+    mask = np.zeros(4, dtype=np.uint32)
+    for i, (light, _) in enumerate(slots):
+        if light is not None and not in_collection(light.light_link, path):
+            mask[i >> 5] |= np.uint32(1 << (i & 31))
+    return mask

@@ -31,7 +31,7 @@ from ..scene.shading import surface_terms
 from .counters import Counters
 from .depth import MainDepth
 from .geometry import SceneGeometry
-from .light_block import block_size
+from .light_block import ShadowSlot, block_size, unlinked_mask
 from .registry import ShaderRegistry, UniformData
 from .shadows import ShadowAtlas
 from .textures import TextureCache
@@ -79,6 +79,8 @@ class MainPass:
         self._atlas: ShadowAtlas | None = None
         self._time = 0.0
         self._light_textures = 0
+        self._slots: list[tuple[LightState | None, ShadowSlot]] = []
+        self._link_masks: dict[str, bytes] = {}  # this frame's u_unlinked by instance path (LIGHT_LINKING)
         self.light_ubo = ctx.buffer(reserve=block_size())
         self.sh_ubo: moderngl.Buffer | None = None
         if variant.sh_order is not None:
@@ -108,8 +110,11 @@ class MainPass:
         return program
 
     # -- per frame, before drawing ---------------------------------------------------------------
-    def upload_lights(self, block: bytes) -> None:
-        """This frame's light block (renderer/gl/light_block.py's bytes)."""
+    def upload_lights(self, block: bytes, slots: list[tuple[LightState | None, ShadowSlot]]) -> None:
+        """This frame's light block (renderer/gl/light_block.py's bytes) and the lights in its
+        ``slots``, which the light-linking masks of this frame's draws follow."""
+        self._slots = slots
+        self._link_masks.clear()
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
@@ -202,6 +207,8 @@ class MainPass:
                         prog[name].write(value)
                 if self.variant.textures:
                     self._bind_material_textures(prog, material)
+                if self.variant.light_linking:
+                    prog["u_unlinked"].write(self._link_mask(inst.path))
                 self._write_user_uniforms(prog, self.registry.material_uniforms(material, self._time),
                                           FIRST_USER_TEXTURE_UNIT + self._light_textures)
                 if inst.double_sided:
@@ -213,6 +220,13 @@ class MainPass:
                 if self.transfer_ubo is not None:
                     prog["u_has_transfer"].value = has_transfer
                 vao.render(moderngl.TRIANGLES, vertices=3 * count, first=3 * first)
+
+    def _link_mask(self, path: str) -> bytes:
+        """The instance's ``u_unlinked``: the light slots whose collection:lightLink leaves it out."""
+        mask = self._link_masks.get(path)
+        if mask is None:
+            mask = self._link_masks[path] = unlinked_mask(self._slots, path).tobytes()
+        return mask
 
     def _parts(self, index: int, inst: InstanceState) -> list[tuple[int, int, int]]:
         """(material, first triangle, triangles) to draw instance ``index`` with: the whole mesh,

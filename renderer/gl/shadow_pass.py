@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import RenderError
 from ..plan import FrameWork, Plan, PlanSettings, Planner, ShadowedLight
-from ..scene import Camera, Scene, in_shadow_link
+from ..scene import Camera, Scene, in_collection
 from ..scene.frame import FrameState
 from ..shadows.frusta import uses_cube
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
@@ -125,7 +125,7 @@ class ShadowPass:
         """The depth pass of one tile: every visible caster the light's ``shadow_link`` admits."""
         self.depth_program["u_light_view_projection"].write(view_projection.T.astype(np.float32).tobytes())
         for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
-            if not inst.visible or not data.cast_shadows or not in_shadow_link(shadow_link, data.path):
+            if not inst.visible or not data.cast_shadows or not in_collection(shadow_link, data.path):
                 continue
             model = inst.transform
             det = float(np.linalg.det(model[:3, :3]))

@@ -30,6 +30,7 @@ from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh,
 from ..scene import inputs
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh, fits_float32
+from ..scene.model import Link, collection_link
 from ..scene.track import HELD, LINEAR
 from ..usershaders import LIGHT, SHADOW_FILTER, SURFACE
 from ..usershaders.binding import ShaderBinding
@@ -267,8 +268,8 @@ class _Builder:
         converters = converters or {}
         out = {}
         for f in dataclasses.fields(cls):
-            if f.name in _INPUT_NAMES or f.name in ("name", "path", "transform", "shadow", "shadow_link", "dome",
-                                                    "mesh", "material", "kind"):
+            if f.name in _INPUT_NAMES or f.name in ("name", "path", "transform", "shadow", "shadow_link", "light_link",
+                                                    "dome", "mesh", "material", "kind"):
                 continue
             default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
             convert = converters.get(f.name)
@@ -427,8 +428,9 @@ class _Builder:
         self.invertible(f"{ptr}/transform", light.transform, "light")
         if "shadow" in obj:
             light.shadow = self.shadow(kind, f"{ptr}/shadow", obj["shadow"])
-        if "shadow_link" in obj:
-            light.shadow_link = self.shadow_link(f"{ptr}/shadow_link", obj["shadow_link"])
+        for name in ("shadow_link", "light_link"):
+            if name in obj:
+                setattr(light, name, self.link(f"{ptr}/{name}", obj[name]))
         if light.kind == DOME:
             light.dome = self.dome(f"{ptr}/dome", obj.get("dome", {}))
         light.shaders = self.shader_bindings(ptr, obj, (LIGHT, SHADOW_FILTER))
@@ -458,8 +460,9 @@ class _Builder:
         return {kind: ShaderBinding(kind, asset, f"{self.path}:{ptr}/shaders/{kind}", folder, merged)
                 for kind, asset in shaders.items()}
 
-    def shadow_link(self, ptr: str, obj: dict) -> tuple[tuple[str, ...], tuple[str, ...], bool] | None:
-        """(includes, excludes, include_root) as prim paths; None links every instance (as USD)."""
+    def link(self, ptr: str, obj: dict) -> Link:
+        """A ``shadow_link`` or ``light_link``: (includes, excludes, include_root) as prim paths;
+        None links every instance (as USD)."""
         names = {i["name"] for i in self.doc["instances"]}
         paths: dict[str, tuple[str, ...]] = {}
         for group in ("includes", "excludes"):
@@ -468,10 +471,7 @@ class _Builder:
                     self.problem(f"{ptr}/{group}/{j}", f"no instance named {show(item)}" + did_you_mean(item, names),
                                  hint="name an instance, or give a prim path such as /World/Geometry")
             paths[group] = tuple(item if item.startswith("/") else f"{GEOMETRY}/{item}" for item in obj.get(group, []))
-        include_root = bool(obj.get("include_root", True))
-        if include_root and not paths["excludes"]:
-            return None
-        return paths["includes"], paths["excludes"], include_root
+        return collection_link(paths["includes"], paths["excludes"], bool(obj.get("include_root", True)))
 
     def dome(self, ptr: str, obj: dict) -> DomeSettings:
         dome = DomeSettings(stage_up=self.doc.get("up_axis", "Y"),

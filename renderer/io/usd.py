@@ -25,7 +25,7 @@ from ..frames import MAX_FRAMES
 from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
                      Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
-from ..scene.model import TEXTURED_INPUTS
+from ..scene.model import TEXTURED_INPUTS, Link, collection_link
 from ..scene.camera import ORTHOGRAPHIC, framing_camera
 from ..scene.meshprep import build_mesh, fits_float32, flatten_primvar, topology_problem
 from ..scene.track import HELD, LINEAR
@@ -839,7 +839,8 @@ class _Loader:
         light = Light(path=where, kind=kind, transform=self.world_track(prim, rigid=True),
                       visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
-        light.shadow_link = self.read_shadow_link(api)
+        light.shadow_link = _collection_links(api.GetShadowLinkCollectionAPI())
+        light.light_link = _collection_links(api.GetLightLinkCollectionAPI())
         light.shaders = read_bindings(prim, (LIGHT, SHADOW_FILTER), self.start, self.file)
         self.warn_unapplied_light_parts(prim, api)
         if kind == DOME:
@@ -883,12 +884,12 @@ class _Loader:
         return dome
 
     def warn_unapplied_light_parts(self, prim: Usd.Prim, api: UsdLux.LightAPI) -> None:
-        """One warning per kind for what a light says that Luces does not apply: light linking,
-        IES profiles, light filters."""
+        """One warning per kind for what a light says that Luces does not apply: a DomeLight's
+        light linking (its light is ambient and SH, not per draw), IES profiles, light filters."""
         where = str(prim.GetPath())
-        if _collection_links(api.GetLightLinkCollectionAPI()) is not None:
-            self.warn_once("lightLink", f"{where}: collection:lightLink is not applied: every light lights every "
-                                        "geometry (shadow linking, collection:shadowLink, is)")
+        if prim.IsA(UsdLux.DomeLight) and _collection_links(api.GetLightLinkCollectionAPI()) is not None:
+            self.warn_once("lightLink", f"{where}: collection:lightLink of a DomeLight is not applied: the dome "
+                                        "lights every geometry (other lights' links are)")
         ies = self.input_attribute(prim, "inputs:shaping:ies:file", inputs.pre_2102_name("inputs:shaping:ies:file"))
         asset = ies.Get() if ies and ies.HasAuthoredValue() else None
         if asset is not None and asset.path:
@@ -899,21 +900,16 @@ class _Loader:
             self.warn_once("LightFilter", f"{where}: light:filters {filters.GetTargets()[0]} is not applied: "
                                           "LightFilter prims are not supported, the light is unfiltered")
 
-    def read_shadow_link(self, api: UsdLux.LightAPI) -> tuple | None:
-        """collection:shadowLink as (includes, excludes, includeRoot); None when it links everything."""
-        return _collection_links(api.GetShadowLinkCollectionAPI())
 
 
-def _collection_links(collection: Usd.CollectionAPI) -> tuple | None:
-    """A light's linking collection as (includes, excludes, includeRoot); None when it links
-    everything (UsdLux's default: includeRoot true, nothing excluded)."""
+def _collection_links(collection: Usd.CollectionAPI) -> Link:
+    """A light's linking collection (collection:lightLink or collection:shadowLink) as
+    (includes, excludes, includeRoot); None when it links everything."""
     root_attr = collection.GetIncludeRootAttr()
     include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
-    includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) if collection.GetIncludesRel() else ()
-    excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) if collection.GetExcludesRel() else ()
-    if include_root and not excludes:
-        return None
-    return includes, excludes, include_root
+    includes = collection.GetIncludesRel().GetTargets() if collection.GetIncludesRel() else ()
+    excludes = collection.GetExcludesRel().GetTargets() if collection.GetExcludesRel() else ()
+    return collection_link(includes, excludes, include_root)
 
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")

@@ -212,12 +212,14 @@ class _Writer:
         self.xform(prim, light.transform)
         write_track(UsdGeom.Imageable(prim).CreateVisibilityAttr(), light.visible, _visibility)
         write_inputs(prim, light.kind, light, light.shadow)
-        if light.shadow_link is not None:
-            includes, excludes, include_root = light.shadow_link
-            link = UsdLux.LightAPI(prim).GetShadowLinkCollectionAPI()
-            link.CreateIncludeRootAttr(bool(include_root))
-            link.CreateIncludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in includes])
-            link.CreateExcludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in excludes])
+        api = UsdLux.LightAPI(prim)
+        for value, collection in ((light.shadow_link, api.GetShadowLinkCollectionAPI()),
+                                  (light.light_link, api.GetLightLinkCollectionAPI())):
+            if value is not None:
+                includes, excludes, include_root = value
+                collection.CreateIncludeRootAttr(bool(include_root))
+                collection.CreateIncludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in includes])
+                collection.CreateExcludesRel().SetTargets([Sdf.Path(self.renamed.get(p, p)) for p in excludes])
         if light.dome is not None:
             self.dome(usd, light.dome)
 

@@ -18,7 +18,7 @@ from ..errors import SceneError
 from ..blocks import LIGHT_BLOCK
 from ..lighting.environment import needs_sh
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
-from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
+from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_collection
 from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
@@ -186,7 +186,7 @@ class Planner:
                   boxes: list) -> tuple[list[ShadowView], list[int]]:
         """The light's shadow views this frame and the casters they can see."""
         casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow.shadow_link, inst.path)
+                   if b is not None and inst.cast_shadows and in_collection(light.shadow.shadow_link, inst.path)
                    and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
         caster_boxes = [boxes[i] for i in casters]
         if light.kind == DISTANT:

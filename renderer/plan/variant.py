@@ -24,6 +24,7 @@ class Variant:
     light_area: bool = False  # rect and disk emitters
     light_cones: bool = False  # ShapingAPI cones
     light_focus: bool = False  # ShapingAPI focus
+    light_linking: bool = False  # collection:lightLink: a per-draw mask of the light slots not lit
     shadows: bool = False  # the shadow atlas, its lookups and the depth pass
     shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
@@ -47,7 +48,8 @@ class Variant:
         out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
                                "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
         switches = {"LIGHT_AREA": self.light_area,
-                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
+                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus,
+                    "LIGHT_LINKING": self.light_linking, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
                     "SH_SHADOWED": self.sh_shadowed, "VERTEX_COLOR": self.vertex_color,
@@ -65,7 +67,7 @@ class Variant:
 
 
 def light_features(lights: list[Light]) -> dict[str, bool]:
-    """The Variant's light switches: cone, focus and area-emitter code only for scenes with such lights."""
+    """The Variant's light switches: cone, focus, area-emitter and linking code only for scenes with such lights."""
     features: dict[str, bool] = {}
     for light in lights:
         if light.kind in (RECT, DISK):
@@ -74,6 +76,8 @@ def light_features(lights: list[Light]) -> dict[str, bool]:
             features["light_cones"] = True
         if light.kind != DOME and np.any(light.focus.values > 0.0):
             features["light_focus"] = True
+        if light.kind != DOME and light.light_link is not None:
+            features["light_linking"] = True
     return features
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import RenderError, SceneError
 from ..scene.camera import vertical_fov
 from ..scene.frame import CameraState, frame_state
-from ..scene.model import Scene, in_shadow_link
+from ..scene.model import Scene, in_collection
 
 try:
     from embreex import mesh_construction, rtcore_scene
@@ -113,7 +113,7 @@ class RayScene:
             return self
         if link not in self._linked:
             paths = [inst.path for inst in self.scene.instances]
-            allowed = np.array([c and in_shadow_link(link, p) for c, p in zip(self._casts, paths)], dtype=bool)
+            allowed = np.array([c and in_collection(link, p) for c, p in zip(self._casts, paths)], dtype=bool)
             ids = np.flatnonzero(allowed[self.triangle_instance])
             self._linked[link] = (ids, self._embree(ids))
         view = copy.copy(self)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.frame import LightState
-from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene
+from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene, in_collection
 from ..scene.shading import surface_terms
 from .raycast import Hits, RayScene
 
@@ -40,7 +40,7 @@ class Reference:
     """One exactly rendered image: ``beauty`` (H, W, 4) float32 scene-linear RGBA (background 0)
     and, per delta light path, ``visibility`` (H, W) float32: 1 lit, 0 shadowed (fractions only
     inside a ``shadow:falloff`` zone), NaN where no surface is hit or the light cannot reach the
-    surface at all (facing away, outside its cone, behind a rect/disk emitter)."""
+    surface at all (facing away, outside its cone, behind a rect/disk emitter, not in its collection:lightLink)."""
 
     beauty: np.ndarray
     visibility: dict[str, np.ndarray]
@@ -151,7 +151,8 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
         if light.visible:
             ld, dist, factor = _incidence(light, p)
             cos_n = _dot(n, ld)
-            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0))
+            lit_by = np.array([in_collection(light.light_link, inst.path) for inst in state.instances], dtype=bool)
+            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0) & lit_by[hits.instance])
             vis[live] = _visibility(rays, light, hits, ld, dist, live)
             if scene.specular_model == PHONG:
                 lobe = _dot(2.0 * cos_n[live, None] * n[live] - ld[live], view[live])

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import DOME, Camera, DomeSettings, Instance, Light, Material, Scene
+from .model import DOME, Camera, DomeSettings, Instance, Light, Link, Material, Scene
 from .radiometry import Emission, LightInputs, emission
 from .track import Track
 
@@ -38,7 +38,7 @@ class ShadowState:
     distance: float
     falloff: float
     falloff_gamma: float
-    shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None
+    shadow_link: Link
     user_filter: int = -1  # the light's user shadow filter copy (docs/shaders.md); -1: the built-in ``filter``
 
 
@@ -73,6 +73,7 @@ class LightState:
     revision: int
     scripted: bool
     light_model: int = 0  # the light's user light-model copy (docs/shaders.md); 0: the built-in model
+    light_link: Link = None  # collection:lightLink (renderer/scene/model.py in_collection); None: lights all
 
     @property
     def shines(self) -> bool:
@@ -164,7 +165,8 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
                       float(values["cone_softness"]), float(values["focus"]), float(values["radius"]),
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
-                      shadow, source.dome, source.extracted_from, revision, scripted, light_model)
+                      shadow, source.dome, source.extracted_from, revision, scripted, light_model,
+                      values["light_link"])
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -186,6 +186,10 @@ class DomeSettings:
     radiance_sh: np.ndarray | None = None  # in the map's own frame (pole rotation not applied)
 
 
+# A light's linking collection (includes, excludes, includeRoot); None links everything.
+Link = tuple[tuple[str, ...], tuple[str, ...], bool] | None
+
+
 @dataclass
 class Light:
     """One UsdLux light. Radiometric inputs are kept as authored; renderer/scene/radiometry.py
@@ -213,7 +217,10 @@ class Light:
     focus: Track = _track(0.0)
     shadow: ShadowSettings = field(default_factory=ShadowSettings)
     # collection:shadowLink as (includes, excludes, includeRoot); None: every caster
-    shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None = None
+    shadow_link: Link = None
+    # collection:lightLink, the same form; None: the light lights every geometry. A plain value, not
+    # a track: USD collection membership is not time-sampled (a script may override it per frame)
+    light_link: Link = None
     dome: DomeSettings | None = None  # DomeLights only
     extracted_from: str | None = None  # a sun cut out of this DomeLight's map (renderer/lighting/environment.py)
     shaders: dict[str, Any] = field(default_factory=dict)  # "light", "shadowFilter" -> ShaderBinding
@@ -255,15 +262,28 @@ class Scene:
         raise SceneError(f"no camera at {path}", file=self.source, hint=f"cameras in the scene: {known}")
 
 
-def in_shadow_link(link: tuple[tuple[str, ...], tuple[str, ...], bool] | None, path: str) -> bool:
-    """Whether the prim at ``path`` casts shadows for a light with this ``collection:shadowLink``."""
+def collection_link(includes: Iterable[str] = (), excludes: Iterable[str] = (), include_root: bool = True) -> Link:
+    """A linking collection (``collection:lightLink`` or ``collection:shadowLink``) as a Light
+    holds it; None when it links everything (UsdLux's default: includeRoot true, nothing excluded)."""
+    includes, excludes = tuple(str(p) for p in includes), tuple(str(p) for p in excludes)
+    if include_root and not excludes:
+        return None
+    return includes, excludes, bool(include_root)
+
+
+def in_collection(link: Link, path: str) -> bool:
+    """Whether the prim at ``path`` is a member of a light's linking collection: lit by it for
+    ``collection:lightLink``, casting its shadow for ``collection:shadowLink``. As
+    UsdCollectionMembershipQuery decides (expandPrims): the nearest of the prim and its ancestors
+    named in includes or excludes says, an exclude winning a tie; none named: ``includeRoot``."""
     if link is None:
         return True
     includes, excludes, include_root = link
-
-    def under(roots: tuple[str, ...]) -> bool:
-        return any(path == r or path.startswith(r.rstrip("/") + "/") for r in roots)
-
-    if under(excludes):
-        return False
-    return include_root or under(includes)
+    while True:
+        if path in excludes:
+            return False
+        if path in includes:
+            return True
+        if path in ("/", ""):
+            return include_root
+        path = path.rsplit("/", 1)[0] or "/"
