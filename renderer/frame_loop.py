@@ -14,6 +14,7 @@ these exist. Editing ``renderer.scene`` after the Renderer exists is refused: sc
 from __future__ import annotations
 
 import json
+import math
 import logging
 import time
 from contextlib import contextmanager
@@ -74,6 +75,7 @@ class RenderSettings:
     shadow_slope_clamp: bool = True  # casters' slope offset clamped where the GL can (renderer/gl/shadows.py)
     shader_paths: tuple[str, ...] = ()  # --shader-path: folders user shader files are looked up in
     shader_remap: dict[str, str] = field(default_factory=dict)  # a render job's shader file -> replacement
+    exposure: float = 0.0  # --exposure: stops added to the camera's (the beauty is scaled, AOVs are not)
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
@@ -92,6 +94,9 @@ class RenderSettings:
         if res is not None and (not isinstance(res, int) or not MIN_SHADOW_RESOLUTION <= res <= MAX_SHADOW_RESOLUTION):
             raise UsageError(f"shadow resolution {res!r} is not an integer in {MIN_SHADOW_RESOLUTION}..{MAX_SHADOW_RESOLUTION}",
                              hint="use a power of two such as 1024")
+        if not (isinstance(self.exposure, (int, float)) and math.isfinite(self.exposure) and abs(self.exposure) <= 64):
+            raise UsageError(f"exposure {self.exposure!r} is not a number of stops in -64..64",
+                             hint="e.g. --exposure -2 for a quarter of the light")
         if not isinstance(self.supersample, int) or not 1 <= self.supersample <= 8:
             raise UsageError(f"supersample {self.supersample!r} is not an integer in 1..8",
                              hint="1 (default), 2 or 4 samples per pixel side")

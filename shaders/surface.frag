@@ -44,6 +44,7 @@ uniform float u_exponent;
 uniform float u_roughness;
 uniform vec3 u_emissive;
 uniform vec3 u_ambient;       // scene ambient + constant dome radiance
+uniform float u_exposure_scale;  // the camera's exposure (UsdGeomCamera), on the beauty only
 uniform bool u_double_sided;  // single-sided surfaces are back-face culled by GL state instead
 #ifdef LIGHT_LINKING
 uniform uvec4 u_unlinked;  // bit i: the light in slot i does not light this draw (collection:lightLink)
@@ -173,7 +174,7 @@ void main() {
     const int shadowed_end = 0;  // no shadow code, no shadowed slot: the unshadowed indices stay constant
 #endif
     add_lights(shadowed_end, UNROLLED_LIGHTS, light_count.x, false, s, color);
-    out_color = vec4(color, 1.0);
+    out_color = vec4(color * u_exposure_scale, 1.0);
 #ifdef GEOMETRY_AOV_LOCATION
     out_geometry = vec4(n, dot(v_position - u_eye, u_view_forward));
 #endif

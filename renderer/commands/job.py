@@ -20,6 +20,9 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--default-light", choices=DEFAULT_LIGHTS,
                         help="a scene with no lights: camera (a distant light from the camera, the default) "
                              "or none (it renders black)")
+    parser.add_argument("--exposure", type=float, metavar="EV",
+                        help="stops added to the camera's exposure (UsdGeomCamera exposure and its "
+                             "iso, time, fStop, responsivity): the beauty is scaled by 2^EV, AOVs are not")
     parser.add_argument("--shader-path", action="append", default=[], metavar="DIR",
                         help="a folder user shader files are looked up in, after the scene file's own "
                              "(docs/shaders.md); repeat for several")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -113,6 +114,9 @@ class FrameOutput:
             "luces:glRenderer": self.gl_renderer,
             "luces:depth": self.main_pass.depth.description,
             "luces:counters": json.dumps(counters, sort_keys=True),
+            # the camera's exposure with --exposure, in stops, and the factor the beauty got
+            "luces:exposure": math.log2(cam.exposure_scale(self.settings.exposure)),
+            "luces:exposureScale": cam.exposure_scale(self.settings.exposure),
             **(extra or {}),
         }
 

@@ -155,6 +155,7 @@ class MainPass:
         self._frame_values["u_view_projection"] = _f4(self.main_view_projection.T)
         self.eye = cam.transform[:3, 3]
         self._frame_values["u_eye"] = _f4(self.eye)
+        self._frame_values["u_exposure_scale"] = _f4(cam.exposure_scale(self.settings.exposure))
         self._time = state.time
         if self.variant.geometry_aov:
             forward = -cam.transform[:3, 2]

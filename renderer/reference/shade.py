@@ -167,6 +167,7 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
             rgb[live] += lit * shade
         visibility[light.path] = _image(hits, vis[:, None], np.nan)[..., 0]
     rgb += k_d * ambient + k_d * environment / math.pi
+    rgb *= cam.exposure_scale()  # the camera's exposure (UsdGeomCamera), as the main pass applies it
     beauty = _image(hits, np.concatenate([rgb, np.ones((len(p), 1))], axis=1), 0.0)
     return Reference(beauty, visibility, hits)
 

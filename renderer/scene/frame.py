@@ -127,6 +127,17 @@ class CameraState:
     horizontal_aperture_offset: float = 0.0
     vertical_aperture_offset: float = 0.0
     projection: str = "perspective"
+    exposure: float = 0.0
+    exposure_iso: float = 100.0
+    exposure_time: float = 1.0
+    exposure_f_stop: float = 1.0
+    exposure_responsivity: float = 1.0
+
+    def exposure_scale(self, stops: float = 0.0) -> float:
+        """The factor on the image: UsdGeomCamera's ComputeLinearExposureScale, time * iso *
+        2^exposure * responsivity / (100 * fStop^2), with ``stops`` (``--exposure``) added to exposure."""
+        return (self.exposure_time * self.exposure_iso * 2.0 ** (self.exposure + stops) * self.exposure_responsivity
+                / (100.0 * self.exposure_f_stop ** 2))
 
 
 @dataclass(frozen=True)
@@ -192,7 +203,8 @@ def camera_state(camera: Camera, t: float) -> CameraState:
     return CameraState(v["path"], np.asarray(v["transform"], dtype=np.float64), float(v["focal_length"]),
                        float(v["horizontal_aperture"]), float(v["vertical_aperture"]), float(v["near"]),
                        float(v["far"]), float(v["horizontal_aperture_offset"]), float(v["vertical_aperture_offset"]),
-                       str(v["projection"]))
+                       str(v["projection"]), float(v["exposure"]), float(v["exposure_iso"]),
+                       float(v["exposure_time"]), float(v["exposure_f_stop"]), float(v["exposure_responsivity"]))
 
 
 def frame_state(scene: Scene, t: float, lights: tuple[LightState, ...] | None = None) -> FrameState:

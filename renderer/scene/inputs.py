@@ -137,6 +137,7 @@ _NEGATIVE_LIGHT = ("UsdLux allows negative values (a light that removes energy);
                    "culling assume emission >= 0, so it uses 0")
 _LOBE = "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"
 _FILM_BACK = "an empty film back shows nothing (0 divides by zero)"
+_EXPOSURE = "a camera exposure factor; 0 would make the image black (an f-stop of 0 divides by zero)"
 _WINDOW_SHIFT = "any finite shift of the film back is a window (same units as the apertures)"
 _SIZE = "a negative size has no meaning (UsdLux and the JSON schema agree)"
 _SPEC_RANGE = "UsdPreviewSurface documents 0..1 for this input; outside it the specular mapping has no meaning"
@@ -214,6 +215,13 @@ INPUTS: tuple[Input, ...] = (
           _WINDOW_SHIFT),
     Input("projection", "projection", TOKEN, "perspective", "", CAMERA, ANY, ERROR,
           "UsdGeom.Camera has these two projections", animated=False, choices=("perspective", "orthographic")),
+    # Exposure (UsdGeomCamera, 23.11 on): the image is scaled by ComputeLinearExposureScale,
+    # time * iso * 2^exposure * responsivity / (100 * fStop^2) (renderer/scene/frame.py)
+    Input("exposure", "exposure", FLOAT, 0.0, "", CAMERA, ANY, ERROR, "stops: any finite value"),
+    Input("exposure:iso", "exposure_iso", FLOAT, 100.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
+    Input("exposure:time", "exposure_time", FLOAT, 1.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
+    Input("exposure:fStop", "exposure_f_stop", FLOAT, 1.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
+    Input("exposure:responsivity", "exposure_responsivity", FLOAT, 1.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
 )
 
 

@@ -144,6 +144,11 @@ class Camera:
     horizontal_aperture_offset: Track = _track(0.0)
     vertical_aperture_offset: Track = _track(0.0)
     projection: str = "perspective"  # or "orthographic"
+    exposure: Track = _track(0.0)  # stops
+    exposure_iso: Track = _track(100.0)
+    exposure_time: Track = _track(1.0)  # seconds
+    exposure_f_stop: Track = _track(1.0)
+    exposure_responsivity: Track = _track(1.0)
     near: float = 0.1  # metres
     far: float = 1.0e4
     framing: bool = False  # made by the loader for a stage without a camera
