@@ -18,7 +18,7 @@ from ..errors import SceneError
 from ..blocks import LIGHT_BLOCK
 from ..lighting.environment import needs_sh
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
-from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
+from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_collection
 from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
@@ -255,7 +255,7 @@ class Planner:
 
     def caster_indices(self, light: LightState, state: FrameState, boxes: list) -> list[int]:
         return [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                if b is not None and inst.cast_shadows and in_shadow_link(light.shadow.shadow_link, inst.path)
+                if b is not None and inst.cast_shadows and in_collection(light.shadow.shadow_link, inst.path)
                 and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
 
     def receivers_casters(self, light: LightState, state: FrameState,

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import DOME, Camera, DomeSettings, Instance, Light, Material, Scene
+from .model import DOME, Camera, DomeSettings, Instance, Light, Link, Material, Scene
 from .radiometry import Emission, LightInputs, emission
 from .track import Track
 
@@ -38,7 +38,7 @@ class ShadowState:
     distance: float
     falloff: float
     falloff_gamma: float
-    shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None
+    shadow_link: Link
     user_filter: int = -1  # the light's user shadow filter copy (docs/shaders.md); -1: the built-in ``filter``
     cascades: int = 0  # distant lights: luces:shadow:cascades (0: the plan chooses)
     cascade_split_lambda: float = 0.75
@@ -76,6 +76,7 @@ class LightState:
     revision: int
     scripted: bool
     light_model: int = 0  # the light's user light-model copy (docs/shaders.md); 0: the built-in model
+    light_link: Link = None  # collection:lightLink (renderer/scene/model.py in_collection); None: lights all
 
     @property
     def shines(self) -> bool:
@@ -129,6 +130,17 @@ class CameraState:
     horizontal_aperture_offset: float = 0.0
     vertical_aperture_offset: float = 0.0
     projection: str = "perspective"
+    exposure: float = 0.0
+    exposure_iso: float = 100.0
+    exposure_time: float = 1.0
+    exposure_f_stop: float = 1.0
+    exposure_responsivity: float = 1.0
+
+    def exposure_scale(self, stops: float = 0.0) -> float:
+        """The factor on the image: UsdGeomCamera's ComputeLinearExposureScale, time * iso *
+        2^exposure * responsivity / (100 * fStop^2), with ``stops`` (``--exposure``) added to exposure."""
+        return (self.exposure_time * self.exposure_iso * 2.0 ** (self.exposure + stops) * self.exposure_responsivity
+                / (100.0 * self.exposure_f_stop ** 2))
 
 
 @dataclass(frozen=True)
@@ -168,7 +180,8 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
                       float(values["cone_softness"]), float(values["focus"]), float(values["radius"]),
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
-                      shadow, source.dome, source.extracted_from, revision, scripted, light_model)
+                      shadow, source.dome, source.extracted_from, revision, scripted, light_model,
+                      values["light_link"])
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:
@@ -194,7 +207,8 @@ def camera_state(camera: Camera, t: float) -> CameraState:
     return CameraState(v["path"], np.asarray(v["transform"], dtype=np.float64), float(v["focal_length"]),
                        float(v["horizontal_aperture"]), float(v["vertical_aperture"]), float(v["near"]),
                        float(v["far"]), float(v["horizontal_aperture_offset"]), float(v["vertical_aperture_offset"]),
-                       str(v["projection"]))
+                       str(v["projection"]), float(v["exposure"]), float(v["exposure_iso"]),
+                       float(v["exposure_time"]), float(v["exposure_f_stop"]), float(v["exposure_responsivity"]))
 
 
 def frame_state(scene: Scene, t: float, lights: tuple[LightState, ...] | None = None) -> FrameState:
