@@ -72,6 +72,7 @@ class RenderSettings:
     supersample: int = 1  # k: render k x k samples per pixel and average them
     reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
     shadow_slope_clamp: bool = True  # casters' slope offset clamped where the GL can (renderer/gl/shadows.py)
+    instancing: bool = True  # a PointInstancer's groups in one instanced call each; False: one draw per instance
     shader_paths: tuple[str, ...] = ()  # --shader-path: folders user shader files are looked up in
     shader_remap: dict[str, str] = field(default_factory=dict)  # a render job's shader file -> replacement
 
@@ -80,7 +81,7 @@ class RenderSettings:
                             shadow_resolution=self.shadow_resolution, shadow_filter=self.shadow_filter,
                             shadow_budget_bytes=self.shadow_budget_mib << 20, shadow_reuse=self.shadow_reuse,
                             aovs=tuple(self.aovs), sh_per_vertex=self.sh_per_vertex,
-                            texture_budget_bytes=self.texture_budget_mib << 20)
+                            texture_budget_bytes=self.texture_budget_mib << 20, instancing=self.instancing)
 
     def validate(self) -> None:
         for name in ("width", "height"):
@@ -147,14 +148,18 @@ class Renderer:
         if transfers is not None:
             self.plan.left_out.extend(transfers.left_out)
         self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers, variant.vertex_color,
-                                      variant.textures)
+                                      variant.textures, variant.instanced)
         self.counters.bytes_uploaded += self.geometry.bytes_uploaded
+        instanced_depth = self.registry.program("depth", {"INSTANCED": ""}) \
+            if variant.instanced and depth_program is not None else None
         self.shadow_pass = None if depth_program is None else ShadowPass(
             self.ctx, scene, self.plan, self._plan_settings, self.camera, self.scene_light_ids, depth_program,
-            self.geometry, self.counters, self.settings.shadow_slope_clamp)
+            self.geometry, self.counters, self.settings.shadow_slope_clamp, instanced_depth)
         self.main_pass = MainPass(self.ctx, self.registry, variant, scene, self.geometry, self.settings, self.counters)
         for index in range(len(scene.materials)):  # every variant compiled before the first frame
             self.registry.check_program(self.main_pass.program_for(index), index)
+        for index in self.main_pass.instanced_materials():
+            self.registry.check_program(self.main_pass.program_for(index, instanced=True), index)
         self.counters.programs_compiled = self.registry.compiles
         self.output = FrameOutput(self.main_pass, self.plan, scene, self.camera, self.settings, self.gl_renderer)
 

@@ -2,8 +2,16 @@
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
 
+#ifdef INSTANCED
+// An instance group's draw: each instance's model matrix from its instance buffer (divisor 1,
+// renderer/gl/geometry.py); the normal matrix is its inverse transpose, scaled to stretch by at
+// most 1 as renderer/gl/main_pass.py scales the uniform one.
+in mat4 in_model;
+#define u_model in_model
+#else
 uniform mat4 u_model;
 uniform mat3 u_normal_matrix;
+#endif
 uniform mat4 u_view_projection;
 
 out vec3 v_position;
@@ -48,6 +56,11 @@ vec3 transferred(vec3 t0, vec3 t1, vec3 t2) {
 #endif
 
 void main() {
+#ifdef INSTANCED
+    mat3 u_normal_matrix = transpose(inverse(mat3(in_model)));
+    u_normal_matrix /= sqrt(dot(u_normal_matrix[0], u_normal_matrix[0]) + dot(u_normal_matrix[1], u_normal_matrix[1])
+                            + dot(u_normal_matrix[2], u_normal_matrix[2]));
+#endif
     vec4 world = u_model * vec4(in_position, 1.0);
     v_position = world.xyz;
     v_normal = u_normal_matrix * in_normal;

@@ -4,7 +4,8 @@ checked against where UsdGeom.PointInstancer.ComputeInstanceTransformsAtTime put
 and a 10,000-cube instancer that renders and casts shadows.
 
 Each instance becomes one scene instance of the prototype's mesh, which is uploaded once (the
-instances share it); they are drawn one call each (not one instanced call)."""
+instances share it); the instances of one prototype are drawn in one instanced call
+(tests/test_instancing.py)."""
 from __future__ import annotations
 
 import numpy as np

@@ -17,3 +17,6 @@ class Counters:
     sh_projections: int = 0  # environment maps reduced to SH for this scene (renderer/lighting/environment.py)
     sh_cache_hits: int = 0  # ... of which came from the disk cache
     light_evaluations: int = 0  # lights evaluated (tracks, overrides, emission): one per light per frame
+    draw_calls: int = 0  # every draw of the main and shadow passes, instanced or not
+    instanced_draws: int = 0  # ... of which drew an instance group (renderer/gl/geometry.py) in one call
+    instances_drawn: int = 0  # instances those instanced calls drew

@@ -6,7 +6,9 @@ recompile here. Per-draw uniforms are kept while an instance's transform and mat
 same, so a static scene pays for the matrix inverse and the material terms once.
 
 Each material draws with the program of its surface model (the registry's: the built-in one, or
-the user's file its scene binds); the frame's values go to every program the frame uses.
+the user's file its scene binds); the frame's values go to every program the frame uses. An
+instance group (renderer/gl/geometry.py) draws with the INSTANCED copy of that program, in one
+call per part of its mesh, its material's uniforms from its first member.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ from ..plan.textures import plan_textures
 from ..scene.shading import surface_terms
 from .counters import Counters
 from .depth import MainDepth
-from .geometry import SceneGeometry
+from .geometry import InstanceBatch, SceneGeometry
 from .light_block import block_size
 from .registry import ShaderRegistry, UniformData
 from .shadows import ShadowAtlas
@@ -97,9 +99,10 @@ class MainPass:
         self.view_projection = self.main_view_projection = np.eye(4)
         self.eye = np.zeros(3)
 
-    def program_for(self, material: int | None) -> moderngl.Program:
-        """The program ``material`` draws with (its blocks bound); None: the built-in model's."""
-        program = self.registry.main_program(self.defines, material)
+    def program_for(self, material: int | None, instanced: bool = False) -> moderngl.Program:
+        """The program ``material`` draws with (its blocks bound); None: the built-in model's;
+        ``instanced``: its INSTANCED copy, which instance groups draw with."""
+        program = self.registry.main_program(self.defines | ({"INSTANCED": ""} if instanced else {}), material)
         program["LightBlock"].binding = LIGHT_BINDING
         for name, binding in (("ShadowBlock", SHADOW_BINDING), ("SHBlock", SH_BINDING),
                               ("SHRadianceBlock", TRANSFER_BINDING)):
@@ -184,18 +187,30 @@ class MainPass:
         with self.depth.state():
             yield
 
+    def instanced_materials(self) -> set[int]:
+        """The materials the instance groups draw with (their INSTANCED programs are compiled)."""
+        out: set[int] = set()
+        for members in self.geometry.groups:
+            if members:
+                data = self.scene.instances[members[0]]
+                out.update(data.part_materials if self.scene.meshes[data.mesh].parts else (data.material,))
+        return out
+
     def _draw_instances(self, state: FrameState) -> None:
-        programs: dict[int, moderngl.Program] = {}
+        programs: dict[tuple[int, bool], moderngl.Program] = {}
         lights = self.registry.frame_uniforms(self._time)
-        for index in self._front_to_back(state):
+        for item in self._front_to_back(state):
+            batch = item if isinstance(item, InstanceBatch) else None
+            index = item if batch is None else batch.members[0]
             inst = state.instances[index]
             for material, first, count in self._parts(index, inst):
                 uniforms = self._draw_uniforms(inst, state.materials[material])
                 if uniforms is None:
                     break  # zero scale: nothing to see
-                prog = programs.get(material)
+                prog = programs.get((material, batch is not None))
                 if prog is None:
-                    prog = programs[material] = self._start_program(material, lights)
+                    prog = programs[material, batch is not None] = self._start_program(material, lights,
+                                                                                       batch is not None)
                 det = uniforms.pop("det")
                 for name, value in uniforms.items():
                     if name in prog:  # the GLSL compiler drops what a surface model does not read
@@ -208,11 +223,19 @@ class MainPass:
                     self.ctx.disable(moderngl.CULL_FACE)
                 else:
                     self.ctx.enable(moderngl.CULL_FACE)
-                    self.ctx.front_face = "cw" if det < 0 else "ccw"
-                vao, has_transfer = self.geometry.main_vao(index, prog)
+                    self.ctx.front_face = "cw" if det < 0 else "ccw"  # a batch's members: all > 0
+                if batch is None:
+                    vao, has_transfer = self.geometry.main_vao(index, prog)
+                else:
+                    vao, has_transfer = self.geometry.instanced_vao(batch, prog), False
                 if self.transfer_ubo is not None:
                     prog["u_has_transfer"].value = has_transfer
-                vao.render(moderngl.TRIANGLES, vertices=3 * count, first=3 * first)
+                instances = 1 if batch is None else len(batch.members)
+                vao.render(moderngl.TRIANGLES, vertices=3 * count, first=3 * first, instances=instances)
+                self.counters.draw_calls += 1
+                if batch is not None:
+                    self.counters.instanced_draws += 1
+                    self.counters.instances_drawn += instances
 
     def _parts(self, index: int, inst: InstanceState) -> list[tuple[int, int, int]]:
         """(material, first triangle, triangles) to draw instance ``index`` with: the whole mesh,
@@ -224,9 +247,10 @@ class MainPass:
         return [(material, first, count) for (first, count), material in zip(mesh.parts, data.part_materials)
                 if count]
 
-    def _start_program(self, material: int, lights: UniformData) -> moderngl.Program:
-        """The material's program with this frame's values, the atlas and the lights' user uniforms."""
-        prog = self.program_for(material)
+    def _start_program(self, material: int, lights: UniformData, instanced: bool) -> moderngl.Program:
+        """The material's program (or its INSTANCED copy) with this frame's values, the atlas and
+        the lights' user uniforms."""
+        prog = self.program_for(material, instanced)
         for name, value in self._frame_values.items():
             if name in prog:
                 prog[name].write(value)
@@ -285,17 +309,25 @@ class MainPass:
                 unit += 1
         return unit - first_unit
 
-    def _front_to_back(self, state: FrameState) -> list[int]:
+    def _front_to_back(self, state: FrameState) -> list[int | InstanceBatch]:
         """Visible instances nearest first (by their bounds' centre), so early depth testing skips
-        the shading of what later, farther surfaces would have drawn underneath."""
-        order = []
+        the shading of what later, farther surfaces would have drawn underneath; an instance
+        group's batch (renderer/gl/geometry.py) goes where its nearest member would."""
+        order: list[tuple[float, int, int | InstanceBatch]] = []
+        batches = self.geometry.batches(state, self.counters)
+        together = self.geometry.together
         for index, inst in enumerate(state.instances):
-            if inst.visible:
+            if inst.visible and index not in together:
                 lo, hi = self.scene.meshes[self.scene.instances[index].mesh].bounds
                 m = inst.transform
                 centre = m[:3, :3] @ ((lo + hi) / 2) + m[:3, 3]
-                order.append((float(np.sum((centre - self.eye) ** 2)), index))
-        return [index for _, index in sorted(order)]
+                order.append((float(np.sum((centre - self.eye) ** 2)), index, index))
+        for batch in batches:
+            lo, hi = self.scene.meshes[self.scene.instances[batch.members[0]].mesh].bounds
+            m = batch.transforms
+            centres = m[:, :3, :3] @ ((lo + hi) / 2) + m[:, :3, 3]
+            order.append((float(np.min(np.sum((centres - self.eye) ** 2, axis=1))), batch.members[0], batch))
+        return [item for _, _, item in sorted(order, key=lambda entry: entry[:2])]
 
     def _draw_uniforms(self, inst: InstanceState, material: MaterialState) -> dict[str, Any] | None:
         """The per-draw uniforms as bytes (and the transform's determinant), or None for a zero or

@@ -30,12 +30,14 @@ class ShadowPass:
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, plan: Plan, settings: PlanSettings, camera: Camera,
                  light_ids: list[int], depth_program: moderngl.Program, geometry: SceneGeometry,
-                 counters: Counters, slope_clamp: bool = True) -> None:
+                 counters: Counters, slope_clamp: bool = True,
+                 instanced_program: moderngl.Program | None = None) -> None:
         """``light_ids``: the registry's id of each scene light; ``slope_clamp``: clamp the
-        casters' slope offset where the GL can (renderer/gl/shadows.py)."""
+        casters' slope offset where the GL can (renderer/gl/shadows.py); ``instanced_program``:
+        the depth program's INSTANCED copy, which draws the instance groups."""
         self.ctx, self.scene, self.settings = ctx, scene, settings
         self.depth_program, self.geometry, self.counters = depth_program, geometry, counters
-        self.slope_clamp = slope_clamp
+        self.slope_clamp, self.instanced_program = slope_clamp, instanced_program
         self.planner = Planner(scene, [], settings, camera)
         self.atlas: ShadowAtlas | None = None
         self.keys: dict[int, str] = {}  # light id -> key of the map now in its tiles
@@ -122,10 +124,26 @@ class ShadowPass:
 
     def draw_casters(self, view_projection: np.ndarray, state: FrameState,
                      shadow_link: tuple[tuple[str, ...], tuple[str, ...], bool] | None) -> None:
-        """The depth pass of one tile: every visible caster the light's ``shadow_link`` admits."""
-        self.depth_program["u_light_view_projection"].write(view_projection.T.astype(np.float32).tobytes())
+        """The depth pass of one tile: every visible caster the light's ``shadow_link`` admits, an
+        instance group in one call where the link admits all of its members."""
+        matrix = view_projection.T.astype(np.float32).tobytes()
+        self.depth_program["u_light_view_projection"].write(matrix)
+        together: set[int] = set()
+        for batch in self.geometry.batches(state, self.counters) if self.instanced_program is not None else ():
+            data = self.scene.instances[batch.members[0]]
+            if not data.cast_shadows or not all(in_shadow_link(shadow_link, self.scene.instances[i].path)
+                                                for i in batch.members):
+                continue  # drawn one by one below, as far as the link admits them
+            together.update(batch.members)
+            self.instanced_program["u_light_view_projection"].write(matrix)
+            self.geometry.instanced_vao(batch, self.instanced_program, depth=True).render(
+                moderngl.TRIANGLES, instances=len(batch.members))
+            self.counters.draw_calls += 1
+            self.counters.instanced_draws += 1
+            self.counters.instances_drawn += len(batch.members)
         for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
-            if not inst.visible or not data.cast_shadows or not in_shadow_link(shadow_link, data.path):
+            if index in together or not inst.visible or not data.cast_shadows \
+                    or not in_shadow_link(shadow_link, data.path):
                 continue
             model = inst.transform
             det = float(np.linalg.det(model[:3, :3]))
@@ -133,6 +151,7 @@ class ShadowPass:
                 continue  # zero scale: nothing there to cast, as in the main pass
             self.depth_program["u_model"].write(model.T.astype(np.float32).tobytes())
             self.geometry.depth_vao(index).render(moderngl.TRIANGLES)
+            self.counters.draw_calls += 1
 
     def release(self) -> None:
         if self.atlas is not None:

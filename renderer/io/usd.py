@@ -22,8 +22,8 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
-from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
-                     Material, Mesh, Scene, Track)
+from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance,
+                     InstanceGroup, Light, Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
 from ..scene.model import TEXTURED_INPUTS
 from ..scene.camera import ORTHOGRAPHIC, framing_camera
@@ -612,11 +612,13 @@ class _Loader:
     def add_instancer(self, prim: Usd.Prim) -> None:
         """Each instance of each prototype's gprims becomes a scene instance, placed as
         UsdGeom.PointInstancer.ComputeInstanceTransformsAtTime places it (positions, orientations,
-        scales, velocities; nested instancers inside), hidden where invisibleIds or inactiveIds say."""
+        scales, velocities; nested instancers inside), hidden where invisibleIds or inactiveIds say.
+        The instances of one prototype gprim form an InstanceGroup, drawn in one instanced call."""
         path = str(prim.GetPath())
         animated = self._instancer_animated(prim) or self.world_track(prim).is_animated
         times = [float(t) for t in self.frames] if animated else [float(self.start)]
         world = np.array([self._world_at(prim, t) for t in times])
+        groups: dict[tuple, list[int]] = {}  # what one draw call shares -> the scene instances drawn with it
         for n, (piece, mats, visible) in enumerate(self.instanced_pieces(prim, times)):
             placed = world @ mats
             if not fits_float32(placed):
@@ -624,8 +626,12 @@ class _Loader:
                                  where=path, hint="author smaller positions or scales")
             transform = Track.sampled(self.frames, placed) if animated else Track.constant(placed[0])
             shown = Track.sampled(self.frames, visible, HELD) if animated else Track.constant(bool(visible[0]))
+            key = (piece.mesh, piece.material, piece.part_materials, piece.double_sided, piece.cast_shadows)
+            groups.setdefault(key, []).append(len(self.scene.instances))
             self.scene.instances.append(replace(piece, path=f"{path}/instance{n}/{Path(piece.path).name}",
                                                 transform=transform, visible=shown))
+        self.scene.instance_groups += [InstanceGroup(path, tuple(members)) for members in groups.values()
+                                       if len(members) > 1]
 
     def _world_at(self, prim: Usd.Prim, t: Any) -> np.ndarray:
         self.xform_cache.SetTime(t)

@@ -49,6 +49,7 @@ class PlanSettings:
     sh_per_vertex: bool | None = None  # None: as the DomeLights say (luces:sh:perVertex)
     script_shadows: bool = False  # compile every shadow filter in, so scripts may add any shadow
     texture_budget_bytes: int = DEFAULT_TEXTURE_BUDGET_BYTES  # GPU memory for material textures
+    instancing: bool = True  # draw the scene's instance groups instanced (RenderSettings.instancing)
 
 
 @dataclass
@@ -278,6 +279,10 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     if not textures.images:
         planner.left_out.append("texture code, texture coordinates and tangents: no material reads a texture")
     planner.warnings.extend(textures.warnings)
+    fields["instanced"] = settings.instancing and bool(scene.instance_groups)
+    if not fields["instanced"]:
+        planner.left_out.append("instanced programs and instance buffers: no PointInstancer group"
+                                if settings.instancing else "instanced drawing: turned off")
     variant = Variant(**fields)
     geometry = sum(m.points.shape[0] * (24 + (24 if variant.textures else 0)) + m.triangles.shape[0] * 12
                    for m in scene.meshes)

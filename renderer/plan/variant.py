@@ -36,6 +36,9 @@ class Variant:
     geometry_aov: bool = False  # one colour target of N and Z after the shadow ones
     vertex_color: bool = False  # per-vertex displayColor multiplies the diffuse colour
     textures: bool = False  # UsdUVTexture sampling, texture coordinates and tangents (renderer/plan/textures.py)
+    # INSTANCED copies of the surface and depth programs for the instance groups (renderer/gl/geometry.py);
+    # not in defines(): the copies draw beside the plain programs, each group's draws with its copy
+    instanced: bool = False
 
     @property
     def color_targets(self) -> int:

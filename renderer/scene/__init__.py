@@ -1,9 +1,9 @@
 """Plain-data scene model shared by the USD and JSON loaders (see DESIGN.md)."""
 from .model import (BLINN_PHONG, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, Camera, DomeSettings,
-                    Instance, Light, Material, Mesh, Scene, ShadowSettings, Texture, TextureImage,
+                    Instance, InstanceGroup, Light, Material, Mesh, Scene, ShadowSettings, Texture, TextureImage,
                     in_shadow_link)
 from .track import HELD, LINEAR, Track
 
 __all__ = ["BLINN_PHONG", "DISK", "DISTANT", "DOME", "PHONG", "RECT", "SPHERE", "Camera", "DomeSettings",
-           "Instance", "Light", "Material", "Mesh", "Scene", "ShadowSettings", "Texture", "TextureImage", "in_shadow_link",
+           "Instance", "InstanceGroup", "Light", "Material", "Mesh", "Scene", "ShadowSettings", "Texture", "TextureImage", "in_shadow_link",
            "HELD", "LINEAR", "Track"]

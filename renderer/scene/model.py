@@ -131,6 +131,16 @@ class Instance:
     part_materials: tuple[int, ...] = ()  # one material per part of the mesh (Mesh.parts)
 
 
+@dataclass(frozen=True)
+class InstanceGroup:
+    """Instances of one prototype gprim that one PointInstancer places: the same mesh, materials
+    and flags, so the GL may draw them in one instanced call (renderer/gl/geometry.py). Their
+    Instances stay what every stage reads; a group only says they may be drawn together."""
+
+    path: str  # the PointInstancer prim
+    members: tuple[int, ...]  # indices into Scene.instances, two or more
+
+
 @dataclass
 class Camera:
     """A UsdGeom camera. Apertures and their offsets are in mm for a perspective camera, in tenths
@@ -231,6 +241,7 @@ class Scene:
     meshes: list[Mesh] = field(default_factory=list)
     materials: list[Material] = field(default_factory=lambda: [Material()])
     instances: list[Instance] = field(default_factory=list)
+    instance_groups: list[InstanceGroup] = field(default_factory=list)  # PointInstancer instances drawn together
     lights: list[Light] = field(default_factory=list)
     cameras: list[Camera] = field(default_factory=list)
     start: float = 1.0
