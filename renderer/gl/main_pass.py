@@ -159,13 +159,24 @@ class MainPass:
             self._frame_values["u_view_forward"] = _f4(forward / np.linalg.norm(forward))
 
     def _camera_boxes(self, state: FrameState, view: np.ndarray) -> list[tuple[tuple[np.ndarray, np.ndarray], np.ndarray]]:
-        """Bounds and object-to-camera matrices of the instances the main pass draws."""
+        """Bounds and object-to-camera matrices of the instances the main pass draws; an instance
+        group's batch is one camera-space box around its members (a looser fit, one box not thousands)."""
         boxes = []
-        for inst, data in zip(state.instances, self.scene.instances):
+        batches = self.geometry.batches(state, self.counters)
+        together = self.geometry.together
+        for index, (inst, data) in enumerate(zip(state.instances, self.scene.instances)):
+            if index in together:
+                continue
             model = inst.transform
             det = float(np.linalg.det(model[:3, :3]))
             if inst.visible and det != 0.0 and np.isfinite(det):  # as draw skips
                 boxes.append((self.scene.meshes[data.mesh].bounds, view @ model))
+        for batch in batches:
+            lo, hi = self.scene.meshes[self.scene.instances[batch.members[0]].mesh].bounds
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            to_camera = view @ batch.transforms
+            points = corners @ to_camera[:, :3, :3].transpose(0, 2, 1) + to_camera[:, None, :3, 3]
+            boxes.append(((points.min(axis=(0, 1)), points.max(axis=(0, 1))), np.eye(4)))
         return boxes
 
     # -- drawing -----------------------------------------------------------------------------------
