@@ -11,16 +11,16 @@ import numpy as np
 import renderer
 from renderer.frame_loop import Renderer, RenderSettings
 
-from conftest import attr, camera, ground, light, material, prim, render, write_stage
+from conftest import attr, box_mesh, camera, ground, light, material, mesh, prim, render, write_stage
 
 SUN = light("DistantLight", "/Sun", np.array([[1, 0, 0, 0], [0, 0.5, 0.866, 0], [0, -0.866, 0.5, 0], [0, 0, 0, 1.0]]),
             intensity=3.0, angle=0.0)
 VIEW = camera(eye=(0.0, 6.0, 6.0), target=(0.0, 0.0, 0.0))
 
 
-def cubes(positions, *lines: str, cube_lines: tuple[str, ...] = (), path: str = "/Cubes") -> str:
-    """A PointInstancer of 0.2 m cubes at ``positions``."""
-    cube = prim("Cube", "Cube", attr("double", "size", 0.2), *cube_lines)
+def cubes(positions, *lines: str, cube_lines: tuple[str, ...] = (), path: str = "/Cubes", cube: str = "") -> str:
+    """A PointInstancer of 0.2 m cubes (or the prototype prim ``cube``, named Cube) at ``positions``."""
+    cube = cube or prim("Cube", "Cube", attr("double", "size", 0.2), *cube_lines)
     return prim("PointInstancer", path, f"rel prototypes = [<{path}/Protos/Cube>]",
                 attr("int[]", "protoIndices", [0] * len(positions)),
                 attr("point3f[]", "positions", [tuple(map(float, p)) for p in positions]), *lines,
@@ -106,3 +106,22 @@ def test_the_plan_says_whether_it_draws_instanced(tmp_path, gl_ctx):
     assert r.plan.variant.instanced and "INSTANCED" not in r.plan.variant.defines()
     _, off = render(stage, gl_ctx, instancing=False)
     assert not off.plan.variant.instanced and "instanced drawing: turned off" in off.plan.left_out
+
+
+def test_a_prototype_with_vertex_colours_and_mixed_flags_draws_as_per_instance(tmp_path, gl_ctx):
+    """A double-sided mesh prototype with per-vertex displayColor (the VERTEX_COLOR variant: the
+    instanced vertex array carries the colours too), and a second instancer whose prototype casts
+    no shadow: two groups, each one call per pass it is drawn in."""
+    points, counts, indices = box_mesh((-0.1, -0.1, -0.1), (0.1, 0.1, 0.1))
+    colours = [(float(i & 1), float((i >> 1) & 1), float((i >> 2) & 1)) for i in range(8)]
+    box = mesh("Cube", points, counts, indices, "uniform bool doubleSided = 1",
+               'color3f[] primvars:displayColor = ' + str(colours) + ' (interpolation = "vertex")', material_path=None)
+    free = cubes([(x, 0.1, 1.2) for x in (-0.6, 0.0, 0.6)], path="/Free",
+                 cube_lines=(attr("bool", "primvars:luces:castShadows", False),))
+    stage = write_stage(tmp_path, ground(), material(), VIEW, SUN, cubes(grid(4, step=0.6), cube=box), free)
+    img, r, plain, _ = both(stage, gl_ctx)
+    assert r.plan.variant.vertex_color and len(r.scene.instance_groups) == 2
+    tiles = r.frame_counters["shadow_passes"]
+    assert r.frame_counters["instanced_draws"] == 2 + tiles  # both groups in the main pass, one casts
+    assert r.frame_counters["instances_drawn"] == 16 + 3 + 16 * tiles
+    np.testing.assert_allclose(img, plain, atol=2e-3)
