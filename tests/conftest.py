@@ -93,10 +93,13 @@ def material(path: str = "/Mat", diffuse=(0.5, 0.5, 0.5), specular=(0.0, 0.0, 0.
 
 
 def mesh(path: str, points, counts, indices, *lines: str, material_path: str | None = "/Mat") -> str:
-    """A UsdGeom.Mesh with optional extra lines (normals, orientation, xform ...)."""
+    """A UsdGeom.Mesh with optional extra lines (normals, orientation, xform ...); a polygon mesh
+    (subdivisionScheme "none", as the test's flat faces are) unless the lines say otherwise."""
     body = [attr("point3f[]", "points", [tuple(p) for p in np.asarray(points, dtype=np.float64)]),
             attr("int[]", "faceVertexCounts", [int(c) for c in counts]),
             attr("int[]", "faceVertexIndices", [int(i) for i in indices]), *lines]
+    if not any("subdivisionScheme" in line for line in lines):
+        body.append('uniform token subdivisionScheme = "none"')
     meta = ""
     if material_path:
         body.append(f"rel material:binding = <{material_path}>")

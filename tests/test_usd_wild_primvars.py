@@ -194,10 +194,11 @@ def test_flatten_primvar_reads_elements_of_several_vectors():
 
 
 def test_subdivision_meshes_are_named_once_per_scene(tmp_path):
-    other = mesh("/Other", GRID_POINTS, GRID_COUNTS, GRID_INDICES, material_path=None)
-    flat = mesh("/Flat", GRID_POINTS, GRID_COUNTS, GRID_INDICES, 'uniform token subdivisionScheme = "none"',
-                material_path=None)
-    scene = renderer.load(write_stage(tmp_path, grid(), other, flat, *LIT))
+    # USD's default scheme is catmullClark: meshes that author none (conftest's mesh writes "none")
+    subdivided = [mesh(path, GRID_POINTS, GRID_COUNTS, GRID_INDICES, 'uniform token subdivisionScheme = "catmullClark"',
+                       material_path=None) for path in ("/Grid", "/Other")]
+    flat = mesh("/Flat", GRID_POINTS, GRID_COUNTS, GRID_INDICES, material_path=None)
+    scene = renderer.load(write_stage(tmp_path, *subdivided, flat, *LIT))
     notes = [w for w in scene.warnings if "subdivisionScheme" in w]
     assert notes == ["/Grid: subdivisionScheme catmullClark: drawn as the control cage with smooth normals, not "
                      "refined, as Storm draws at its default refinement level 0 (and 1 other subdivision meshes)"]
