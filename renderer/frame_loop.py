@@ -14,6 +14,7 @@ these exist. Editing ``renderer.scene`` after the Renderer exists is refused: sc
 from __future__ import annotations
 
 import json
+import math
 import logging
 import time
 from contextlib import contextmanager
@@ -72,15 +73,17 @@ class RenderSettings:
     supersample: int = 1  # k: render k x k samples per pixel and average them
     reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
     shadow_slope_clamp: bool = True  # casters' slope offset clamped where the GL can (renderer/gl/shadows.py)
+    instancing: bool = True  # a PointInstancer's groups in one instanced call each; False: one draw per instance
     shader_paths: tuple[str, ...] = ()  # --shader-path: folders user shader files are looked up in
     shader_remap: dict[str, str] = field(default_factory=dict)  # a render job's shader file -> replacement
+    exposure: float = 0.0  # --exposure: stops added to the camera's (the beauty is scaled, AOVs are not)
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(width=self.width, height=self.height, specular_model=self.specular_model,
                             shadow_resolution=self.shadow_resolution, shadow_filter=self.shadow_filter,
                             shadow_budget_bytes=self.shadow_budget_mib << 20, shadow_reuse=self.shadow_reuse,
                             aovs=tuple(self.aovs), sh_per_vertex=self.sh_per_vertex,
-                            texture_budget_bytes=self.texture_budget_mib << 20)
+                            texture_budget_bytes=self.texture_budget_mib << 20, instancing=self.instancing)
 
     def validate(self) -> None:
         for name in ("width", "height"):
@@ -92,6 +95,9 @@ class RenderSettings:
         if res is not None and (not isinstance(res, int) or not MIN_SHADOW_RESOLUTION <= res <= MAX_SHADOW_RESOLUTION):
             raise UsageError(f"shadow resolution {res!r} is not an integer in {MIN_SHADOW_RESOLUTION}..{MAX_SHADOW_RESOLUTION}",
                              hint="use a power of two such as 1024")
+        if not (isinstance(self.exposure, (int, float)) and math.isfinite(self.exposure) and abs(self.exposure) <= 64):
+            raise UsageError(f"exposure {self.exposure!r} is not a number of stops in -64..64",
+                             hint="e.g. --exposure -2 for a quarter of the light")
         if not isinstance(self.supersample, int) or not 1 <= self.supersample <= 8:
             raise UsageError(f"supersample {self.supersample!r} is not an integer in 1..8",
                              hint="1 (default), 2 or 4 samples per pixel side")
@@ -147,14 +153,18 @@ class Renderer:
         if transfers is not None:
             self.plan.left_out.extend(transfers.left_out)
         self.geometry = SceneGeometry(self.ctx, scene, depth_program, transfers, variant.vertex_color,
-                                      variant.textures)
+                                      variant.textures, variant.instanced)
         self.counters.bytes_uploaded += self.geometry.bytes_uploaded
+        instanced_depth = self.registry.program("depth", {"INSTANCED": ""}) \
+            if variant.instanced and depth_program is not None else None
         self.shadow_pass = None if depth_program is None else ShadowPass(
             self.ctx, scene, self.plan, self._plan_settings, self.camera, self.scene_light_ids, depth_program,
-            self.geometry, self.counters, self.settings.shadow_slope_clamp)
+            self.geometry, self.counters, self.settings.shadow_slope_clamp, instanced_depth)
         self.main_pass = MainPass(self.ctx, self.registry, variant, scene, self.geometry, self.settings, self.counters)
         for index in range(len(scene.materials)):  # every variant compiled before the first frame
             self.registry.check_program(self.main_pass.program_for(index), index)
+        for index in self.main_pass.instanced_materials():
+            self.registry.check_program(self.main_pass.program_for(index, instanced=True), index)
         self.counters.programs_compiled = self.registry.compiles
         self.output = FrameOutput(self.main_pass, self.plan, scene, self.camera, self.settings, self.gl_renderer)
 
@@ -239,8 +249,8 @@ class Renderer:
         self.main_pass.upload_environment(state.ambient, domes)
         # The plan's slots at least (the unrolled shadowed prefix reads them), more where scripts added shadows.
         slot_count = max(len(slots), self.plan.variant.shadowed_slots)
-        block = light_block.pack(lights, shadowed_slots=slot_count)
-        self.main_pass.upload_lights(block)
+        slots = light_block.slot_lights(lights, shadowed_slots=slot_count)
+        self.main_pass.upload_lights(light_block.pack(lights, shadowed_slots=slot_count), slots)
         if self.shadow_pass is not None:
             self.main_pass.bind_atlas(self.shadow_pass.atlas)
         self.main_pass.set_camera(state.camera(self.camera.path), state)
@@ -334,7 +344,7 @@ class FramesFailed(RenderError):
 def job_metadata(scene: Scene, settings: RenderSettings) -> dict[str, str]:
     """What every EXR of this job records about the job (renderer/gl/frame_output.py), known before
     any GL: ``--resume`` keeps an existing frame only when these match."""
-    return {"luces:sceneHash": scene_hash(scene.source), "luces:settings": json.dumps(asdict(settings), sort_keys=True),
+    return {"luces:sceneHash": scene_hash(scene), "luces:settings": json.dumps(asdict(settings), sort_keys=True),
             "luces:version": __version__}
 
 

@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
                                                    default_light=args.default_light)
     frames = job_frames(scene, args.frames, from_file)
     settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
-                            aovs=tuple(args.aov) or None, shader_paths=tuple(args.shader_path))
+                            aovs=tuple(args.aov) or None, shader_paths=tuple(args.shader_path),
+                            exposure=args.exposure)
     plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(settings.camera))
     report = plan_report(plan, scene)
     report["user_shaders"] = user_shader_report(scene, tuple(Path(p) for p in settings.shader_paths),
@@ -61,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         shadow = light.get("shadow")
         detail = (f"shadow {shadow['map']} {shadow['resolution']}px x{shadow['tiles']} {shadow['filter']}"
                   if shadow else "no shadow")
+        if shadow and shadow.get("cascades", 1) > 1:
+            detail += f", {shadow['cascades']} cascades"
         out(f"  {light['path']:<40} {light['kind']:<8}{' spot' if light['spot'] else ''}"
             f"{' animated' if light['animated'] else ''}  {detail}", highlight=False)
     for shader in report["user_shaders"]:

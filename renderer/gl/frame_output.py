@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -32,11 +33,16 @@ def overflows_half(pixels: np.ndarray) -> bool:
     return bool(finite.size and np.abs(finite).max() > HALF_MAX)
 
 
-def scene_hash(path: str) -> str:
-    p = Path(path)
-    if not p.is_file():
+def scene_hash(scene: Scene) -> str:
+    """luces:sceneHash: the scene file's bytes and those of the jobs that changed it (so --resume
+    redoes frames after a job's edit). Sublayers, references, textures and shaders are not in it."""
+    files = [p for p in (Path(n) for n in (*scene.job_files, scene.source)) if p.is_file()]
+    if not files:
         return ""
-    return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+    digest = hashlib.sha256()
+    for p in files:
+        digest.update(p.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 class FrameOutput:
@@ -107,12 +113,15 @@ class FrameOutput:
             "worldToNDC": projection_matrix(cam, w / h) @ view,
             "luces:frame": float(t),
             "luces:scene": self.scene.source,
-            "luces:sceneHash": scene_hash(self.scene.source),
+            "luces:sceneHash": scene_hash(self.scene),
             "luces:settings": self.settings_json(),
             "luces:version": __version__,
             "luces:glRenderer": self.gl_renderer,
             "luces:depth": self.main_pass.depth.description,
             "luces:counters": json.dumps(counters, sort_keys=True),
+            # the camera's exposure with --exposure, in stops, and the factor the beauty got
+            "luces:exposure": math.log2(cam.exposure_scale(self.settings.exposure)),
+            "luces:exposureScale": cam.exposure_scale(self.settings.exposure),
             **(extra or {}),
         }
 

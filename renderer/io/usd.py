@@ -22,10 +22,10 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
-from ..scene import (CYLINDER, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance, Light,
-                     Material, Mesh, Scene, Track)
+from ..scene import (CYLINDER, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings,
+                     Instance, InstanceGroup, Light, Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
-from ..scene.model import TEXTURED_INPUTS
+from ..scene.model import TEXTURED_INPUTS, Link, collection_link
 from ..scene.camera import ORTHOGRAPHIC, framing_camera
 from ..scene.meshprep import build_mesh, fits_float32, flatten_primvar, topology_problem
 from ..scene.track import HELD, LINEAR
@@ -612,11 +612,13 @@ class _Loader:
     def add_instancer(self, prim: Usd.Prim) -> None:
         """Each instance of each prototype's gprims becomes a scene instance, placed as
         UsdGeom.PointInstancer.ComputeInstanceTransformsAtTime places it (positions, orientations,
-        scales, velocities; nested instancers inside), hidden where invisibleIds or inactiveIds say."""
+        scales, velocities; nested instancers inside), hidden where invisibleIds or inactiveIds say.
+        The instances of one prototype gprim form an InstanceGroup, drawn in one instanced call."""
         path = str(prim.GetPath())
         animated = self._instancer_animated(prim) or self.world_track(prim).is_animated
         times = [float(t) for t in self.frames] if animated else [float(self.start)]
         world = np.array([self._world_at(prim, t) for t in times])
+        groups: dict[tuple, list[int]] = {}  # what one draw call shares -> the scene instances drawn with it
         for n, (piece, mats, visible) in enumerate(self.instanced_pieces(prim, times)):
             placed = world @ mats
             if not fits_float32(placed):
@@ -624,8 +626,12 @@ class _Loader:
                                  where=path, hint="author smaller positions or scales")
             transform = Track.sampled(self.frames, placed) if animated else Track.constant(placed[0])
             shown = Track.sampled(self.frames, visible, HELD) if animated else Track.constant(bool(visible[0]))
+            key = (piece.mesh, piece.material, piece.part_materials, piece.double_sided, piece.cast_shadows)
+            groups.setdefault(key, []).append(len(self.scene.instances))
             self.scene.instances.append(replace(piece, path=f"{path}/instance{n}/{Path(piece.path).name}",
                                                 transform=transform, visible=shown))
+        self.scene.instance_groups += [InstanceGroup(path, tuple(members)) for members in groups.values()
+                                       if len(members) > 1]
 
     def _world_at(self, prim: Usd.Prim, t: Any) -> np.ndarray:
         self.xform_cache.SetTime(t)
@@ -839,7 +845,8 @@ class _Loader:
         light = Light(path=where, kind=kind, transform=self.world_track(prim, rigid=True),
                       visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
-        light.shadow_link = self.read_shadow_link(api)
+        light.shadow_link = _collection_links(api.GetShadowLinkCollectionAPI())
+        light.light_link = _collection_links(api.GetLightLinkCollectionAPI())
         light.shaders = read_bindings(prim, (LIGHT, SHADOW_FILTER), self.start, self.file)
         self.warn_unapplied_light_parts(prim, api)
         if kind == DOME:
@@ -883,12 +890,12 @@ class _Loader:
         return dome
 
     def warn_unapplied_light_parts(self, prim: Usd.Prim, api: UsdLux.LightAPI) -> None:
-        """One warning per kind for what a light says that Luces does not apply: light linking,
-        IES profiles, light filters."""
+        """One warning per kind for what a light says that Luces does not apply: a DomeLight's
+        light linking (its light is ambient and SH, not per draw), IES profiles, light filters."""
         where = str(prim.GetPath())
-        if _collection_links(api.GetLightLinkCollectionAPI()) is not None:
-            self.warn_once("lightLink", f"{where}: collection:lightLink is not applied: every light lights every "
-                                        "geometry (shadow linking, collection:shadowLink, is)")
+        if prim.IsA(UsdLux.DomeLight) and _collection_links(api.GetLightLinkCollectionAPI()) is not None:
+            self.warn_once("lightLink", f"{where}: collection:lightLink of a DomeLight is not applied: the dome "
+                                        "lights every geometry (other lights' links are)")
         ies = self.input_attribute(prim, "inputs:shaping:ies:file", inputs.pre_2102_name("inputs:shaping:ies:file"))
         asset = ies.Get() if ies and ies.HasAuthoredValue() else None
         if asset is not None and asset.path:
@@ -899,21 +906,16 @@ class _Loader:
             self.warn_once("LightFilter", f"{where}: light:filters {filters.GetTargets()[0]} is not applied: "
                                           "LightFilter prims are not supported, the light is unfiltered")
 
-    def read_shadow_link(self, api: UsdLux.LightAPI) -> tuple | None:
-        """collection:shadowLink as (includes, excludes, includeRoot); None when it links everything."""
-        return _collection_links(api.GetShadowLinkCollectionAPI())
 
 
-def _collection_links(collection: Usd.CollectionAPI) -> tuple | None:
-    """A light's linking collection as (includes, excludes, includeRoot); None when it links
-    everything (UsdLux's default: includeRoot true, nothing excluded)."""
+def _collection_links(collection: Usd.CollectionAPI) -> Link:
+    """A light's linking collection (collection:lightLink or collection:shadowLink) as
+    (includes, excludes, includeRoot); None when it links everything."""
     root_attr = collection.GetIncludeRootAttr()
     include_root = bool(root_attr.Get()) if root_attr and root_attr.HasValue() else True
-    includes = tuple(str(p) for p in collection.GetIncludesRel().GetTargets()) if collection.GetIncludesRel() else ()
-    excludes = tuple(str(p) for p in collection.GetExcludesRel().GetTargets()) if collection.GetExcludesRel() else ()
-    if include_root and not excludes:
-        return None
-    return includes, excludes, include_root
+    includes = collection.GetIncludesRel().GetTargets() if collection.GetIncludesRel() else ()
+    excludes = collection.GetExcludesRel().GetTargets() if collection.GetExcludesRel() else ()
+    return collection_link(includes, excludes, include_root)
 
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")

@@ -18,16 +18,19 @@ from ..errors import SceneError
 from ..blocks import LIGHT_BLOCK
 from ..lighting.environment import needs_sh
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
-from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_shadow_link
+from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_collection
 from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
-from ..shadows.frusta import (ShadowView, box_in_frustum, cube_views, distant_view, spot_view, uses_cube,
+from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views, clip_slice_boxes,
+                              choose_cascades, cube_views, distant_view, spot_view, union_box, uses_cube,
                               world_box)
 from ..shadows.settings import validate_settings
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
+RECEIVER_BOXES = 64  # cascades clip the view to each seen box up to this many, to their bounds past it
+CASCADE_SAMPLE_FRAMES = 16  # the plan chooses a light's cascade count from at most this many of its frames
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
 # The light block's size, from its declaration (renderer/blocks.py: pure numpy, no GL): a 16-byte
 # header, then MAX_LIGHTS records and one zero record after them; tests/test_layers.py checks it.
@@ -49,6 +52,7 @@ class PlanSettings:
     sh_per_vertex: bool | None = None  # None: as the DomeLights say (luces:sh:perVertex)
     script_shadows: bool = False  # compile every shadow filter in, so scripts may add any shadow
     texture_budget_bytes: int = DEFAULT_TEXTURE_BUDGET_BYTES  # GPU memory for material textures
+    instancing: bool = True  # draw the scene's instance groups instanced (RenderSettings.instancing)
 
 
 @dataclass
@@ -60,10 +64,11 @@ class ShadowedLight:
     first_tile: int
     filter: str
     aov_channel: int
+    cascades: int = 1  # a distant light's maps along the view depth (renderer/shadows/frusta.py)
 
     @property
     def tiles(self) -> int:
-        return 6 if self.cube else 1
+        return 6 if self.cube else self.cascades
 
 
 @dataclass
@@ -137,27 +142,88 @@ class Planner:
                 self.warnings.append(f"{light.path}: renders without shadows: the shadow atlas holds at most "
                                      f"{MAX_SHADOW_TILES} tiles (6 per point light) and earlier lights use {tile}")
                 continue
+            cascades = self.cascade_count(i, res) if light.kind == DISTANT else 1
+            if tile + cascades > MAX_SHADOW_TILES:
+                cascades = MAX_SHADOW_TILES - tile
+                self.warnings.append(f"{light.path}: {cascades} shadow cascades: the shadow atlas holds at most "
+                                     f"{MAX_SHADOW_TILES} tiles and earlier lights use {tile}")
             filt = self.settings.shadow_filter or light.shadow.filter
-            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1))
-            tile += tiles
+            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1, cascades))
+            tile += 6 if cube else cascades
+        return out
+
+    def cascade_count(self, index: int, resolution: int) -> int:
+        """Scene light ``index``'s cascades: ``luces:shadow:cascades``, or where that is 0 the most
+        any sampled frame needs for texels no larger than pixels (renderer/shadows/frusta.py)."""
+        authored = int(self.scene.lights[index].shadow.cascades)
+        if authored or not self.states:
+            return max(authored, 1)
+        step = max(1, len(self.states) // CASCADE_SAMPLE_FRAMES)
+        counts = []
+        for state in self.states[::step]:
+            light = state.lights[index]
+            receivers, casters = self.receivers_casters(light, state, self.instance_boxes(state))
+            counts.append(choose_cascades(light, self.frustum(state), receivers, casters, resolution,
+                                          light.shadow.cascade_split_lambda))
+        return max(counts)
+
+    def texel_footprints(self, shadowed: list[ShadowedLight]) -> dict[int, float]:
+        """Each shadowed light's texels per pixel on the first frame: the largest ratio of a texel's
+        world size to a pixel's, over the receiver points the camera sees in its tiles (vertices of
+        the view clipped to the seen boxes, and their centres); 0 where its tiles see none of them.
+        Halving a map doubles it, so the map with the smallest ratio loses least."""
+        if not self.states or not shadowed:
+            return {}
+        state = self.states[0]
+        boxes = self.instance_boxes(state)
+        frustum = self.frustum(state)
+        seen = [b for b in boxes if b is not None and box_in_frustum(b, frustum.view_projection)]
+        points = clip_slice_boxes(frustum, frustum.near, frustum.far, seen)
+        points = np.vstack([points] + [np.clip((b[0] + b[1]) / 2, b[0], b[1])[None] for b in seen])
+        if len(points) == 0:
+            return {s.index: 0.0 for s in shadowed}
+        homogeneous = np.hstack([points, np.ones((len(points), 1))])
+        pixel = np.array([frustum.pixel(max(float(d), frustum.near))
+                          for d in homogeneous @ frustum.depth_plane])
+        out = {}
+        for s in shadowed:
+            light = state.lights[s.index]
+            views, _ = self.views_for(light, s.cube, s.resolution, state, boxes, s.cascades)
+            ratio = 0.0
+            for v in views:
+                clip = homogeneous @ v.view_projection.T
+                inside = (clip[:, 3] > 0) & np.all(np.abs(clip[:, :3]) <= clip[:, 3:4], axis=1)
+                if not inside.any():
+                    continue
+                texel = np.full(int(inside.sum()), v.texel_world) if v.orthographic else \
+                    v.texel_world * np.linalg.norm(points[inside] - light.transform[:3, 3], axis=1)
+                ratio = max(ratio, float(np.max(texel / pixel[inside])))
+            out[s.index] = ratio
         return out
 
     def fit_budget(self, shadowed: list[ShadowedLight]) -> int:
-        """Atlas side; halves the largest maps (with a warning) until the atlas fits the budget."""
+        """Atlas side. Over budget, maps are halved (each with a warning) where that costs the
+        image least: the map whose texels are smallest on screen (texel_footprints) first, so the
+        budget goes where the camera looks; among equals, the largest."""
+        footprint = self.texel_footprints(shadowed)
         while True:
             sizes = [s.resolution for s in shadowed for _ in range(s.tiles)]
             side, _ = pack_tiles(sizes)
             if side * side * BYTES_PER_TEXEL <= self.settings.shadow_budget_bytes or not sizes:
                 return side
-            biggest = max(shadowed, key=lambda s: s.resolution)
-            if biggest.resolution <= 64:
+            candidates = [s for s in shadowed if s.resolution > 64]
+            if not candidates:
                 from ..errors import RenderError
                 raise RenderError("shadow maps do not fit the shadow memory budget even at 64x64",
                                   hint="raise --shadow-budget or disable some lights' shadows")
-            self.warnings.append(f"{biggest.path}: shadow map lowered from {biggest.resolution} to "
-                                 f"{biggest.resolution // 2} to fit the {self.settings.shadow_budget_bytes >> 20} MiB "
-                                 "shadow budget")
-            biggest.resolution //= 2
+            chosen = min(candidates, key=lambda s: (round(footprint.get(s.index, 0.0), 3), -s.resolution * s.tiles))
+            ratio = footprint.get(chosen.index, 0.0)
+            seen = f"{ratio:.2f} texels per pixel where seen" if ratio > 0 else "its tiles see nothing the camera sees"
+            self.warnings.append(f"{chosen.path}: shadow map lowered from {chosen.resolution} to "
+                                 f"{chosen.resolution // 2} to fit the {self.settings.shadow_budget_bytes >> 20} MiB "
+                                 f"shadow budget ({seen})")
+            chosen.resolution //= 2
+            footprint[chosen.index] = ratio * 2.0
 
     # -- per frame -----------------------------------------------------------------------------
     def instance_boxes(self, state: FrameState) -> list[tuple[np.ndarray, np.ndarray] | None]:
@@ -170,11 +236,11 @@ class Planner:
         return boxes
 
     def light_work(self, light: LightState, cube: bool, resolution: int, state: FrameState,
-                   boxes: list) -> tuple[list[ShadowView], str]:
+                   boxes: list, cascades: int = 1) -> tuple[list[ShadowView], str]:
         """The light's shadow views this frame and the key of its map: a digest of everything the
         map depends on (views, the casters they see and where, resolution, depth bias), so a map
         is reused exactly when it would be drawn the same."""
-        views, casters = self.views_for(light, cube, resolution, state, boxes)
+        views, casters = self.views_for(light, cube, resolution, state, boxes, cascades)
         digest = hashlib.sha1(f"{resolution}:{light.shadow.bias!r}".encode())
         for v in views:
             digest.update(v.view_projection.tobytes())
@@ -182,23 +248,41 @@ class Planner:
             digest.update(str(i).encode() + state.instances[i].transform.tobytes())
         return views, digest.hexdigest()
 
+    def frustum(self, state: FrameState) -> ViewFrustum:
+        """The main camera's frustum this frame (what cascades are fitted to)."""
+        cam = state.camera(self.camera.path)
+        return camera_frustum(view_matrix(cam), projection_matrix(cam, self.settings.width / self.settings.height),
+                              self.settings.height)
+
+    def caster_indices(self, light: LightState, state: FrameState, boxes: list) -> list[int]:
+        return [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
+                if b is not None and inst.cast_shadows and in_collection(light.shadow.shadow_link, inst.path)
+                and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
+
+    def receivers_casters(self, light: LightState, state: FrameState,
+                          boxes: list) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray, np.ndarray]]]:
+        """A distant light's receivers (the boxes the camera sees; past RECEIVER_BOXES of them,
+        their bounds) and caster boxes."""
+        f = self.frustum(state)
+        seen = [b for b in boxes if b is not None and box_in_frustum(b, f.view_projection)]
+        if not seen:
+            seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
+        if len(seen) > RECEIVER_BOXES:
+            seen = [union_box(seen)]
+        return seen, [boxes[i] for i in self.caster_indices(light, state, boxes)]
+
     def views_for(self, light: LightState, cube: bool, resolution: int, state: FrameState,
-                  boxes: list) -> tuple[list[ShadowView], list[int]]:
-        """The light's shadow views this frame and the casters they can see."""
-        casters = [i for i, (b, inst) in enumerate(zip(boxes, self.scene.instances))
-                   if b is not None and inst.cast_shadows and in_shadow_link(light.shadow.shadow_link, inst.path)
-                   and np.linalg.det(state.instances[i].transform[:3, :3]) != 0.0]
-        caster_boxes = [boxes[i] for i in casters]
+                  boxes: list, cascades: int = 1) -> tuple[list[ShadowView], list[int]]:
+        """The light's shadow views this frame (``cascades`` of them for a distant light) and the
+        casters they can see."""
+        casters = self.caster_indices(light, state, boxes)
         if light.kind == DISTANT:
-            cam = state.camera(self.camera.path)
-            aspect = self.settings.width / self.settings.height
-            cam_vp = projection_matrix(cam, aspect) @ view_matrix(cam)
-            seen = [b for b in boxes if b is not None and box_in_frustum(b, cam_vp)]
-            if not seen:
-                seen = [b for b in boxes if b is not None] or [(np.zeros(3), np.zeros(3))]
-            lo = np.min([b[0] for b in seen], axis=0)
-            hi = np.max([b[1] for b in seen], axis=0)
-            views = [distant_view(light, (lo, hi), caster_boxes, resolution)]
+            receivers, caster_boxes = self.receivers_casters(light, state, boxes)
+            if cascades > 1:
+                views = cascade_views(light, self.frustum(state), receivers, caster_boxes, resolution, cascades,
+                                      light.shadow.cascade_split_lambda)
+            else:
+                views = [distant_view(light, union_box(receivers), caster_boxes, resolution)]
         elif cube:
             views = cube_views(light, [b for b in boxes if b is not None], resolution)
         else:
@@ -218,7 +302,7 @@ class Planner:
                 if s.index not in on or not light.shadow.enabled:
                     last.pop(s.index, None)
                     continue
-                views, key = self.light_work(light, s.cube, s.resolution, state, boxes)
+                views, key = self.light_work(light, s.cube, s.resolution, state, boxes, s.cascades)
                 work.views[s.index] = views
                 work.keys[s.index] = key
                 if self.settings.shadow_reuse and last.get(s.index) == key:
@@ -254,6 +338,8 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
             shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
         fields.update(shadow_features(shadows, filters))
         fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
+        fields["shadow_cascades"] = any(s.cascades > 1 for s in shadowed)
+        fields["shadow_contact"] = any(scene.lights[s.index].shadow.contact > 0 for s in shadowed)
         if "shadow" in settings.aovs and shadowed:
             fields["shadow_aov_targets"] = max(1, math.ceil(len(shadowed) / 4))
     else:
@@ -278,6 +364,10 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     if not textures.images:
         planner.left_out.append("texture code, texture coordinates and tangents: no material reads a texture")
     planner.warnings.extend(textures.warnings)
+    fields["instanced"] = settings.instancing and bool(scene.instance_groups)
+    if not fields["instanced"]:
+        planner.left_out.append("instanced programs and instance buffers: no PointInstancer group"
+                                if settings.instancing else "instanced drawing: turned off")
     variant = Variant(**fields)
     geometry = sum(m.points.shape[0] * (24 + (24 if variant.textures else 0)) + m.triangles.shape[0] * 12
                    for m in scene.meshes)

@@ -25,11 +25,14 @@ class Variant:
     light_area: bool = False  # area emitters (shaders/include/area_lights.glsl)
     light_cones: bool = False  # ShapingAPI cones
     light_focus: bool = False  # ShapingAPI focus
+    light_linking: bool = False  # collection:lightLink: a per-draw mask of the light slots not lit
     shadows: bool = False  # the shadow atlas, its lookups and the depth pass
     shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
+    shadow_cascades: bool = False  # some distant light's shadow is split into cascades
+    shadow_contact: bool = False  # some light marches contact shadows (a depth pre-pass)
     shadow_aov_targets: int = 0  # colour targets of four shadow AOV channels each
     sh_order: int | None = None  # SH lighting of this order; None: no SH code
     sh_per_vertex: bool = False  # SH evaluated per vertex
@@ -37,6 +40,9 @@ class Variant:
     geometry_aov: bool = False  # one colour target of N and Z after the shadow ones
     vertex_color: bool = False  # per-vertex displayColor multiplies the diffuse colour
     textures: bool = False  # UsdUVTexture sampling, texture coordinates and tangents (renderer/plan/textures.py)
+    # INSTANCED copies of the surface and depth programs for the instance groups (renderer/gl/geometry.py);
+    # not in defines(): the copies draw beside the plain programs, each group's draws with its copy
+    instanced: bool = False
 
     @property
     def color_targets(self) -> int:
@@ -48,8 +54,10 @@ class Variant:
         out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
                                "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
         switches = {"LIGHT_AREA_SHAPES": self.light_area,
-                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "SHADOWS": self.shadows,
+                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus,
+                    "LIGHT_LINKING": self.light_linking, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
+                    "SHADOW_CASCADES": self.shadow_cascades, "SHADOW_CONTACT": self.shadow_contact,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
                     "SH_SHADOWED": self.sh_shadowed, "VERTEX_COLOR": self.vertex_color,
                     "TEXTURES": self.textures,
@@ -66,7 +74,7 @@ class Variant:
 
 
 def light_features(lights: list[Light]) -> dict[str, bool]:
-    """The Variant's light switches: cone, focus and area-emitter code only for scenes with such lights."""
+    """The Variant's light switches: cone, focus, area-emitter and linking code only for scenes with such lights."""
     features: dict[str, bool] = {}
     for light in lights:
         if shaded_as_area(light.kind, light.treat_as_point):
@@ -75,6 +83,8 @@ def light_features(lights: list[Light]) -> dict[str, bool]:
             features["light_cones"] = True
         if light.kind != DOME and np.any(light.focus.values > 0.0):
             features["light_focus"] = True
+        if light.kind != DOME and light.light_link is not None:
+            features["light_linking"] = True
     return features
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.frame import LightState
-from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene
+from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene, in_collection
 from ..scene.radiometry import shaded_as_area
 from ..scene.shading import surface_terms
 from .area import AREA_SAMPLES, area_light
@@ -43,7 +43,7 @@ class Reference:
     """One exactly rendered image: ``beauty`` (H, W, 4) float32 scene-linear RGBA (background 0)
     and, per delta light path, ``visibility`` (H, W) float32: 1 lit, 0 shadowed (fractions only
     inside a ``shadow:falloff`` zone), NaN where no surface is hit or the light cannot reach the
-    surface at all (facing away, outside its cone, behind a rect/disk emitter)."""
+    surface at all (facing away, outside its cone, behind a rect/disk emitter, not in its collection:lightLink)."""
 
     beauty: np.ndarray
     visibility: dict[str, np.ndarray]
@@ -145,7 +145,8 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
         elif light.visible:
             ld, dist, factor = _incidence(light, p)
             cos_n = _dot(n, ld)
-            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0))
+            lit_by = np.array([in_collection(light.light_link, inst.path) for inst in state.instances], dtype=bool)
+            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0) & lit_by[hits.instance])
             vis[live] = _visibility(rays, light, hits, ld, dist, live)
             lobe = specular_lobe(scene.specular_model == PHONG, n[live], ld[live], view[live], expo[live])
             irradiance = light.emission.rgb * factor[live, None]
@@ -155,6 +156,7 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
             rgb[live] += lit * shade
         visibility[light.path] = _image(hits, vis[:, None], np.nan)[..., 0]
     rgb += k_d * ambient + k_d * environment / math.pi
+    rgb *= cam.exposure_scale()  # the camera's exposure (UsdGeomCamera), as the main pass applies it
     beauty = _image(hits, np.concatenate([rgb, np.ones((len(p), 1))], axis=1), 0.0)
     return Reference(beauty, visibility, hits)
 

@@ -80,6 +80,7 @@ class Range:
 ANY, NONNEG, POSITIVE, UNIT = Range(), Range(0.0), Range(0.0, open_min=True), Range(0.0, 1.0)
 CONE_ANGLE, DISTANT_ANGLE, KELVIN = Range(0.0, 90.0), Range(0.0, 180.0), Range(1000.0, 40000.0)
 SHADOW_RESOLUTION, SHADOW_KERNEL = Range(16.0, float(MAX_SHADOW_RESOLUTION)), Range(1.0, 8.0)
+CASCADES = Range(0.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -137,6 +138,7 @@ _NEGATIVE_LIGHT = ("UsdLux allows negative values (a light that removes energy);
                    "culling assume emission >= 0, so it uses 0")
 _LOBE = "UsdLux allows any multiplier; a negative lobe cannot be shadowed consistently, so Luces uses 0"
 _FILM_BACK = "an empty film back shows nothing (0 divides by zero)"
+_EXPOSURE = "a camera exposure factor; 0 would make the image black (an f-stop of 0 divides by zero)"
 _WINDOW_SHIFT = "any finite shift of the film back is a window (same units as the apertures)"
 _SIZE = "a negative size has no meaning (UsdLux and the JSON schema agree)"
 _SPEC_RANGE = "UsdPreviewSurface documents 0..1 for this input; outside it the specular mapping has no meaning"
@@ -194,6 +196,16 @@ INPUTS: tuple[Input, ...] = (
     Input("luces:shadow:kernel", "shadow.kernel", INT, 1, "taps", SHADOWED, SHADOW_KERNEL, ERROR,
           "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8",
           animated=False),
+    Input("luces:shadow:cascades", "shadow.cascades", INT, 1, "maps", frozenset({DISTANT}), CASCADES, ERROR,
+          "maps along the view depth, 1 to 4; 0 lets the plan choose (renderer/shadows/frusta.py). One is the "
+          "default: on llvmpipe the plan's 4 for the demo cost 2.6x the frame for 0.2 % less error "
+          "(docs/cascades.md)", animated=False),
+    Input("luces:shadow:cascadeSplitLambda", "shadow.cascade_split_lambda", DOUBLE, 0.75, "", frozenset({DISTANT}),
+          UNIT, ERROR, "the blend of logarithmic (1) and uniform (0) cascade splits; outside 0..1 a split "
+                       "falls outside the view", animated=False),
+    Input("luces:shadow:contact", "shadow.contact", DOUBLE, 0.0, "m", SHADOWED, NONNEG, ERROR,
+          "the length of the screen-space contact-shadow march towards the light (0: off); a negative "
+          "length marches away from it", animated=False),
     Input("inputs:diffuseColor", "diffuse_color", COLOR, (0.18, 0.18, 0.18), "", MATERIAL, NONNEG, CLAMP,
           "UsdPreviewSurface gives no bound; a negative albedo reflects negative light, so Luces uses 0"),
     Input("inputs:specularColor", "specular_color", COLOR, (0.0, 0.0, 0.0), "", MATERIAL, NONNEG, CLAMP,
@@ -217,6 +229,13 @@ INPUTS: tuple[Input, ...] = (
           _WINDOW_SHIFT),
     Input("projection", "projection", TOKEN, "perspective", "", CAMERA, ANY, ERROR,
           "UsdGeom.Camera has these two projections", animated=False, choices=("perspective", "orthographic")),
+    # Exposure (UsdGeomCamera, 23.11 on): the image is scaled by ComputeLinearExposureScale,
+    # time * iso * 2^exposure * responsivity / (100 * fStop^2) (renderer/scene/frame.py)
+    Input("exposure", "exposure", FLOAT, 0.0, "", CAMERA, ANY, ERROR, "stops: any finite value"),
+    Input("exposure:iso", "exposure_iso", FLOAT, 100.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
+    Input("exposure:time", "exposure_time", FLOAT, 1.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
+    Input("exposure:fStop", "exposure_f_stop", FLOAT, 1.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
+    Input("exposure:responsivity", "exposure_responsivity", FLOAT, 1.0, "", CAMERA, POSITIVE, ERROR, _EXPOSURE),
 )
 
 
