@@ -16,7 +16,7 @@ from renderer.errors import SceneError
 from renderer.gl.shadows import FILTER_USER
 from renderer.io.usd import load_usd
 from renderer.io.usd_write import write_usd
-from renderer.scene import (DISK, DISTANT, DOME, RECT, SPHERE, Camera, Instance, Light, Material, Scene, ShadowSettings,
+from renderer.scene import (CYLINDER, DISK, DISTANT, DOME, RECT, SPHERE, Camera, Instance, Light, Material, Scene, ShadowSettings,
                             Track, shapes)
 from renderer.scene.inputs import BOOL, COLOR, INPUTS, INT, TOKEN, Input, rows_for
 from renderer.shadows.settings import FILTERS, SETTINGS, validate_settings
@@ -55,7 +55,7 @@ def _scene_with_every_input_changed() -> Scene:
     scene.materials = [Material(name="/World/Materials/m")]
     scene.instances = [Instance(path="/World/Geometry/box", mesh=0, material=0, transform=Track.constant(np.eye(4)))]
     scene.lights = [Light(path=f"/World/Lights/{kind}", kind=kind, transform=Track.constant(np.eye(4)))
-                    for kind in (DISTANT, SPHERE, RECT, DISK, DOME)]
+                    for kind in (DISTANT, SPHERE, RECT, DISK, CYLINDER, DOME)]
     scene.cameras = [Camera(path="/World/Cameras/cam", transform=Track.constant(np.eye(4)))]
     for applies, target in [(lamp.kind, lamp) for lamp in scene.lights] + \
             [("material", scene.materials[0]), ("camera", scene.cameras[0])]:

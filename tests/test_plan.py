@@ -226,10 +226,11 @@ def test_lights_switched_off_by_visibility_and_intensity_leave_the_frames_they_a
 
 
 def test_the_demo_plan(tmp_path):
-    """courtyard.usda over 1..48: the spots once, the sun and the orbiting lamp's six faces every frame."""
+    """courtyard.usda over 1..48: the spots once, the sun and the orbiting lamp's six faces every frame;
+    its sphere lights (not treatAsPoint) are area lights (docs/radiometry.md)."""
     frames = [float(f) for f in range(1, 49)]
     plan, scene = plan_of(COURTYARD, frames)
-    assert set(plan.defines) == ALWAYS | SHADOW_BITS | {"LIGHT_CONES"}
+    assert set(plan.defines) == ALWAYS | SHADOW_BITS | {"LIGHT_CONES", "LIGHT_AREA_SHAPES"}
     assert [(s.path, s.tiles) for s in plan.shadowed] == [(SUN, 1), (SPOTS[0], 1), (SPOTS[1], 1), (LAMP, 6)]
     renders = passes(plan, scene, "shadow_renders")
     assert renders[0] == [SUN, *SPOTS, LAMP] and renders[1:] == [[SUN, LAMP]] * 47
