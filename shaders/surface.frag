@@ -78,6 +78,7 @@ void add_light(int i, bool shadowed, Surface s, inout vec3 color) {
     l.n_dot_l = dot(s.normal, l.to_light);
     l.cosine_irradiance = l.irradiance * max(l.n_dot_l, 0.0);
     l.solid_angle = 0.0;
+    l.lobe_scale = 1.0;
 #ifdef LIGHT_AREA_SHAPES
     area_light(i, s, l);  // an area emitter's integral replaces the point-like values
 #endif

@@ -4,7 +4,7 @@ Closed forms: a rect light on a Lambertian floor against Lambert's polygon formu
 within 1%, also with the rect partly below the floor's horizon), a sphere light against its exact
 form factor (also partly below the horizon). Disk and cylinder lights against the ray-cast
 reference's area sampling (1% mean), Blinn-Phong specular from a rect light against the reference
-(the representative-point bound of docs/radiometry.md), and ``normalize`` on and off.
+(relative RMSE and energy ratio, the bounds of docs/radiometry.md), and ``normalize`` on and off.
 """
 from __future__ import annotations
 
@@ -178,12 +178,20 @@ def test_reference_area_sampling_is_within_a_tenth_of_a_percent(tmp_path):
     assert np.all(np.abs(got - expected)[lit] <= 5e-3 * expected[lit])
 
 
-# The representative-point specular (shaders/include/area_lights.glsl, brdf.glsl's area scale)
-# against the reference's integral of the Blinn-Phong lobe over the rect, relative mean error over
-# the image: measured 1.59 at roughness 0.3 (n = 245) and 0.56 at 0.6 (n = 14) on llvmpipe; the
-# bounds hold those (docs/radiometry.md, "Area lights": the nearest point over-brightens the lobe's
-# tails, an LTC fit is the fix).
-SPECULAR_BOUNDS = {0.3: 1.65, 0.6: 0.6}
+def specular_error(actual: np.ndarray, expected: np.ndarray) -> tuple[float, float]:
+    """(relative RMSE over the pixels where the reference is above 1% of its peak, the energy ratio
+    sum(actual) / sum(expected) over the image): the highlight's shape and its total, apart."""
+    where = expected > 0.01 * expected.max()
+    rmse = math.sqrt(np.mean((actual[where] - expected[where]) ** 2) / np.mean(expected[where] ** 2))
+    return rmse, float(actual.sum() / expected.sum())
+
+
+# The Gaussian-coverage specular (shaders/include/area_lights.glsl, brdf.glsl's lobe_sigmas) against
+# the reference's integral of the Blinn-Phong lobe over the rect (a black-diffuse floor: the image is
+# the specular alone). Measured on llvmpipe: roughness 0.3 (n = 245) relative RMSE 0.031, energy
+# 1.010; roughness 0.6 (n = 14) 0.250 and 1.217 (the wide lobe's Gaussian overshoots where it
+# crosses the floor's horizon). The bounds hold those (docs/radiometry.md, "Area lights").
+SPECULAR_BOUNDS = {0.3: (0.04, 0.03), 0.6: (0.28, 0.25)}  # relative RMSE, |energy ratio - 1|
 
 
 @pytest.mark.parametrize("roughness", sorted(SPECULAR_BOUNDS))
@@ -194,9 +202,10 @@ def test_blinn_phong_specular_from_a_rect_light_against_the_reference(tmp_path, 
                                         shadow_enable=False))
     img, _ = render(stage, gl_ctx, size=64)
     ref = reference_render(load_usd(stage), 1.0, 64, 64)
-    error = relative_mean_error(rgb(img), ref.beauty[..., :3].astype(np.float64))
-    print(f"roughness {roughness}: mean specular error {error:.4f}")
-    assert error < SPECULAR_BOUNDS[roughness]
+    rmse, energy = specular_error(rgb(img)[..., 0], ref.beauty[..., 0].astype(np.float64))
+    print(f"roughness {roughness}: specular relative RMSE {rmse:.4f}, energy ratio {energy:.4f}")
+    rmse_bound, energy_bound = SPECULAR_BOUNDS[roughness]
+    assert rmse < rmse_bound and abs(energy - 1.0) < energy_bound
 
 
 @pytest.mark.parametrize("normalize", [True, False])

@@ -9,10 +9,16 @@
 // (Snyder 1996, as in Lagarde & de Rousiers 2014); a cylinder is the hexagon of its visible side,
 // facing the shaded point, as wide as the cylinder looks (the line light of Heitz & Hill 2017 with a
 // width, its ends bent to the rims).
-// Specular: the representative point of Karis 2013 (the point of the emitter nearest the mirror
-// ray), its irradiance L * solid angle, and the lobe widening of brdf.glsl's area_lobe_scale.
+// Specular: the lobe as an angular Gaussian about the mirror ray (brdf.glsl's lobe_sigmas), and the
+// fraction of it the emitter covers: for a rect or disk (as the square of its area), the Gaussian
+// carried onto the emitter's plane at the mirror ray's hit and integrated over the shape per axis;
+// for a sphere, over the square of its cap's solid angle, in angle. The sample's to_light is the
+// representative point of Karis 2013 (the point of the emitter nearest the mirror ray), and
+// lobe_scale makes irradiance * lobe(to_light) * lobe_scale the lobe's integral over the emitter.
+// A cylinder keeps Karis' normalisation W / (W + solid angle) at its representative point.
 #ifndef LUCES_AREA_LIGHTS
 #define LUCES_AREA_LIGHTS
+#include "brdf.glsl"
 const int AREA_RECT = 1;
 const int AREA_DISK = 2;
 const int AREA_SPHERE = 3;
@@ -88,6 +94,36 @@ vec3 segment_point_nearest_ray(vec3 a, vec3 b, vec3 r) {
 vec3 sphere_point_nearest_ray(vec3 d, float radius, vec3 r) {
     vec3 to_ray = dot(d, r) * r - d;
     return d + to_ray * clamp(radius * inversesqrt(max(dot(to_ray, to_ray), 1e-30)), 0.0, 1.0);
+}
+
+// The standard normal distribution function, to 3e-4 (the tanh form of Page 1977).
+float normal_cdf(float x) {
+    float y = clamp(0.7978845608 * (x + 0.044715 * x * x * x), -10.0, 10.0);
+    return 0.5 + 0.5 * tanh(y);
+}
+
+// The fraction of a Gaussian of width sigma about x that lies in [-half, half].
+float gaussian_cover(float x, float half_width, float sigma) {
+    float inv = 1.0 / max(sigma, 1e-9);
+    return max(normal_cdf((half_width - x) * inv) - normal_cdf((-half_width - x) * inv), 0.0);
+}
+
+// The fraction of the lobe (sigmas along e_in, e_out, about the unit mirror ray r) that a rect of half
+// axes a, b (centre d, all relative to the shaded point, unit emitting normal axis) covers: the
+// Gaussian carried onto the rect's plane by the ray's hit there, marginal per axis.
+float plane_cover(vec3 d, vec3 a, vec3 b, vec3 axis, vec3 r, vec3 e_in, vec3 e_out, vec2 sigma) {
+    float towards = dot(r, axis);
+    if (towards >= -1e-3) return 0.0;  // the mirror ray leaves the emitting face's half-space
+    float t = dot(d, axis) / towards;
+    if (t <= 0.0) return 0.0;
+    vec3 hit = r * t - d;
+    vec3 move_in = t * (e_in - r * (dot(e_in, axis) / towards));  // the hit's shift per radian
+    vec3 move_out = t * (e_out - r * (dot(e_out, axis) / towards));
+    float la = length(a), lb = length(b);
+    vec3 ua = a / max(la, 1e-30), ub = b / max(lb, 1e-30);
+    float sa = length(vec2(sigma.x * dot(move_in, ua), sigma.y * dot(move_out, ua)));
+    float sb = length(vec2(sigma.x * dot(move_in, ub), sigma.y * dot(move_out, ub)));
+    return gaussian_cover(dot(hit, ua), la, sa) * gaussian_cover(dot(hit, ub), lb, sb);
 }
 
 // Light i as an area emitter at surface s: replaces the point-like sample's direction, irradiance,
@@ -182,5 +218,29 @@ void area_light(int i, Surface s, inout LightSample l) {
     l.cosine_irradiance = radiance * e;
     l.irradiance = radiance * omega;
     l.solid_angle = omega;
+    // The lobe's frame: e_out across the plane of incidence, e_in in it (any pair at normal view).
+    vec3 across_plane = cross(mirror, s.normal);
+    float len_across = length(across_plane);
+    vec3 e_out = len_across > 1e-6 ? across_plane / len_across
+                                   : normalize(cross(mirror, abs(mirror.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
+    vec3 e_in = cross(e_out, mirror);
+    vec2 sigma = lobe_sigmas(s.exponent, s.n_dot_v);
+    float weight = 2.0 * PI * sigma.x * sigma.y;  // the lobe's integral over directions, peak 1
+    float cover;
+    if (shape == AREA_SPHERE) {
+        vec3 c = normalize(d);
+        float half_width = 0.886226925 * asin(min(v.w * inversesqrt(max(dot(d, d), 1e-30)), 1.0));  // sqrt(pi)/2
+        float along = dot(c, mirror);
+        cover = gaussian_cover(atan(dot(c, e_in), along), half_width, sigma.x)
+              * gaussian_cover(atan(dot(c, e_out), along), half_width, sigma.y) * (along > 0.0 ? 1.0 : 0.0);
+    } else if (shape == AREA_CYLINDER) {
+        cover = omega / (weight + omega) * lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
+    } else {
+        vec3 side = shape == AREA_DISK ? v.xyz * 0.886226925 : v.xyz;  // a disk as the square of its area
+        vec3 half_u = shape == AREA_DISK ? u.xyz * 0.886226925 : u.xyz;
+        cover = plane_cover(d, half_u, side, lights[i].axis_cos_outer.xyz, mirror, e_in, e_out, sigma);
+    }
+    float lobe = lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
+    l.lobe_scale = weight * cover / max(omega * lobe, 1e-30);
 }
 #endif

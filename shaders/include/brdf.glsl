@@ -15,11 +15,25 @@ float blinn_phong_lobe(float n_dot_l, float n_dot_v, float l_dot_v, float expone
     return lobe_power(max((n_dot_l + n_dot_v) * inversesqrt(max(2.0 + 2.0 * l_dot_v, 1e-12)), 0.0), exponent);
 }
 
-// Karis-style energy normalisation of a lobe evaluated at an area light's representative point,
-// for a light of solid angle omega: a lobe of integral W over the sphere and a light of solid angle
-// omega convolve, as two Gaussians of those integrals, to a peak W / (W + omega) of the light's
-// L * omega. W = 2 pi / n for Phong's (R.V)^n and 8 pi / n for Blinn-Phong's (N.H)^n (whose half
-// vector moves at half the light's angle): 1 for a point light, W / omega once the light holds the lobe.
-float phong_area_scale(float exponent, float omega) { return 1.0 / (1.0 + exponent * omega / (2.0 * PI)); }
-float blinn_phong_area_scale(float exponent, float omega) { return 1.0 / (1.0 + exponent * omega / (8.0 * PI)); }
+// The lobe as an angular Gaussian about the mirror ray, for area lights (area_lights.glsl): its widths
+// (rad) in the plane of incidence and across it. (N.H)^n ~ exp(-n theta_h^2 / 2), and the light
+// direction turns twice the half vector in the plane and 2 N.V times it across; (R.V)^n turns
+// with R. A model file that #defines LUCES_PHONG_LOBE before this include gets Phong's.
+vec2 lobe_sigmas(float exponent, float n_dot_v) {
+    float sigma = inversesqrt(exponent + 1.0);  // 2 pi sigma^2 = 2 pi / (n + 1), the exact integral of cos^n
+#ifdef LUCES_PHONG_LOBE
+    return vec2(sigma);
+#else
+    return 2.0 * sigma * vec2(1.0, max(n_dot_v, 1e-2));
+#endif
+}
+
+// The model's lobe, by the same switch.
+float lobe_at(float n_dot_l, float n_dot_v, float l_dot_v, float exponent) {
+#ifdef LUCES_PHONG_LOBE
+    return phong_lobe(n_dot_l, n_dot_v, l_dot_v, exponent);
+#else
+    return blinn_phong_lobe(n_dot_l, n_dot_v, l_dot_v, exponent);
+#endif
+}
 #endif

@@ -22,7 +22,8 @@ struct LightSample {
     float n_dot_l;        // dot(normal, to_light); may be negative
     vec3 irradiance;      // at normal incidence from to_light (W/m^2 per channel), shadow and shadow colour applied
     vec3 cosine_irradiance;  // received, cosine included (the diffuse term's): irradiance * max(n_dot_l, 0), or an area light's exact integral
-    float solid_angle;    // the area light's solid angle (sr), 0 for point-like lights (area_lobe_scale, brdf.glsl)
+    float solid_angle;    // the area light's solid angle (sr), 0 for point-like lights
+    float lobe_scale;     // an area light's lobe(to_light) * lobe_scale * irradiance is the lobe's integral over it; 1 for point-like lights
     float visibility;     // the shadow filter's result, 1 for an unshadowed light
     float diffuse;        // the light's inputs:diffuse
     float specular;       // the light's inputs:specular

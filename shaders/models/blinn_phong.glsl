@@ -8,5 +8,5 @@ vec3 luces_shade(Surface s, LightSample l) {
     float lobe = blinn_phong_lobe(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
     return s.diffuse_color * (l.diffuse / PI) * l.cosine_irradiance
            + l.irradiance * s.specular_color
-             * (facing * l.specular * lobe * blinn_phong_area_scale(s.exponent, l.solid_angle));
+             * (facing * l.specular * lobe * l.lobe_scale);
 }
