@@ -138,15 +138,17 @@ def render(scene: Scene, t: float, width: int, height: int, camera: str | None =
         if light.extracted_from is not None:
             continue  # its energy is in the dome's full map, integrated exactly above
         vis = np.full(len(p), np.nan)
+        lit_by = np.array([in_collection(light.light_link, inst.path) for inst in state.instances],
+                          dtype=bool)[hits.instance]  # collection:lightLink
         if light.visible and shaded_as_area(light.kind, light.treat_as_point) and light.emission.projected_area > 0:
-            lit, vis = area_light(rays, light, hits, n, view, k_d, k_s, expo, scene.specular_model == PHONG,
-                                  area_samples)
-            rgb += lit
+            lit, area_vis = area_light(rays, light, hits, n, view, k_d, k_s, expo, scene.specular_model == PHONG,
+                                       area_samples)
+            rgb[lit_by] += lit[lit_by]
+            vis[lit_by] = area_vis[lit_by]
         elif light.visible:
             ld, dist, factor = _incidence(light, p)
             cos_n = _dot(n, ld)
-            lit_by = np.array([in_collection(light.light_link, inst.path) for inst in state.instances], dtype=bool)
-            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0) & lit_by[hits.instance])
+            live = np.flatnonzero((cos_n > 0.0) & (factor > 0.0) & lit_by)
             vis[live] = _visibility(rays, light, hits, ld, dist, live)
             lobe = specular_lobe(scene.specular_model == PHONG, n[live], ld[live], view[live], expo[live])
             irradiance = light.emission.rgb * factor[live, None]
