@@ -138,7 +138,8 @@ NOT_PROPERTIES = {
     "radiance_sh": "computed by renderer/lighting/environment.py", "stage_up": "the file's up_axis",
     "extracted_from": "set by renderer/lighting/environment.py for suns cut out of a dome",
     "render_defaults": "render.samples (as a stage's luces:supersample)",
-    "part_materials": "GeomSubset material bindings (USD only)", "framing": "the loader's framing camera",
+    "part_materials": "GeomSubset material bindings (USD only)",
+    "job_files": "the render jobs that changed the scene (load_job)", "framing": "the loader's framing camera",
     "textures": "UsdUVTexture networks (USD only, docs/textures.md)",
 }
 

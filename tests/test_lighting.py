@@ -290,8 +290,9 @@ def test_a_renderer_compiles_another_shader_folder(tmp_path, gl_ctx):
     folder = tmp_path / "shaders"
     shutil.copytree(shaders_dir(), folder)
     surface = folder / "surface.frag"
-    surface.write_text(surface.read_text().replace("    out_color = vec4(color, 1.0);",
-                                                   "    out_color = vec4(2.0 * color, 1.0);"))
+    line = "    out_color = vec4(color * u_exposure_scale, 1.0);"
+    assert surface.read_text().count(line) == 1  # the line this test edits
+    surface.write_text(surface.read_text().replace(line, line.replace("vec4(color", "vec4(2.0 * color")))
     stage = lambert_stage(tmp_path, light("SphereLight", "/L", translate(POS), intensity=10.0, normalize=True))
     img = Renderer(load_usd(stage), RenderSettings(width=32, height=32), gl_ctx, shader_folder=folder).frame(1.0)
     shipped, _ = render(stage, gl_ctx, size=32)

@@ -8,11 +8,13 @@ frozen records here too. The plan, the passes, the light-block packer, the ray-c
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from ..errors import SceneError
 from .model import DOME, Camera, DomeSettings, Instance, Light, Link, Material, Scene
 from .radiometry import Emission, LightInputs, emission
 from .track import Track
@@ -139,8 +141,14 @@ class CameraState:
     def exposure_scale(self, stops: float = 0.0) -> float:
         """The factor on the image: UsdGeomCamera's ComputeLinearExposureScale, time * iso *
         2^exposure * responsivity / (100 * fStop^2), with ``stops`` (``--exposure``) added to exposure."""
-        return (self.exposure_time * self.exposure_iso * 2.0 ** (self.exposure + stops) * self.exposure_responsivity
-                / (100.0 * self.exposure_f_stop ** 2))
+        # In stops, so that extreme but valid inputs neither overflow nor underflow on the way.
+        log2 = (math.log2(self.exposure_time) + math.log2(self.exposure_iso) + self.exposure + stops
+                + math.log2(self.exposure_responsivity) - math.log2(100.0) - 2.0 * math.log2(self.exposure_f_stop))
+        if not -126.0 <= log2 <= 127.0:
+            raise SceneError(f"the camera's exposure inputs scale the image by 2^{log2:.4g}, beyond float32",
+                             where=self.path, hint="keep exposure, exposure:iso, :time, :fStop and :responsivity "
+                                                   "(and --exposure) to a scale within 2^-126..2^127")
+        return 2.0 ** log2
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,10 @@ def value_from_python(name: str, value: Any, where: str, base: Path | None, sour
         return UniformValue(name, TEXTURE, 1, where, texture=path if path.is_absolute() or base is None else base / path,
                             source=source)
     samples = [value] if times is None else list(value)
-    arrays = [np.asarray(v) for v in samples]
+    try:
+        arrays = [np.asarray(v) for v in samples]
+    except ValueError:  # ragged lists
+        arrays = []
     kinds = {a.dtype.kind for a in arrays}
     if not arrays or kinds - set("biuf") or len({a.size for a in arrays}) != 1:
         raise SceneError(f"uniform {name!r} has a value that is not numbers of one size: {value!r}", where=where,
