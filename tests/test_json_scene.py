@@ -139,7 +139,8 @@ NOT_PROPERTIES = {
     "extracted_from": "set by renderer/lighting/environment.py for suns cut out of a dome",
     "render_defaults": "render.samples (as a stage's luces:supersample)",
     "part_materials": "GeomSubset material bindings (USD only)",
-    "job_files": "the render jobs that changed the scene (load_job)", "framing": "the loader's framing camera",
+    "job_files": "the render jobs that changed the scene (load_job)",
+    "instance_groups": "PointInstancer groups drawn instanced (USD only)", "framing": "the loader's framing camera",
     "textures": "UsdUVTexture networks (USD only, docs/textures.md)",
 }
 

@@ -126,13 +126,15 @@ def _fit_ortho(view: np.ndarray, points: np.ndarray, casters: list[tuple[np.ndar
         if cc[:, 0].max() >= x0 and cc[:, 0].min() <= x1 and cc[:, 1].max() >= y0 and cc[:, 1].min() <= y1:
             z_hi = max(z_hi, cc[:, 2].max())
     # Stable extent: quantised to 1/16 of its power of two, then texel-snapped.
-    span = max(span, 1e-6)
+    # Floors relative to the coordinates too: far from the origin a micron is below float64's step.
+    scale = max(abs(x0), abs(x1), abs(y0), abs(y1), abs(z_lo), abs(z_hi), 1.0)
+    span = max(span, 1e-6, scale * 1e-12)
     step = 2.0 ** math.floor(math.log2(span)) / 16.0
     extent = math.ceil(span / step) * step * resolution / (resolution - 2 * margin)
     texel = extent / resolution
     cx = math.floor(((x0 + x1) / 2) / texel) * texel
     cy = math.floor(((y0 + y1) / 2) / texel) * texel
-    depth = max(z_hi - z_lo, 1e-6)
+    depth = max(z_hi - z_lo, 1e-6, scale * 1e-12)
     near, far = -z_hi - 0.01 * depth, -z_lo + 0.01 * depth
     proj = _ortho(cx - extent / 2, cx + extent / 2, cy - extent / 2, cy + extent / 2, near, far)
     return ShadowView(view, proj, near, far, True, texel, extent)
