@@ -149,17 +149,22 @@ def bench(width: int, height: int, runs: int) -> list[str]:
         def bound_main() -> None:
             bound.main_pass.light_ubo.bind_to_uniform_block(0)
             bound.draw_main(bound_state)
-        built_in_ms, bound_ms = paired_ms([built_in_main, bound_main], ctx, runs)
+        # Both orders, so that whichever of a pair runs second pays no more than the other.
+        built_in_first, bound_second = paired_ms([built_in_main, bound_main], ctx, runs)
+        bound_first, built_in_second = paired_ms([bound_main, built_in_main], ctx, runs)
+        built_in_ms, bound_ms = (built_in_first + built_in_second) / 2, (bound_first + bound_second) / 2
+        ratio = ((bound_second / built_in_first) * (bound_first / built_in_second)) ** 0.5
         assert bound.registry.compiles == built_in.registry.compiles + 1  # the copy is compiled on its own
         bound.release()
         built_in.release()
     lines += ["## The shipped surface model bound as a user file (docs/shaders.md)", "",
               "Every material of the demo bound to a copy of `shaders/models/blinn_phong.glsl` (its own program), "
-              "against the built-in binding; timed in turn, frame by frame.", "",
+              "against the built-in binding; timed in turn, frame by frame, in both orders (the ratio is the "
+              "geometric mean of the two orders' ratios).", "",
               "| what | ms (median) |", "|---|---|",
               f"| main pass, built-in Blinn-Phong | {built_in_ms:.1f} |",
               f"| main pass, the same model as a user file | {bound_ms:.1f} |",
-              f"| ratio user file / built-in (target <= 1.03) | {bound_ms / built_in_ms:.3f} |", ""]
+              f"| ratio user file / built-in (target <= 1.03) | {ratio:.3f} |", ""]
 
     # --- whole luces render with the background writer --------------------------------------------
     scene = without_shadows(renderer.load(SCENE))
