@@ -6,6 +6,8 @@ wrote meanwhile stay as they are.
 """
 from __future__ import annotations
 
+import datetime
+import platform
 import re
 from pathlib import Path
 
@@ -36,3 +38,10 @@ def write_section(path: Path, name: str, body: str, new_file: str = "", must_exi
         updated = (current.rstrip("\n") + "\n\n" if current.strip() else "") + block + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(updated)
+
+
+def made_by(command: str, size: tuple[int, int], gl_renderer: str) -> str:
+    """A benchmark section's provenance line: the command, the date, the image size, the machine
+    and the GL renderer string."""
+    return (f"Made by `{command}` on {datetime.date.today()} at {size[0]}x{size[1]}; {platform.machine()}, "
+            f"GL renderer `{gl_renderer}`.")

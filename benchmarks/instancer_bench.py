@@ -13,8 +13,6 @@ evaluation the two paths share, and the median ms per frame after the first.
 from __future__ import annotations
 
 import argparse
-import datetime
-import platform
 import statistics
 import sys
 import tempfile
@@ -26,7 +24,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.doc_sections import write_section  # noqa: E402
+from benchmarks.doc_sections import made_by, write_section  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.usd import load_usd  # noqa: E402
@@ -152,9 +150,9 @@ def main() -> None:
             ("bytes uploaded per frame, static / animated (instanced)",
              f"{inst['counters']['bytes_uploaded']} / {moving['counters']['bytes_uploaded']}")]
     table = "\n".join(f"| {a} | {b} |" for a, b in rows)
-    body = (f"## PointInstancer: 10,000 cubes, instanced\n\nMade by `python benchmarks/instancer_bench.py"
-            f"{'' if args.frames == 5 else f' --frames {args.frames}'}` on {datetime.date.today()} at "
-            f"{args.width}x{args.height}; {platform.machine()}, GL renderer `{renderer_string(ctx)}`.\n\n"
+    command = "python benchmarks/instancer_bench.py" + ("" if args.frames == 5 else f" --frames {args.frames}")
+    body = (f"## PointInstancer: 10,000 cubes, instanced\n\n"
+            f"{made_by(command, (args.width, args.height), renderer_string(ctx))}\n\n"
             f"| what | value |\n|---|---|\n{table}\n\nThe two paths share the scene's 10,001 expanded "
             "instances: the frame state and the shadow view read them all on every frame (the camera's "
             "clipping fit takes an instanced group as one box); the draws differ.\n")

@@ -11,8 +11,6 @@ the frames after the first.
 from __future__ import annotations
 
 import argparse
-import datetime
-import platform
 import statistics
 import sys
 import tempfile
@@ -25,7 +23,7 @@ import OpenImageIO as oiio
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.doc_sections import write_section  # noqa: E402
+from benchmarks.doc_sections import made_by, write_section  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.usd import load_usd  # noqa: E402
@@ -135,9 +133,9 @@ def main() -> None:
              f"{renderer.plan.memory['textures'] / 2**20:.1f} / {cache.resident_bytes / 2**20:.1f}"),
             ("texture budget (MiB)", f"{RenderSettings().texture_budget_mib}")]
     table = "\n".join(f"| {a} | {b} |" for a, b in rows)
-    body = (f"## Textured scene (20 materials, 2k textures)\n\nMade by `python benchmarks/texture_bench.py"
-            f"{'' if args.side == 2048 else f' --side {args.side}'}` on {datetime.date.today()} at "
-            f"{args.width}x{args.height}; {platform.machine()}, GL renderer `{renderer_string(ctx)}`.\n\n"
+    command = "python benchmarks/texture_bench.py" + ("" if args.side == 2048 else f" --side {args.side}")
+    body = (f"## Textured scene (20 materials, 2k textures)\n\n"
+            f"{made_by(command, (args.width, args.height), renderer_string(ctx))}\n\n"
             f"| what | value |\n|---|---|\n{table}\n\nsRGB images are held as half floats (8 bytes a texel, "
             "docs/textures.md says why), so the 20 images take 4/3 x 20 x 32 MiB with their mip chains.\n")
     print(body)

@@ -25,34 +25,18 @@ import numpy as np
 import OpenImageIO as oiio
 
 from ..errors import RenderError, SceneError
-from ..lighting.envmap import srgb_to_linear
+from ..lighting.envmap import ImageUnreadable, is_display_encoded, read_pixels, srgb_to_linear
 from ..plan.textures import downsampled
 from ..scene.model import TextureImage
 from .counters import Counters
 
-_INTEGER = (oiio.UINT8, oiio.UINT16, oiio.INT8, oiio.INT16)
 _SRGB_8BIT = srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)
-
-
-class _Unreadable(Exception):
-    pass
 
 
 def _read_encoded(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
     """The file's pixels as stored (no transfer curve undone), float32 RGBA, bottom row first (the
     GL's t = 0). One channel: grey as RGB, alpha 1; two: grey and alpha (UsdUVTexture's rule)."""
-    image = oiio.ImageInput.open(str(path))
-    if image is None:
-        raise _Unreadable(f"cannot be read: {oiio.geterror()}")
-    try:
-        spec = image.spec()
-        pixels = image.read_image(0, 0, 0, min(spec.nchannels, 4), "float")
-        error = oiio.geterror() if pixels is None else ""
-    finally:
-        image.close()
-    if pixels is None:
-        raise _Unreadable(f"cannot be decoded: {error}")
-    data = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1)
+    data, spec = read_pixels(path, 4)
     channels = data.shape[2]
     if channels < 3:
         data = np.concatenate([np.repeat(data[..., :1], 3, axis=2), data[..., 1:2] if channels == 2 else
@@ -66,11 +50,10 @@ def read_rgba(path: Path, uniform: str) -> np.ndarray:
     """A user shader's image as linear float32 RGBA, bottom row first (as the GL's t = 0)."""
     try:
         data, spec = _read_encoded(path)
-    except _Unreadable as problem:
+    except ImageUnreadable as problem:
         raise SceneError(f"texture for uniform {uniform!r} {problem}", file=str(path),
                          hint="use an EXR, PNG, JPEG or TIFF file (a truncated file cannot be decoded)") from None
-    colorspace = spec.get_string_attribute("oiio:ColorSpace").lower()
-    if spec.format.basetype in _INTEGER and not colorspace.startswith(("lin", "raw")):
+    if is_display_encoded(spec):
         data[..., :3] = srgb_to_linear(data[..., :3])
     return data
 
@@ -89,7 +72,7 @@ def _resize(rgba: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 def image_pixels(image: TextureImage, level: int) -> np.ndarray:
     """The GPU texels of ``image`` halved ``level`` times: float32 RGBA, bottom row first, a UDIM
     image's tiles side by side (tile 1001 at the bottom left, missing tiles black), linear (sRGB
-    decoded first, so that resizing averages light). Raises _Unreadable."""
+    decoded first, so that resizing averages light). Raises ImageUnreadable."""
     tile_w, tile_h = downsampled(image, level)
     cols, rows = image.udim_grid
     atlas = np.zeros((rows * tile_h, cols * tile_w, 4), dtype=np.float32)
@@ -115,12 +98,16 @@ class TextureCache:
         self.ctx, self.counters, self.anisotropy = ctx, counters, float(anisotropy)
         self.levels = levels or {}  # material image digest -> times halved (the texture plan's)
         self._textures: dict[str, moderngl.Texture] = {}
+        self._file_keys: dict[Path, str] = {}  # a user shader's image file -> its content key
         self.resident_bytes = 0  # GPU bytes of the textures made, mip chains included
         self.upload_seconds = 0.0  # reading, resizing and uploading
 
     def get(self, path: Path, uniform: str) -> moderngl.Texture:
         """A user shader's image (float RGBA, linear)."""
-        key = "file:" + hashlib.sha1(Path(path).read_bytes()).hexdigest() if Path(path).is_file() else str(path)
+        key = self._file_keys.get(path)
+        if key is None:  # hashed once per render, not on every frame that binds it
+            key = self._file_keys[path] = ("file:" + hashlib.sha1(Path(path).read_bytes()).hexdigest()
+                                           if Path(path).is_file() else str(path))
         texture = self._textures.get(key)
         if texture is None:
             rgba = read_rgba(path, uniform)
@@ -135,7 +122,7 @@ class TextureCache:
             start = time.perf_counter()
             try:
                 texels = image_pixels(image, self.levels.get(image.digest, 0))
-            except _Unreadable as problem:  # the header read at load time, the pixels do not
+            except ImageUnreadable as problem:  # the header read at load time, the pixels do not
                 raise RenderError(f"{where}: texture {image.tiles[0][1]} {problem}",
                                   hint="the file may be truncated: re-export it") from None
             size = (texels.shape[1], texels.shape[0])

@@ -24,7 +24,6 @@ from .usd_shaders import asset_file
 UDIM = "<UDIM>"
 # OIIO's "wrapmodes" metadata words -> UsdUVTexture wrap modes (for wrapS/wrapT = useMetadata)
 _OIIO_WRAPS = {"periodic": "repeat", "mirror": "mirror", "clamp": "clamp", "black": "black"}
-_INTEGER = (oiio.UINT8, oiio.INT8, oiio.UINT16, oiio.INT16)
 
 
 class TextureUnusable(Exception):

@@ -44,10 +44,31 @@ def srgb_to_linear(encoded: np.ndarray) -> np.ndarray:
     return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
 
 
-def _is_display_encoded(spec: oiio.ImageSpec) -> bool:
+def is_display_encoded(spec: oiio.ImageSpec) -> bool:
     """Integer pixels are sRGB-encoded unless the file says it is linear (OIIO 'oiio:ColorSpace')."""
     colorspace = spec.get_string_attribute("oiio:ColorSpace").lower()
     return spec.format.basetype in _INTEGER_TYPES and not colorspace.startswith(("lin", "raw"))
+
+
+class ImageUnreadable(Exception):
+    """OpenImageIO could not open or decode an image file; the text says which and why."""
+
+
+def read_pixels(path: Path, max_channels: int) -> tuple[np.ndarray, oiio.ImageSpec]:
+    """The file's pixels as stored (no transfer curve undone), float32 (H, W, <= max_channels),
+    top row first, and its spec: the one OpenImageIO read of environment maps and textures."""
+    image = oiio.ImageInput.open(str(path))
+    if image is None:
+        raise ImageUnreadable(f"cannot be read: {oiio.geterror()}")
+    try:
+        spec = image.spec()
+        pixels = image.read_image(0, 0, 0, min(spec.nchannels, max_channels), "float")
+        error = oiio.geterror() if pixels is None else ""
+    finally:
+        image.close()
+    if pixels is None:
+        raise ImageUnreadable(f"cannot be decoded: {error}")
+    return np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1), spec
 
 
 def read_image(path: str | Path, where: str | None = None) -> np.ndarray:
@@ -57,23 +78,15 @@ def read_image(path: str | Path, where: str | None = None) -> np.ndarray:
     if not Path(name).is_file():
         raise SceneError("environment map not found", file=name, where=where,
                          hint="check inputs:texture:file (relative paths resolve against the layer)")
-    image = oiio.ImageInput.open(name)
-    if image is None:
-        raise SceneError(f"environment map cannot be read: {oiio.geterror()}", file=name, where=where,
-                         hint="use an EXR, HDR, PNG, JPEG or TIFF file")
     try:
-        spec = image.spec()
-        pixels = image.read_image(0, 0, 0, min(spec.nchannels, 3), "float")
-        error = oiio.geterror() if pixels is None else ""
-    finally:
-        image.close()
-    if pixels is None:
-        raise SceneError(f"environment map cannot be decoded: {error}", file=name, where=where,
-                         hint="the file may be truncated")
-    rgb = np.asarray(pixels, dtype=np.float64).reshape(spec.height, spec.width, -1)
+        pixels, spec = read_pixels(Path(name), 3)
+    except ImageUnreadable as problem:
+        raise SceneError(f"environment map {problem}", file=name, where=where,
+                         hint="use an EXR, HDR, PNG, JPEG or TIFF file (a truncated file cannot be decoded)") from None
+    rgb = pixels.astype(np.float64)
     if rgb.shape[2] < 3:
         rgb = np.repeat(rgb[..., :1], 3, axis=2)
-    return srgb_to_linear(rgb) if _is_display_encoded(spec) else rgb
+    return srgb_to_linear(rgb) if is_display_encoded(spec) else rgb
 
 
 def read_latlong(path: str | Path, where: str | None = None) -> np.ndarray:
