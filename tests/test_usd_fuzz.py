@@ -78,7 +78,10 @@ GENERATED: list[int] = []
 
 
 @pytest.mark.filterwarnings("error::RuntimeWarning")  # a numpy overflow or NaN is a failure too
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: the same 300 stages on every run and machine, as the JSON fuzz (a found case is
+# then a regression test, and CI does not go red on a draw nobody can reproduce)
+@settings(max_examples=300, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(stages())
 def test_hostile_usd_values_raise_only_luces_errors(case):
     prims, layer = case

@@ -204,10 +204,11 @@ SINGULAR = np.diag([1.0, 0.0, 1.0, 1.0])
     (_cam(attr("float2", "clippingRange", (-1.0, 10.0))), "attribute clippingRange is Gf.Vec2f(-1.0, 10.0)"),
     (_cam(attr("float2", "clippingRange", (10.0, 1.0))), "attribute clippingRange is Gf.Vec2f(10.0, 1.0)"),
     (_cam(attr("float2", "clippingRange", (5.0, 5.0))), "attribute clippingRange is Gf.Vec2f(5.0, 5.0)"),
+    (_cam(attr("bool", "clippingRange", True)), "attribute clippingRange is True, not 0 < near < far"),
     (_cam("double3 xformOp:scale.timeSamples = {1: (1, 1, 1), 3: (1, 0, 1), 4: (1, 1, 1)}",
           'uniform token[] xformOpOrder = ["xformOp:scale"]'), "camera transform is singular"),
 ], ids=["focal-0", "focal-negative", "h-aperture-0", "v-aperture-0", "near-0", "near-negative", "reversed",
-        "empty-range", "scaled-to-0-at-frame-3"])
+        "empty-range", "not-a-pair", "scaled-to-0-at-frame-3"])
 def test_degenerate_cameras_are_located_errors_at_load(tmp_path, cam, message):
     path = stage(tmp_path, cam=cam, start=1.0, end=5.0)
     with pytest.raises(SceneError) as err:

@@ -807,7 +807,9 @@ class _Loader:
         where = str(prim.GetPath())
         clip = UsdGeom.Camera(prim).GetClippingRangeAttr().Get()
         clip = (1.0, 1e6) if clip is None else clip
-        if not (len(clip) == 2 and all(inputs.is_number(c) and math.isfinite(c) for c in clip)
+        # a value of another type (bool clippingRange = 1) has no length: refused like a wrong pair
+        if not (hasattr(clip, "__len__") and len(clip) == 2
+                and all(inputs.is_number(c) and math.isfinite(c) for c in clip)
                 and 0.0 < clip[0] < clip[1]):
             raise SceneError(f"attribute clippingRange is {_short(clip)}, not 0 < near < far", file=self.file,
                              where=where, hint="author a positive near distance below the far one, e.g. (0.1, 10000)")
