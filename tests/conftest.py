@@ -132,16 +132,21 @@ def box_mesh(lo, hi) -> tuple[np.ndarray, list[int], list[int]]:
     return points, [4] * 6, [i for f in faces for i in f]
 
 
+_PLAIN_ATTRIBUTES = frozenset({"treatAsPoint", "treatAsLine"})
 _INPUT_TYPES = {"color": "color3f", "normalize": "bool", "enableColorTemperature": "bool", "shadow_enable": "bool"}
 
 
 def light(type_name: str, path: str, transform: np.ndarray | dict | None = None, *lines: str,
           meta: str = "", **inputs: Any) -> str:
     """A UsdLux light; keyword inputs become ``inputs:<name>``; ``shaping_cone_angle`` becomes
-    ``inputs:shaping:cone:angle`` and applies ShapingAPI, ``shadow_enable`` likewise ShadowAPI."""
+    ``inputs:shaping:cone:angle`` and applies ShapingAPI, ``shadow_enable`` likewise ShadowAPI;
+    ``treatAsPoint`` and ``treatAsLine`` are UsdLux's plain ``bool`` attributes."""
     body = [xform(transform)] if transform is not None else []
     schemas: list[str] = []
     for key, value in inputs.items():
+        if key in _PLAIN_ATTRIBUTES:  # UsdLux attributes outside the inputs: namespace
+            body.append(attr("bool", key, value))
+            continue
         name = f"inputs:{key}"
         for prefix, schema in (("shaping_", "ShapingAPI"), ("shadow_", "ShadowAPI")):
             if key.startswith(prefix):

@@ -162,20 +162,31 @@ def test_disk_and_cylinder_against_the_reference(tmp_path, gl_ctx, kind, inputs,
     assert error < 0.01, f"{kind}: mean error {error:.4f} against the reference"
 
 
-def test_reference_area_sampling_is_within_a_tenth_of_a_percent(tmp_path):
-    """The reference's 32 x 32 strata against Lambert's formula: 0.1% mean, 0.5% per pixel."""
-    m, width, height = RECTS["facing"]
+# measured: facing 0.097% mean, 0.36% worst pixel; dipping 0.31% mean, 1.5% worst pixel
+SAMPLING_MEAN_BOUND = {"facing": 1e-3, "dipping": 5e-3}
+SAMPLING_PIXEL_BOUND = {"facing": 5e-3, "dipping": 2e-2}
+
+
+@pytest.mark.parametrize("case", sorted(RECTS))
+def test_reference_area_sampling_is_within_a_tenth_of_a_percent(tmp_path, case):
+    """The reference's 32 x 32 strata against Lambert's formula (horizon-clipped): 0.1% mean (0.5%
+    worst pixel); 0.5% mean (2% worst pixel) where the rect dips into the floor, as the points next
+    to the cut see it edge-on and only a few of their strata are live. The rect is one-sided: points behind its emitting side get nothing."""
+    m, width, height = RECTS[case]
     stage = floor_stage(tmp_path, light("RectLight", "/Rect", m, intensity=3.0, width=width, height=height,
                                         shadow_enable=False))
     scene = load_usd(stage)
     ref = reference_render(scene, 1.0, 48, 48)
     points = ref.hits.position
-    e = lambert_polygon(points, rect_vertices(m, width, height)) * (((points - m[:3, 3]) @ -m[:3, 2]) > 0.0)
+    front = ((points - m[:3, 3]) @ -m[:3, 2]) > 0.0
+    e = np.where(front, lambert_polygon(points, clip_to_floor(rect_vertices(m, width, height))), 0.0)
     got = ref.beauty[..., 0].reshape(-1)[ref.hits.pixels]
     expected = RHO / math.pi * 3.0 * e
     lit = expected > 1e-3 * expected.max()
-    assert np.mean(np.abs(got - expected)) <= 1e-3 * np.mean(expected)
-    assert np.all(np.abs(got - expected)[lit] <= 5e-3 * expected[lit])
+    vis = ref.visibility["/Rect"].reshape(-1)[ref.hits.pixels]
+    assert np.all(np.isnan(vis[~front])) and np.all(got[~front] == 0.0) and (case == "facing" or np.any(~front))
+    assert np.mean(np.abs(got - expected)) <= SAMPLING_MEAN_BOUND[case] * np.mean(expected)
+    assert np.all(np.abs(got - expected)[lit] <= SAMPLING_PIXEL_BOUND[case] * expected[lit])
 
 
 def specular_error(actual: np.ndarray, expected: np.ndarray) -> tuple[float, float]:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from renderer.reference import RayScene, render, sphere_directions
-from renderer.scene import (DISTANT, PHONG, RECT, SPHERE, Camera, Instance, Light, Material, Mesh,
+from renderer.scene import (DISTANT, PHONG, SPHERE, Camera, Instance, Light, Material, Mesh,
                             Scene, ShadowSettings, Track)
 from renderer.scene.camera import look_at
 from renderer.scene.frame import material_state
@@ -278,7 +278,7 @@ def test_spot_cone_edge_and_softness():
     with softness 0.5 the cone is smoothstep(cos 30, cos 15, cos theta)."""
     cam = camera((0.0, 4.0, 3.0), (0.0, 0.0, 0.0))
     spot = Light("/spot", SPHERE, Track.constant(look_at((0.0, 2.0, 0.0), (0.0, 0.0, 0.0))), normalize=True,
-                 intensity=Track.constant(4.0), cone_angle=Track.constant(30.0))
+                 treat_as_point=True, intensity=Track.constant(4.0), cone_angle=Track.constant(30.0))
     ref = render(scene([quad(40.0)], [spot], cam), 1.0, 2 * W, 2 * H)
     h = ref.hits
     r = np.hypot(h.position[:, 0], h.position[:, 2])
@@ -296,28 +296,6 @@ def test_spot_cone_edge_and_softness():
     got = ref.beauty.reshape(-1, 4)[h.pixels, 0]
     assert np.count_nonzero((x > 0.0) & (x < 1.0)) > 50
     assert np.allclose(got, expected, rtol=1e-6, atol=1e-12)
-
-
-def test_rect_light_is_a_one_sided_cosine_emitter():
-    """A 2 x 0.5 rect at (0, 1, 0) tilted 60 deg from straight down: E = J0 cos(theta_e) cos(theta)
-    / d^2 with J0 = L * A; points behind its emitting side get nothing (visibility NaN)."""
-    cam = camera((0.0, 5.0, 0.01), (0.0, 0.0, 0.0))
-    tilt = math.radians(60.0)
-    m = look_at((0.0, 1.0, 0.0), (math.sin(tilt), 1.0 - math.cos(tilt), 0.0))
-    rect = Light("/rect", RECT, Track.constant(m), intensity=Track.constant(3.0), width=Track.constant(2.0),
-                 height=Track.constant(0.5))
-    ref = render(scene([quad(40.0)], [rect], cam), 1.0, W, H)
-    h = ref.hits
-    to = np.array([0.0, 1.0, 0.0]) - h.position
-    d = np.linalg.norm(to, axis=1)
-    axis = np.array([math.sin(tilt), -math.cos(tilt), 0.0])
-    cos_e = -(to / d[:, None]) @ axis
-    expected = 0.5 / math.pi * 3.0 * 1.0 * np.maximum(cos_e, 0.0) * (to[:, 1] / d) / d ** 2
-    got = ref.beauty.reshape(-1, 4)[h.pixels, 1]
-    assert np.count_nonzero(cos_e < 0.0) > 100 and np.count_nonzero(cos_e > 0.0) > 100
-    assert np.allclose(got, expected, rtol=1e-6, atol=1e-12)
-    vis = ref.visibility["/rect"].ravel()[h.pixels]
-    assert np.all(np.isnan(vis[cos_e < 0.0])) and np.all(vis[cos_e > 1e-9] == 1.0)
 
 
 @pytest.mark.parametrize("model", ["blinn-phong", PHONG])

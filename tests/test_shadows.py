@@ -189,7 +189,7 @@ def test_no_acne_on_an_unoccluded_plane_lit_at_85_degrees(tmp_path, gl_ctx, case
     else:
         position = look_at((0.0, 0.2, 0.0), (0.0, 0.0, 2.7))  # the spot's -Z (its axis) at the view
         cone = {"shaping_cone_angle": 60.0} if case == "spot" else {}
-        lamp = light("SphereLight", "/Lamp", position, *lines, intensity=50.0, radius=0.05, **cone)
+        lamp = light("SphereLight", "/Lamp", position, *lines, intensity=50.0, radius=0.05, treatAsPoint=True, **cone)
         eye, target = np.array([2.0, 2.0, -1.0]), np.array([0.0, 0.0, 2.7])
     stage = write_stage(tmp_path, ground("/Ground", 40.0, 0.0, "/Mat", xform(frame)), material(),
                         camera(eye=tuple(eye), target=tuple(target)), lamp)
@@ -584,7 +584,7 @@ def test_a_light_coincident_with_a_surface(tmp_path, gl_ctx, kind):
     sides (the reference reaches ~20 % of them): there only the radiance, 0, is compared."""
     cone = {"shaping_cone_angle": 70.0} if kind == "spot" else {}
     lamp = light("SphereLight", "/Lamp", look_at((0.0, 1.0, 0.0), (2.0, 0.0, 0.0)), intensity=300.0, radius=0.05,
-                 **cone)
+                 treatAsPoint=True, **cone)
     wall = mesh("/Wall", [(0.0, 0.0, -4.0), (0.0, 0.0, 4.0), (0.0, 3.0, 4.0), (0.0, 3.0, -4.0)], [4], [0, 3, 2, 1])
     stage = write_stage(tmp_path, ground(size=12.0), wall, cube("/Box", (2.0, 0.25, 0.3), 0.5), material(),
                         camera(eye=(6.0, 3.0, 3.0), target=(1.5, 0.3, 0.0)), lamp)

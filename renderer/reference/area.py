@@ -7,7 +7,8 @@ directions in the cone it subtends (its visible cap, sampled in solid angle). Wi
 32 x 32 strata the estimate of an unshadowed pixel is within 0.1% of the closed forms (the
 tests check it against Lambert's polygon formula and the sphere's form factor). The emitted
 radiance is the light's L (renderer/scene/radiometry.py: J over the projected area J refers to),
-times the ShapingAPI cone and focus of each sample's emission direction.
+times the ShapingAPI cone and focus of the direction from the light's centre to the shaded point
+(as the renderer: a spot's cone edge stays where its axis and angle put it, whatever its size).
 """
 from __future__ import annotations
 
@@ -127,7 +128,9 @@ def area_light(rays: RayScene, light: LightState, hits: Hits, n: np.ndarray, vie
             cos_e = np.maximum(-np.einsum("csk,csk->cs", dirs, normals), 0.0)
             weight = area / side * cos_e / np.maximum(dist * dist, 1e-300)
             inside = np.zeros(len(p), dtype=bool)
-        weight = weight * cone_factor(light, -np.einsum("csk,k->cs", dirs, axis))
+        from_centre = p - _frame(light)[0]
+        cos_axis = from_centre @ axis / np.maximum(np.linalg.norm(from_centre, axis=1), 1e-300)
+        weight = weight * cone_factor(light, cos_axis)[:, None]
         cos_n = np.einsum("csk,ck->cs", dirs, nn)
         live = (cos_n > 0.0) & (weight > 0.0)
         visible = np.ones(live.shape)
