@@ -20,6 +20,8 @@ class Limit:
 LIMITS: tuple[Limit, ...] = (
     Limit("lights", 128, "lights in one scene, dome lights included", "the light block is a fixed std140 array"),
     Limit("resolution", 16384, "image width or height in pixels, supersampling included", "GL framebuffer size"),
+    Limit("mesh_light_emitters", 8, "rect emitters one MeshLightAPI prim becomes (more flat facets are merged)",
+          "each is a light-block slot and a shadow map"),
     Limit("shadow_resolution", 8192, "shadow-map size per light", "the shadow atlas texture size"),
     Limit("shadow_tiles", 256, "shadow tiles per frame (a cube map is 6)", "the atlas' tile table"),
     Limit("frames", 1_000_000, "frames in one frame spec or one scene's time range", "a typo like 1:1e9"),
@@ -40,6 +42,7 @@ def limit(name: str) -> float:
 
 MAX_LIGHTS = int(limit("lights"))
 MAX_RESOLUTION = int(limit("resolution"))
+MAX_MESH_LIGHT_EMITTERS = int(limit("mesh_light_emitters"))
 MAX_SHADOW_RESOLUTION = int(limit("shadow_resolution"))
 MAX_SHADOW_TILES = int(limit("shadow_tiles"))
 MAX_FRAMES = int(limit("frames"))

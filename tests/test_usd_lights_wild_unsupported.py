@@ -1,6 +1,6 @@
 """What UsdLux says that Luces does not apply is never silent: one warning per kind, naming it
-(LightFilter, light:filters, MeshLightAPI / VolumeLightAPI, a DomeLight's collection:lightLink, IES
-profiles), and geometry with MeshLightAPI is still drawn."""
+(LightFilter, light:filters, VolumeLightAPI, a DomeLight's collection:lightLink, IES profiles), and
+geometry with VolumeLightAPI is still drawn."""
 from __future__ import annotations
 
 from conftest import attr, camera, ground, light, material, prim, write_stage
@@ -18,15 +18,15 @@ def only(warnings: list[str], text: str) -> str:
     return found[0]
 
 
-def test_mesh_light_sphere_is_drawn_with_a_warning(tmp_path):
+def test_volume_light_geometry_is_drawn_with_a_warning(tmp_path):
+    """VolumeLightAPI emission is not applied (MeshLightAPI is: tests/test_mesh_lights.py)."""
     glowing = prim("Sphere", "/Glow", "double radius = 0.5", attr("float", "inputs:intensity", 5.0),
-                   attr("color3f", "inputs:color", (1.0, 0.0, 0.0)),
-                   meta='    prepend apiSchemas = ["MeshLightAPI"]')
-    second = prim("Sphere", "/Glow2", "double radius = 0.25", meta='    prepend apiSchemas = ["MeshLightAPI"]')
+                   meta='    prepend apiSchemas = ["VolumeLightAPI"]')
+    second = prim("Cube", "/Glow2", "double size = 0.25", meta='    prepend apiSchemas = ["VolumeLightAPI"]')
     scene, warnings = load(tmp_path, glowing, second)
     assert {"/Glow", "/Glow2"} <= {inst.path for inst in scene.instances}
-    assert "MeshLightAPI emission is not applied: the Sphere is drawn" in only(warnings, "MeshLightAPI")
-    assert not [w for w in warnings if "unsupported prim type Sphere" in w]
+    assert "VolumeLightAPI emission is not applied: the Sphere is drawn" in only(warnings, "VolumeLightAPI")
+    assert not [w for w in warnings if "unsupported prim type" in w]
     assert scene.lights == []
 
 

@@ -22,6 +22,8 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
+from ..lighting.mesh_lights import mesh_emitters
+from ..limits import MAX_MESH_LIGHT_EMITTERS
 from ..scene import (CYLINDER, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings,
                      Instance, InstanceGroup, Light, Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
@@ -41,8 +43,8 @@ _RENDERED_PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
 _RENDER_CONTEXTS = {"mtlx": "MaterialX", "mdl": "MDL", "arnold": "Arnold", "ri": "RenderMan"}
 _IGNORED_TYPES = {"", "Xform", "Scope", "Material", "Shader", "NodeGraph", "GeomSubset", "Camera",
                   "RenderSettings", "RenderProduct", "RenderVar"}
-# Applied light schemas that make geometry emit: the geometry is drawn, its emission is not applied.
-_EMITTING_APIS = ("MeshLightAPI", "VolumeLightAPI")
+# Applied light schemas that make geometry emit and Luces does not apply: the geometry is drawn plain.
+_EMITTING_APIS = ("VolumeLightAPI",)
 
 
 log = logging.getLogger(__name__)
@@ -164,7 +166,10 @@ class _Loader:
 
     def add_prim(self, prim: Usd.Prim, type_name: str) -> bool:
         """Read one prim into the Scene; False when its children are to be skipped."""
-        if prim.IsA(UsdGeom.Gprim) and prim.HasAPI(UsdLux.LightAPI):
+        if prim.IsA(UsdGeom.Gprim) and prim.HasAPI(UsdLux.MeshLightAPI):
+            if self.add_gprim(prim, type_name):
+                self.add_mesh_light(prim)
+        elif prim.IsA(UsdGeom.Gprim) and prim.HasAPI(UsdLux.LightAPI):
             self.warn_emitting_geometry(prim)
             self.add_gprim(prim, type_name)
         elif prim.HasAPI(UsdLux.LightAPI) or type_name in _LIGHT_KINDS:
@@ -357,15 +362,56 @@ class _Loader:
         return Track.sampled(self.frames, np.array(values, dtype=bool), HELD)
 
     # -- geometry ------------------------------------------------------------------------------
-    def add_gprim(self, prim: Usd.Prim, type_name: str) -> None:
+    def add_gprim(self, prim: Usd.Prim, type_name: str) -> bool:
+        """Add the gprim as an Instance; False (with a warning) when there is nothing to draw."""
         where = str(prim.GetPath())
         transform = self.world_track(prim)
         if not np.any(np.linalg.det(transform.values[..., :3, :3])):
             self.warnings.append(f"{where}: scaled to 0 on an axis at every time: nothing to draw, skipped")
-            return
+            return False
         piece = self.read_gprim(prim, type_name)
         if piece is not None:
             self.scene.instances.append(replace(piece, transform=transform, visible=self.visibility_track(prim)))
+        return piece is not None
+
+    def add_mesh_light(self, prim: Usd.Prim) -> None:
+        """A MeshLightAPI gprim (just added as the last Instance) also emits: as rect lights over its
+        flat patches (renderer/lighting/mesh_lights.py), which its own surface does not shadow, and
+        its surface shows their radiance (Material.emitted_by)."""
+        where = str(prim.GetPath())
+        instance = self.scene.instances[-1]
+        emitters, facets = mesh_emitters(self.scene.meshes[instance.mesh], MAX_MESH_LIGHT_EMITTERS)
+        if not emitters:
+            self.warnings.append(f"{where}: MeshLightAPI on a mesh with no area: it emits nothing")
+            return
+        if facets > len(emitters):
+            self.warn_once("MeshLightAPI merged", f"{where}: MeshLightAPI emission of {facets} flat facets is "
+                                                  f"merged into {len(emitters)} rect emitters (and likewise for "
+                                                  "others); split the mesh for a closer fit")
+        api = UsdLux.LightAPI(prim)
+        base = Light(path=where, kind=RECT, transform=instance.transform, visible=instance.visible)
+        self.read_inputs(prim, RECT, base, base.shadow)
+        # its surface holds the emitters: neither shadowed nor lit by them (it is their light)
+        base.shadow_link = _excluding(_collection_links(api.GetShadowLinkCollectionAPI()), where)
+        base.light_link = _excluding(_collection_links(api.GetLightLinkCollectionAPI()), where)
+        self.warn_unapplied_light_parts(prim, api)
+        total = sum(e.area for e in emitters)
+        transform = base.transform
+        for k, emitter in enumerate(emitters):
+            scale = emitter.area / total if base.normalize else 1.0  # normalize spreads J over the whole mesh
+            self.scene.lights.append(replace(
+                base, path=where if len(emitters) == 1 else f"{where}:emitter{k}",
+                transform=Track.sampled(transform.times, transform.values @ emitter.frame, transform.interpolation),
+                width=Track.constant(emitter.width), height=Track.constant(emitter.height),
+                intensity=Track.sampled(base.intensity.times, base.intensity.values * scale,
+                                        base.intensity.interpolation)))
+        emitted_by = self.scene.lights[-1].path
+
+        def emitting(index: int) -> int:
+            self.scene.materials.append(replace(self.scene.materials[index], emitted_by=emitted_by))
+            return len(self.scene.materials) - 1
+        self.scene.instances[-1] = replace(instance, material=emitting(instance.material),
+                                           part_materials=tuple(emitting(m) for m in instance.part_materials))
 
     def read_gprim(self, prim: Usd.Prim, type_name: str) -> Instance | None:
         """The mesh (uploaded once), materials and flags of a gprim, as an Instance still to be
@@ -918,6 +964,12 @@ def _collection_links(collection: Usd.CollectionAPI) -> Link:
     includes = collection.GetIncludesRel().GetTargets() if collection.GetIncludesRel() else ()
     excludes = collection.GetExcludesRel().GetTargets() if collection.GetExcludesRel() else ()
     return collection_link(includes, excludes, include_root)
+
+
+def _excluding(link: Link, path: str) -> Link:
+    """``link`` with the prim at ``path`` (and so its descendants) excluded."""
+    includes, excludes, include_root = link or ((), (), True)
+    return collection_link(includes, (*excludes, path), include_root)
 
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*)'$")

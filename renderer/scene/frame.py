@@ -205,9 +205,15 @@ def instance_state(instance: Instance, t: float) -> InstanceState:
                          bool(v["visible"]), bool(v["double_sided"]), bool(v["cast_shadows"]))
 
 
-def material_state(material: Material, t: float) -> MaterialState:
+def material_state(material: Material, t: float, lights: tuple[LightState, ...] = ()) -> MaterialState:
+    """The material at ``t``; a mesh light's material (``emitted_by``) adds its light's radiance
+    as that light is this frame (off, or invisible: nothing added)."""
     v = _at(material, t)
     colour = {k: np.asarray(v[k], dtype=np.float64) for k in ("diffuse_color", "specular_color", "emissive_color")}
+    if material.emitted_by is not None:
+        light = next((light for light in lights if light.path == material.emitted_by), None)
+        if light is not None and light.shines and light.emission.projected_area > 0.0:
+            colour["emissive_color"] = colour["emissive_color"] + light.emission.rgb / light.emission.projected_area
     return MaterialState(v["name"], colour["diffuse_color"], colour["specular_color"], bool(v["use_specular_workflow"]),
                          float(v["metallic"]), float(v["roughness"]), colour["emissive_color"], float(v["opacity"]))
 
@@ -227,5 +233,5 @@ def frame_state(scene: Scene, t: float, lights: tuple[LightState, ...] | None = 
     if lights is None:
         lights = tuple(scene_light(i, light, t) for i, light in enumerate(scene.lights))
     return FrameState(t, lights, tuple(instance_state(i, t) for i in scene.instances),
-                      tuple(material_state(m, t) for m in scene.materials),
+                      tuple(material_state(m, t, lights) for m in scene.materials),
                       tuple(camera_state(c, t) for c in scene.cameras), np.asarray(scene.ambient.at(t)))

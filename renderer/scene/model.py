@@ -116,6 +116,9 @@ class Material:
     opacity: Track = _track(1.0)
     shaders: dict[str, Any] = field(default_factory=dict)  # "surface" -> its ShaderBinding (renderer/usershaders)
     textures: dict[str, Texture] = field(default_factory=dict)  # a TEXTURED_INPUTS key -> its texture
+    # A MeshLightAPI gprim's own material: its surface also shows this light's radiance (the light of
+    # its rect emitters, renderer/lighting/mesh_lights.py), whatever a script does to that light.
+    emitted_by: str | None = None
 
 
 @dataclass
