@@ -20,11 +20,12 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 import numpy as np
 
-from ..lighting import sh
+from ..lighting import ies, sh
 from ..lighting.environment import needs_sh, shader_coefficients, world_radiance_sh
 from ..errors import RenderError
 from ..plan import Variant
-from ..scene import Scene
+from ..limits import MAX_LIGHTS
+from ..scene import IesSettings, Scene
 from ..scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from ..scene.frame import CameraState, FrameState, InstanceState, LightState, MaterialState
 from ..scene.model import CHANNELS, TEXTURED_INPUTS, WRAPS
@@ -45,10 +46,11 @@ if TYPE_CHECKING:
 LIGHT_BINDING, SHADOW_BINDING, SH_BINDING, TRANSFER_BINDING = 0, 1, 2, 3
 # Texture units: the shadow atlas has 1 (compare) and 2 (raw depths), the contact-shadow depth 3
 # (renderer/gl/contact.py); material textures (one unit per slot of shaders/include/textures.glsl)
-# 4..11; user textures start after them.
+# 4..11; the IES profile tables 12 (shaders/include/ies.glsl); user textures start after them.
 FIRST_MATERIAL_TEXTURE_UNIT = 4
 TEXTURE_SLOTS = tuple(TEXTURED_INPUTS)  # slot k of shaders/include/textures.glsl: its input
-FIRST_USER_TEXTURE_UNIT = FIRST_MATERIAL_TEXTURE_UNIT + len(TEXTURE_SLOTS)
+IES_TEXTURE_UNIT = FIRST_MATERIAL_TEXTURE_UNIT + len(TEXTURE_SLOTS)
+FIRST_USER_TEXTURE_UNIT = IES_TEXTURE_UNIT + 1
 
 
 def _f4(value: Any) -> bytes:
@@ -85,6 +87,7 @@ class MainPass:
         self._slots: list[tuple[LightState | None, ShadowSlot]] = []
         self._link_masks: dict[str, bytes] = {}  # this frame's u_unlinked by instance path (LIGHT_LINKING)
         self.light_ubo = ctx.buffer(reserve=block_size())
+        self.ies_tables, self._ies_layers = self._ies_tables(scene) if variant.light_ies else (None, {})
         self.sh_ubo: moderngl.Buffer | None = None
         if variant.sh_order is not None:
             self.sh_ubo = ctx.buffer(reserve=16 * (variant.sh_order + 1) ** 2)
@@ -113,15 +116,32 @@ class MainPass:
                 program[name].binding = binding
         return program
 
+    def _ies_tables(self, scene: Scene) -> tuple[moderngl.TextureArray, dict[IesSettings, int]]:
+        """The LIGHT_IES texture array: layer 0 all ones (no profile), then one layer per distinct
+        profile, angle scale and normalize of the scene's lights (renderer/lighting/ies.py)."""
+        layers = {s: k + 1 for k, s in enumerate(dict.fromkeys(light.ies for light in scene.lights if light.ies))}
+        tables = [np.ones((len(ies.V_GRID), len(ies.H_GRID)), np.float32)] + [s.table() for s in layers]
+        data = np.stack(tables).astype(np.float32)
+        texture = self.ctx.texture_array((data.shape[2], data.shape[1], data.shape[0]), 1, data.tobytes(), dtype="f4")
+        texture.filter = (moderngl.NEAREST, moderngl.NEAREST)  # read with texelFetch: exact bilinear weights
+        self.counters.bytes_uploaded += data.nbytes
+        return texture, layers
+
     # -- per frame, before drawing ---------------------------------------------------------------
     def upload_lights(self, block: bytes, slots: list[tuple[LightState | None, ShadowSlot]]) -> None:
         """This frame's light block (renderer/gl/light_block.py's bytes) and the lights in its
-        ``slots``, which the light-linking masks of this frame's draws follow."""
+        ``slots``, which the light-linking masks and the IES frames of this frame's draws follow."""
         self._slots = slots
         self._link_masks.clear()
         self.light_ubo.write(block)
         self.counters.bytes_uploaded += len(block)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
+        if self.ies_tables is not None:
+            frames = np.zeros((MAX_LIGHTS, 4))
+            for i, (light, _) in enumerate(slots):
+                if light is not None and light.ies is not None:
+                    frames[i] = (*ies.light_frame(light.transform)[1], self._ies_layers[light.ies])
+            self._frame_values["u_ies_frames"] = _f4(frames)
 
     def upload_environment(self, ambient: np.ndarray, domes: list[LightState]) -> None:
         """The ambient term and the SH blocks from this frame's dome lights: a dome with an
@@ -283,6 +303,9 @@ class MainPass:
                 prog[name].write(value)
         if self._atlas is not None:
             self._atlas.bind(prog, SHADOW_BINDING, compare_unit=1, raw_unit=2)
+        if self.ies_tables is not None and "u_ies_tables" in prog:  # not read where user light models replace all
+            self.ies_tables.use(IES_TEXTURE_UNIT)
+            prog["u_ies_tables"].value = IES_TEXTURE_UNIT
         self._light_textures = self._write_user_uniforms(prog, lights, FIRST_USER_TEXTURE_UNIT)
         return prog
 
@@ -393,6 +416,8 @@ class MainPass:
         for target in self.color_targets:
             target.release()
         self.textures.release()
+        if self.ies_tables is not None:
+            self.ies_tables.release()
         for ubo in (self.light_ubo, self.sh_ubo, self.transfer_ubo):
             if ubo is not None:
                 ubo.release()

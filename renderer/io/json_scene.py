@@ -26,7 +26,7 @@ from ..frames import MAX_FRAMES, expand_pattern, parse_frames
 from ..limits import FLOAT32_MAX
 from ..resources import schemas_dir
 from ..lighting import sh
-from ..scene import DOME, Camera, DomeSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
+from ..scene import DOME, Camera, DomeSettings, IesSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
 from ..scene import inputs
 from ..scene.camera import look_at
 from ..scene.meshprep import build_mesh, fits_float32
@@ -238,10 +238,10 @@ class _Builder:
     def length(self, value: Any) -> float:
         return float(value) * self.mpu
 
-    def input_values(self, applies: str, ptr: str, obj: dict, shadow: bool = False,
+    def input_values(self, applies: str, ptr: str, obj: dict, group: str = "",
                      defaults_given: bool = False) -> dict[str, Any]:
         """Scene values of the input table rows of ``applies`` (a light kind, "material" or
-        "camera"; the light's shadow settings when ``shadow``) from the keys of ``obj``: names,
+        "camera"; the light's ``group``, "shadow" or "ies", settings) from the keys of ``obj``: names,
         defaults and units from the rows. Animated rows take constants or keyframes, rounded to
         float32, the precision USD stores them in, so that a JSON scene and its USD conversion are
         the same Scene. Absent keys take the row's default (left out when ``defaults_given``: the
@@ -249,7 +249,7 @@ class _Builder:
         out: dict[str, Any] = {}
         for row in inputs.rows_for(applies):
             name = row.scene_name
-            if row.in_shadow != shadow or (name not in obj and defaults_given):
+            if row.group != group or (name not in obj and defaults_given):
                 continue
             if name not in obj:
                 out[name] = Track.constant(_single(row.default)) if row.animated else row.default
@@ -257,7 +257,8 @@ class _Builder:
                 out[name] = self.track(f"{ptr}/{name}", obj[name],
                                        lambda v, row=row: _single(inputs.convert(row, v, self.mpu)))
             else:
-                out[name] = inputs.convert(row, obj[name], self.mpu)
+                value = inputs.convert(row, obj[name], self.mpu)
+                out[name] = float(_single(value)) if row.type == inputs.FLOAT else value  # as USD stores a float
         return out
 
     def fields(self, cls: type, ptr: str, obj: dict, converters: dict[str, Callable] | None = None,
@@ -269,8 +270,8 @@ class _Builder:
         converters = converters or {}
         out = {}
         for f in dataclasses.fields(cls):
-            if f.name in _INPUT_NAMES or f.name in ("name", "path", "transform", "shadow", "shadow_link", "light_link",
-                                                    "dome", "mesh", "material", "kind"):
+            if f.name in _INPUT_NAMES or f.name in ("name", "path", "transform", "shadow", "ies", "shadow_link",
+                                                    "light_link", "dome", "mesh", "material", "kind"):
                 continue
             default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
             convert = converters.get(f.name)
@@ -429,6 +430,8 @@ class _Builder:
         self.invertible(f"{ptr}/transform", light.transform, "light")
         if "shadow" in obj:
             light.shadow = self.shadow(kind, f"{ptr}/shadow", obj["shadow"])
+        if "ies" in obj:
+            light.ies = self.ies(kind, f"{ptr}/ies", obj["ies"])
         for name in ("shadow_link", "light_link"):
             if name in obj:
                 setattr(light, name, self.link(f"{ptr}/{name}", obj[name]))
@@ -499,8 +502,22 @@ class _Builder:
             dome.coefficients = None
         return dome
 
+    def ies(self, kind: str, ptr: str, obj: dict) -> IesSettings | None:
+        """A light's ``ies`` object: the profile file (relative to the JSON file's folder), parsed
+        (renderer/lighting/ies.py), with its angle scale and normalize switch."""
+        from ..lighting import ies
+
+        values = self.input_values(kind, ptr, obj, group="ies")
+        values["file"] = str(self.path.parent / values["file"])
+        try:
+            return IesSettings(**values, profile=ies.load(values["file"]))
+        except SceneError as exc:
+            self.problem(f"{ptr}/file", f"{exc.message} ({':'.join(p for p in (exc.file, exc.where) if p)})",
+                         hint=exc.hint)
+            return None
+
     def shadow(self, kind: str, ptr: str, obj: dict, base: ShadowSettings | None = None) -> ShadowSettings:
-        values = self.input_values(kind, ptr, obj, shadow=True, defaults_given=base is not None)
+        values = self.input_values(kind, ptr, obj, group="shadow", defaults_given=base is not None)
         return dataclasses.replace(base or ShadowSettings(), **values)
 
     def mesh(self, ptr: str, obj: dict) -> Mesh:

@@ -22,8 +22,8 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
-from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, Instance,
-                     InstanceGroup, Light, Material, Mesh, Scene, Track)
+from ..scene import (DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings, IesSettings,
+                     Instance, InstanceGroup, Light, Material, Mesh, Scene, Track)
 from ..scene import inputs, shapes
 from ..scene.model import TEXTURED_INPUTS, Link, collection_link
 from ..scene.camera import ORTHOGRAPHIC, framing_camera
@@ -257,6 +257,8 @@ class _Loader:
         Inputs the prim does not have keep the Scene's defaults."""
         where = str(prim.GetPath())
         for row in inputs.rows_for(applies):
+            if row.group == "ies":
+                continue  # read_ies: a file to resolve and parse
             attr = attribute(prim, row.usd) if attribute else self.input_attribute(prim, row.usd, row.pre_2102)
             if not attr:
                 continue
@@ -847,6 +849,7 @@ class _Loader:
         light = Light(path=where, kind=kind, transform=self.world_track(prim, rigid=True),
                       visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
+        light.ies = self.read_ies(prim, kind)
         light.shadow_link = _collection_links(api.GetShadowLinkCollectionAPI())
         light.light_link = _collection_links(api.GetLightLinkCollectionAPI())
         light.shaders = read_bindings(prim, (LIGHT, SHADOW_FILTER), self.start, self.file)
@@ -854,6 +857,25 @@ class _Loader:
         if kind == DOME:
             light.dome = self.read_dome(prim)
         self.scene.lights.append(light)
+
+    def read_ies(self, prim: Usd.Prim, kind: str) -> IesSettings | None:
+        """ShapingAPI ``shaping:ies:*`` from the table's "ies" rows, the file resolved against the
+        layer that authors it and parsed (renderer/lighting/ies.py); None without a file."""
+        from ..lighting import ies
+
+        where = str(prim.GetPath())
+        values: dict[str, Any] = {}
+        for row in inputs.rows_for(kind):
+            attr = self.input_attribute(prim, row.usd, row.pre_2102) if row.group == "ies" else None
+            if attr and attr.HasValue():
+                value = inputs.check_setting(row, attr.Get(), file=self.file, where=where)
+                if row.type == inputs.ASSET:
+                    asset = attr.Get()
+                    value = asset.resolvedPath or str(Path(self.file).parent / value) if value else ""
+                values[row.scene_name] = value
+        if not values.get("file"):
+            return None
+        return IesSettings(**values, profile=ies.load(values["file"], used_by=where))
 
     def read_dome(self, prim: Usd.Prim) -> DomeSettings:
         """Texture, pole axis and the ``luces:sh:*`` settings of a DomeLight."""
@@ -900,9 +922,9 @@ class _Loader:
                                         "lights every geometry (other lights' links are)")
         ies = self.input_attribute(prim, "inputs:shaping:ies:file", inputs.pre_2102_name("inputs:shaping:ies:file"))
         asset = ies.Get() if ies and ies.HasAuthoredValue() else None
-        if asset is not None and asset.path:
-            self.warn_once("ies", f"{where}: IES profiles are not applied (inputs:shaping:ies:file "
-                                  f"{Path(asset.path).name}): the light emits as its cone and focus say")
+        if asset is not None and asset.path and not prim.IsA(UsdLux.BoundableLightBase):
+            self.warn_once("ies", f"{where}: IES profiles shape Sphere, Rect and Disk lights only "
+                                  f"(inputs:shaping:ies:file {Path(asset.path).name} is not applied)")
         filters = api.GetFiltersRel()
         if filters and filters.GetTargets():
             self.warn_once("LightFilter", f"{where}: light:filters {filters.GetTargets()[0]} is not applied: "

@@ -36,7 +36,8 @@ def _vec3(v: Any) -> Gf.Vec3f:
 _USD_TYPES: dict[str, tuple[Sdf.ValueTypeName, Callable[[Any], Any]]] = {
     inputs.FLOAT: (Sdf.ValueTypeNames.Float, float), inputs.DOUBLE: (Sdf.ValueTypeNames.Double, float),
     inputs.COLOR: (Sdf.ValueTypeNames.Color3f, _vec3), inputs.BOOL: (_BOOL, bool),
-    inputs.INT: (Sdf.ValueTypeNames.Int, int), inputs.TOKEN: (Sdf.ValueTypeNames.Token, str)}
+    inputs.INT: (Sdf.ValueTypeNames.Int, int), inputs.TOKEN: (Sdf.ValueTypeNames.Token, str),
+    inputs.ASSET: (Sdf.ValueTypeNames.Asset, Sdf.AssetPath)}
 
 
 def _matrix(m: Any) -> Gf.Matrix4d:
@@ -64,15 +65,17 @@ def write_track(attr: Usd.Attribute, track: Track, convert: Callable[[Any], Any]
 
 def write_inputs(prim: Usd.Prim, applies: str, target: Any, shadow: Any = None) -> None:
     """Every input table row of ``applies`` (a light kind, "material" or "camera") from ``target``
-    (and its ``shadow`` settings): the row's USD name and type, its API schema applied, ``luces:``
-    names as custom attributes; what renderer/io/usd.py reads back as the same values."""
-    rows = inputs.rows_for(applies)
+    (and its ``shadow`` settings, and its ``ies`` ones where it has a profile): the row's USD name
+    and type, its API schema applied, ``luces:`` names as custom attributes; what
+    renderer/io/usd.py reads back as the same values."""
+    owners = {"": target, "shadow": shadow, "ies": getattr(target, "ies", None)}
+    rows = [row for row in inputs.rows_for(applies) if owners[row.group] is not None]
     for api in dict.fromkeys(row.api for row in rows if row.api):
         getattr(UsdLux, api).Apply(prim)
     for row in rows:
         value_type, convert = _USD_TYPES[row.value_type]
         attr = prim.CreateAttribute(row.usd, value_type, custom=row.usd.startswith("luces:"))
-        value = getattr(shadow if row.in_shadow else target, row.scene_name)
+        value = getattr(owners[row.group], row.scene_name)
         if row.animated:
             write_track(attr, value, convert)
         else:

@@ -24,6 +24,7 @@ class Variant:
     light_area: bool = False  # rect and disk emitters
     light_cones: bool = False  # ShapingAPI cones
     light_focus: bool = False  # ShapingAPI focus
+    light_ies: bool = False  # ShapingAPI IES profiles: their tables and each light's frame (shaders/include/ies.glsl)
     light_linking: bool = False  # collection:lightLink: a per-draw mask of the light slots not lit
     shadows: bool = False  # the shadow atlas, its lookups and the depth pass
     shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
@@ -53,7 +54,7 @@ class Variant:
         out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
                                "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
         switches = {"LIGHT_AREA": self.light_area,
-                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus,
+                    "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "LIGHT_IES": self.light_ies,
                     "LIGHT_LINKING": self.light_linking, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
                     "SHADOW_CASCADES": self.shadow_cascades, "SHADOW_CONTACT": self.shadow_contact,
@@ -73,7 +74,7 @@ class Variant:
 
 
 def light_features(lights: list[Light]) -> dict[str, bool]:
-    """The Variant's light switches: cone, focus, area-emitter and linking code only for scenes with such lights."""
+    """The Variant's light switches: cone, focus, IES, area-emitter and linking code only for scenes with such lights."""
     features: dict[str, bool] = {}
     for light in lights:
         if light.kind in (RECT, DISK):
@@ -82,6 +83,8 @@ def light_features(lights: list[Light]) -> dict[str, bool]:
             features["light_cones"] = True
         if light.kind != DOME and np.any(light.focus.values > 0.0):
             features["light_focus"] = True
+        if light.ies is not None:
+            features["light_ies"] = True
         if light.kind != DOME and light.light_link is not None:
             features["light_linking"] = True
     return features

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..lighting import ies
 from ..scene.frame import LightState
 from ..scene.model import DISK, DISTANT, DOME, PHONG, RECT, Scene, in_collection
 from ..scene.shading import surface_terms
@@ -73,7 +74,7 @@ def _axis(transform: np.ndarray, column: int, sign: float) -> np.ndarray:
 
 def _incidence(light: LightState, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(unit direction to the light, distance, J-to-irradiance factor) per point: 1 for distant
-    lights, cone * focus * [cos(theta_e) for rect/disk] / d^2 for the point-like ones."""
+    lights, cone * focus * [cos(theta_e) for rect/disk] * [IES profile] / d^2 for the point-like ones."""
     if light.kind == DISTANT:
         ld = np.broadcast_to(_axis(light.transform, 2, 1.0), p.shape)
         return ld, np.full(len(p), np.inf), np.ones(len(p))
@@ -85,6 +86,9 @@ def _incidence(light: LightState, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
     factor = cone_factor(light, cos_e) / (safe * safe)
     if light.kind in (RECT, DISK):
         factor = factor * np.maximum(cos_e, 0.0)
+    if light.ies is not None:
+        axis, x, y = ies.light_frame(light.transform)
+        factor = factor * ies.evaluate(light.ies.table(), -(ld @ axis), -(ld @ x), -(ld @ y))
     return ld, dist, np.where(dist > 0.0, factor, 0.0)
 
 

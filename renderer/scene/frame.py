@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
-from .model import DOME, Camera, DomeSettings, Instance, Light, Link, Material, Scene
+from .model import DOME, Camera, DomeSettings, IesSettings, Instance, Light, Link, Material, Scene
 from .radiometry import Emission, LightInputs, emission
 from .track import Track
 
@@ -79,6 +79,7 @@ class LightState:
     scripted: bool
     light_model: int = 0  # the light's user light-model copy (docs/shaders.md); 0: the built-in model
     light_link: Link = None  # collection:lightLink (renderer/scene/model.py in_collection); None: lights all
+    ies: IesSettings | None = None  # ShapingAPI shaping:ies:*, its profile parsed; None: no profile
 
     @property
     def shines(self) -> bool:
@@ -189,7 +190,7 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
                       shadow, source.dome, source.extracted_from, revision, scripted, light_model,
-                      values["light_link"])
+                      values["light_link"], source.ies)
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:

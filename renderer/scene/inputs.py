@@ -43,6 +43,7 @@ from .track import Track
 ERROR, CLAMP = "error", "clamp"
 # The types are USD's value type names: the writer authors them, the reader converts from them.
 FLOAT, DOUBLE, COLOR, BOOL, INT, TOKEN = "float", "double", "color3f", "bool", "int", "token"
+ASSET = "asset"  # a file path (USD: an asset path, resolved against the layer that authors it)
 API_PREFIXES = {"inputs:shaping:": "ShapingAPI", "inputs:shadow:": "ShadowAPI"}
 
 ALL_LIGHTS = frozenset({DISTANT, SPHERE, RECT, DISK, DOME})
@@ -86,8 +87,8 @@ CASCADES = Range(0.0, 4.0)
 @dataclass(frozen=True)
 class Input:
     usd: str  # attribute name on the prim (material inputs: on the UsdPreviewSurface shader)
-    field: str  # Scene attribute and JSON property ("shadow.color": the light's shadow object)
-    type: str  # FLOAT, DOUBLE, COLOR (three floats), BOOL, INT or TOKEN (one of ``choices``)
+    field: str  # Scene attribute and JSON property ("shadow.color", "ies.file": the light's shadow, ies object)
+    type: str  # FLOAT, DOUBLE, COLOR (three floats), BOOL, INT, TOKEN (one of ``choices``) or ASSET
     default: Any
     unit: str  # "m": positive values are converted with metersPerUnit; a negative one is a sentinel or an error
     applies: frozenset[str]
@@ -105,9 +106,15 @@ class Input:
         return self.field.rsplit(".", 1)[-1]
 
     @property
+    def group(self) -> str:
+        """The light's settings object the input lives in: "shadow" (ShadowSettings), "ies"
+        (IesSettings), each an object of that name in JSON; "" for the light (or material) itself."""
+        return self.field.split(".", 1)[0] if "." in self.field else ""
+
+    @property
     def in_shadow(self) -> bool:
         """Whether the input lives in the light's shadow settings (``shadow`` in JSON)."""
-        return self.field.startswith("shadow.")
+        return self.group == "shadow"
 
     @property
     def value_type(self) -> str:
@@ -131,6 +138,8 @@ class Input:
             return "one of " + ", ".join(self.choices)
         if self.type == BOOL:
             return "true or false"
+        if self.type == ASSET:
+            return "a file path"
         return f"{'an integer' if self.type == INT else 'a value'} {self.range.text()}"
 
 
@@ -171,6 +180,13 @@ INPUTS: tuple[Input, ...] = (
           "UsdLux gives no upper bound; renderers clamp softness to 0..1, and so does Luces", usd_min=0.0),
     Input("inputs:shaping:focus", "focus", FLOAT, 0.0, "", SHAPED, NONNEG, CLAMP,
           "UsdLux allows negative focus (a widening falloff) that Luces does not model, so it uses 0"),
+    Input("inputs:shaping:ies:file", "ies.file", ASSET, "", "", SHAPED, ANY, ERROR,
+          "an IESNA LM-63 photometric file, type C (renderer/lighting/ies.py; docs/ies.md)", animated=False),
+    Input("inputs:shaping:ies:angleScale", "ies.angle_scale", FLOAT, 0.0, "", SHAPED, ANY, ERROR,
+          "any finite scale of the profile's vertical angle: > 0 about 0 degrees, < 0 about 180, 0 none",
+          animated=False),
+    Input("inputs:shaping:ies:normalize", "ies.normalize", BOOL, False, "", SHAPED, ANY, ERROR,
+          "a switch: divide the profile by its mean intensity", animated=False),
     Input("inputs:shadow:enable", "shadow.enable", BOOL, True, "", SHADOWED, ANY, ERROR, "a switch"),
     Input("inputs:shadow:color", "shadow.color", COLOR, (0.0, 0.0, 0.0), "", SHADOWED, NONNEG, CLAMP,
           "UsdLux allows any colour; a negative shadow tint would add negative light, so Luces uses 0"),
@@ -265,6 +281,11 @@ def convert(row: Input, value: Any, mpu: float = 1.0) -> Any:
         if isinstance(value, str):
             return value
         raise TypeError("not a token")
+    if row.type == ASSET:
+        path = getattr(value, "path", value)  # a USD Sdf.AssetPath, or a JSON string
+        if isinstance(path, str):
+            return path
+        raise TypeError("not a file path")
     if row.type == COLOR:
         return as_color(value)
     if row.type == INT:

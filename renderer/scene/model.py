@@ -204,6 +204,21 @@ class DomeSettings:
     radiance_sh: np.ndarray | None = None  # in the map's own frame (pole rotation not applied)
 
 
+@dataclass(frozen=True)
+class IesSettings:
+    """UsdLux ShapingAPI ``shaping:ies:*``: the profile file (resolved path), its angle scale and
+    normalize switch; ``profile`` is the parsed file (renderer/lighting/ies.py), read by the loader."""
+
+    file: str = ""
+    angle_scale: float = 0.0
+    normalize: bool = False
+    profile: Any = None
+
+    def table(self) -> Any:
+        """The (vertical, horizontal) float32 table that multiplies the light's emission."""
+        return self.profile.table(self.angle_scale, self.normalize)
+
+
 # A light's linking collection (includes, excludes, includeRoot); None links everything.
 Link = tuple[tuple[str, ...], tuple[str, ...], bool] | None
 
@@ -233,6 +248,7 @@ class Light:
     cone_angle: Track = _track(90.0)  # ShapingAPI, degrees; >= 90 means no cone
     cone_softness: Track = _track(0.0)
     focus: Track = _track(0.0)
+    ies: IesSettings | None = None  # ShapingAPI shaping:ies:* (None: no profile)
     shadow: ShadowSettings = field(default_factory=ShadowSettings)
     # collection:shadowLink as (includes, excludes, includeRoot); None: every caster
     shadow_link: Link = None

@@ -1,6 +1,9 @@
 // The light block: one std140 struct per light, declared in renderer/blocks.py and packed by
 // renderer/gl/light_block.py (SHADOWED_SLOTS lights with a shadow map first, then the rest).
 #include "generated/LightBlock.glsl"
+#ifdef LIGHT_IES
+#include "ies.glsl"
+#endif
 
 // Irradiance at normal incidence arriving from light `i` at point `p`, and the unit direction to it.
 // Members are read one by one: copying the whole struct out of the block costs a CPU rasterizer dearly.
@@ -25,6 +28,9 @@ vec3 incident(int i, vec3 p, out vec3 to_light) {
     // ShapingAPI focus, and the cosine of a Rect or Disk light's one-sided emission (focus + 1).
     float focus = lights[i].cone.y;
     if (focus > 0.0) shaping *= pow(max(cos_axis, 0.0), focus);
+#endif
+#ifdef LIGHT_IES
+    shaping *= ies_factor(i, -to_light, axis_cos_outer.xyz);
 #endif
     return lights[i].color_diffuse.rgb * (shaping * inv_dist * inv_dist);
 }
