@@ -16,9 +16,10 @@ from renderer.errors import SceneError
 from renderer.gl.shadows import FILTER_USER
 from renderer.io.usd import load_usd
 from renderer.io.usd_write import write_usd
-from renderer.scene import (DISK, DISTANT, DOME, RECT, SPHERE, Camera, Instance, Light, Material, Scene, ShadowSettings,
-                            Track, shapes)
-from renderer.scene.inputs import BOOL, COLOR, INPUTS, INT, TOKEN, Input, rows_for
+from renderer.lighting import ies
+from renderer.scene import (DISK, DISTANT, DOME, RECT, SPHERE, Camera, IesSettings, Instance, Light, Material, Scene,
+                            ShadowSettings, Track, shapes)
+from renderer.scene.inputs import ASSET, BOOL, COLOR, INPUTS, INT, TOKEN, Input, rows_for
 from renderer.shadows.settings import FILTERS, SETTINGS, validate_settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,8 +34,12 @@ def test_the_loaders_import_no_gl() -> None:
     assert run.stdout.strip() == "[]"
 
 
-def _other_value(row: Input):
-    """A valid value of the row that is not its default (exact in float32)."""
+def _other_value(row: Input, folder: Path):
+    """A valid value of the row that is not its default (exact in float32); for a file, a profile in ``folder``."""
+    if row.type == ASSET:
+        path = folder / "profile.ies"
+        path.write_text("IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 10\n0 90\n0\n100 50\n")
+        return str(path)
     if row.type == BOOL:
         return not row.default
     if row.type == TOKEN:
@@ -46,10 +51,10 @@ def _other_value(row: Input):
 
 
 def _owner_of(row: Input, target):
-    return target.shadow if row.in_shadow else target
+    return {"shadow": getattr(target, "shadow", None), "ies": getattr(target, "ies", None), "": target}[row.group]
 
 
-def _scene_with_every_input_changed() -> Scene:
+def _scene_with_every_input_changed(folder: Path) -> Scene:
     scene = Scene(source="inputs", start=1.0, end=1.0)
     scene.meshes = [shapes.cube(name="box")]
     scene.materials = [Material(name="/World/Materials/m")]
@@ -59,14 +64,20 @@ def _scene_with_every_input_changed() -> Scene:
     scene.cameras = [Camera(path="/World/Cameras/cam", transform=Track.constant(np.eye(4)))]
     for applies, target in [(lamp.kind, lamp) for lamp in scene.lights] + \
             [("material", scene.materials[0]), ("camera", scene.cameras[0])]:
+        ies_values = {}
         for row in rows_for(applies):
-            value = _other_value(row)
+            value = _other_value(row, folder)
+            if row.group == "ies":  # IesSettings is frozen: made once its values are known
+                ies_values[row.scene_name] = value
+                continue
             setattr(_owner_of(row, target), row.scene_name, Track.constant(value) if row.animated else value)
+        if ies_values:
+            target.ies = IesSettings(**ies_values, profile=ies.load(ies_values["file"]))
     return scene
 
 
 def test_every_row_round_trips_through_the_usd_writer_and_reader(tmp_path: Path) -> None:
-    written = _scene_with_every_input_changed()
+    written = _scene_with_every_input_changed(tmp_path)
     assert write_usd(written, tmp_path / "inputs.usda") == []
     read = load_usd(tmp_path / "inputs.usda")
     lights = {b.path: b for b in read.lights}
@@ -79,7 +90,7 @@ def test_every_row_round_trips_through_the_usd_writer_and_reader(tmp_path: Path)
             want, got = getattr(_owner_of(row, a), row.scene_name), getattr(_owner_of(row, b), row.scene_name)
             if row.animated:
                 want, got = want.at(1.0), got.at(1.0)
-            if row.type == TOKEN:
+            if row.type in (TOKEN, ASSET):
                 assert got == want, row.usd
             else:
                 assert np.allclose(got, want, rtol=1e-6, atol=0), (applies, row.usd, got, want)

@@ -53,12 +53,20 @@ def test_default_light_linking_is_not_warned(tmp_path):
     assert not [w for w in warnings if "lightLink" in w]
 
 
-def test_ies_profiles_warn_once(tmp_path):
-    spots = [light("SphereLight", p, None, f'asset {name} = @{p[1:]}.ies@', intensity=1.0,
-                   meta='    prepend apiSchemas = ["ShapingAPI"]')
-             for p, name in (("/A", "inputs:shaping:ies:file"), ("/B", "shaping:ies:file"))]
-    _, warnings = load(tmp_path, *spots)
-    assert "(inputs:shaping:ies:file A.ies)" in only(warnings, "IES profiles are not applied")
+def test_ies_profiles_shape_sphere_lights_and_warn_once_on_distant_ones(tmp_path):
+    profile = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 10\n0 90\n0\n100 50\n"
+    for name in ("A", "B", "C", "D"):
+        (tmp_path / f"{name}.ies").write_text(profile)
+    lights = [light("SphereLight", "/A", None, "asset inputs:shaping:ies:file = @A.ies@", intensity=1.0,
+                    meta='    prepend apiSchemas = ["ShapingAPI"]'),
+              light("SphereLight", "/B", None, "asset shaping:ies:file = @B.ies@", intensity=1.0),  # pre-21.02 name
+              prim("DistantLight", "/C", "asset inputs:shaping:ies:file = @C.ies@"),
+              prim("DistantLight", "/D", "asset inputs:shaping:ies:file = @D.ies@")]
+    scene, warnings = load(tmp_path, *lights)
+    shaped = {lamp.path: lamp.ies for lamp in scene.lights}
+    assert shaped["/A"].profile.peak == shaped["/B"].profile.peak == 100.0
+    assert shaped["/C"] is None
+    assert "(inputs:shaping:ies:file C.ies is not applied)" in only(warnings, "IES profiles shape")
 
 
 def test_cylinder_light_is_named(tmp_path):

@@ -19,10 +19,10 @@ from renderer.cli import main
 from renderer.errors import SceneError
 from renderer.limits import MAX_LIGHTS
 from renderer.frame_loop import Renderer, RenderSettings
-from renderer.scene import Camera, Light, Material, ShadowSettings
+from renderer.scene import Camera, IesSettings, Light, Material, ShadowSettings
 from renderer.scene.checks import check_scene
 from renderer.scene import Track
-from renderer.scene.inputs import BOOL, CAMERA, CLAMP, COLOR, INPUTS, INT, MATERIAL, TOKEN, Input
+from renderer.scene.inputs import ASSET, BOOL, CAMERA, CLAMP, COLOR, INPUTS, INT, MATERIAL, TOKEN, Input
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((REPO / "schemas" / "scene.schema.json").read_text())
@@ -51,18 +51,19 @@ def _resolve(ref_or_schema: dict) -> dict:
 
 
 def _owners(applies: str) -> dict[str, dict]:
-    """The JSON schema properties of a light kind, of "shadow" (any shadowed kind's), "material" or "camera"."""
+    """The JSON schema properties of a light kind, of "shadow" (any shadowed kind's), "ies" (any
+    shaped kind's), "material" or "camera"."""
     defs = SCHEMA["$defs"]
     if applies in ("material", "camera"):
         return defs[applies]["properties"]
-    if applies == "shadow":
-        return _resolve(defs["shadow"])["properties"]
+    if applies in ("shadow", "ies"):
+        return _resolve(defs[applies])["properties"]
     return next(v["properties"] for v in defs["light"]["anyOf"] if v["properties"]["kind"]["const"] == applies)
 
 
 def _schema_properties(row: Input) -> list[dict]:
     """The JSON schema property of the row's field for every object kind the row applies to."""
-    owners = [_owners("shadow" if row.in_shadow else applies) for applies in sorted(row.applies)]
+    owners = [_owners(row.group or applies) for applies in sorted(row.applies)]
     assert owners
     return [_resolve(o[row.scene_name]) for o in owners]
 
@@ -76,6 +77,9 @@ def test_table_bounds_agree_with_the_json_schema(row):
         if row.type == TOKEN:
             assert tuple(prop["enum"]) == row.choices and not row.range.bounded
             continue
+        if row.type == ASSET:
+            assert prop["type"] == "string" and not row.range.bounded
+            continue
         assert prop["type"] == ("integer" if row.type == INT else "number")
         low = prop.get("exclusiveMinimum", prop.get("minimum"))
         assert (row.range.min, row.range.max, row.range.open_min) == \
@@ -85,15 +89,15 @@ def test_table_bounds_agree_with_the_json_schema(row):
 # Schema properties that are no input: names, structure, and what USD holds elsewhere than in an
 # input (visibility is UsdGeom's inherited attribute, near/far are the two ends of clippingRange,
 # user shaders and their uniforms are luces:shader:* attributes, docs/shaders.md).
-NOT_INPUTS = {"name", "kind", "transform", "visible", "shadow", "shadow_link", "light_link", "dome", "near", "far",
+NOT_INPUTS = {"name", "kind", "transform", "visible", "shadow", "ies", "shadow_link", "light_link", "dome", "near", "far",
               "shaders", "uniforms", "shaderData"}
-OBJECTS = ["distant", "sphere", "rect", "disk", "dome", "shadow", "material", "camera"]
+OBJECTS = ["distant", "sphere", "rect", "disk", "dome", "shadow", "ies", "material", "camera"]
 
 
 @pytest.mark.parametrize("applies", OBJECTS)
 def test_every_schema_input_has_a_row_and_every_row_a_schema_property(applies):
-    shadow = applies == "shadow"
-    rows = {r.scene_name for r in INPUTS if r.in_shadow == shadow and (shadow or applies in r.applies)}
+    group = applies if applies in ("shadow", "ies") else ""
+    rows = {r.scene_name for r in INPUTS if r.group == group and (group or applies in r.applies)}
     schema = set(_owners(applies)) - NOT_INPUTS
     assert schema == rows, f"schema only: {sorted(schema - rows)}, table only: {sorted(rows - schema)}"
 
@@ -102,10 +106,10 @@ def test_every_schema_input_has_a_row_and_every_row_a_schema_property(applies):
 def test_table_defaults_are_the_scene_defaults(row):
     kind = sorted(row.applies)[0]
     owner = Material() if row.applies == MATERIAL else Camera("/c", None) if row.applies == CAMERA else \
-        ShadowSettings() if row.in_shadow else Light("/l", kind, None)
+        ShadowSettings() if row.in_shadow else IesSettings() if row.group == "ies" else Light("/l", kind, None)
     value = getattr(owner, row.scene_name)
     assert isinstance(value, Track) == row.animated
-    if row.type == TOKEN:
+    if row.type in (TOKEN, ASSET):
         assert value == row.default
     else:
         assert np.allclose(value.at(0) if row.animated else value, row.default, rtol=0, atol=1e-12)
