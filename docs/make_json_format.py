@@ -34,7 +34,7 @@ def type_of(prop: dict) -> str:
             return type_of(DEFS[name[5:]]) + ", animatable"
         if name in ("name",):
             return "name"
-        if name in ("transform", "shadow", "shadow_link", "light_link", "dome", "render"):
+        if name in ("transform", "shadow", "ies", "shadow_link", "light_link", "dome", "render"):
             return f"[{name}](#{name.replace('_', '-')})"
         return type_of(DEFS[name])
     if "enum" in prop:
@@ -144,6 +144,7 @@ def sections() -> dict[str, str]:
         "instance": table(DEFS["instance"]["properties"], DEFS["instance"]["required"]),
         "light": light_table(),
         "shadow": table(DEFS["shadow"]["properties"]),
+        "ies": table(DEFS["ies"]["properties"], DEFS["ies"]["required"]),
         "shadow_link": table(DEFS["shadow_link"]["properties"]),
         "light_link": table(DEFS["light_link"]["properties"]),
         "dome": table(DEFS["dome"]["properties"]),
@@ -164,7 +165,7 @@ Every light, material and camera input Luces reads, one row each of the input ta
 (`renderer/scene/inputs.py`), which the USD reader and writer (`luces convert`), the JSON loader,
 the schema checks and this page all follow. *USD* is the attribute on the prim (material inputs:
 on the `UsdPreviewSurface` shader; a `luces:` name is a custom attribute); *JSON* the property
-in a [JSON scene](json-format.md) (`shadow.x`: in the light's `shadow` object). *Lengths* (`m`)
+in a [JSON scene](json-format.md) (`shadow.x`, `ies.x`: in the light's `shadow`, `ies` object). *Lengths* (`m`)
 are converted with the stage's `metersPerUnit`; negative ones keep their value. *Range* is what
 the JSON schema allows; a USD value outside it is an *error* (the file is refused, with its
 prim path) or is *clamped* into the range with a located warning, for the reason given.

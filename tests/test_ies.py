@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import assert_close, camera, ground, light, material, plane_points, render, write_stage
+from renderer.cli import main
 from renderer.errors import SceneError
 from renderer.io.json_scene import load_json
 from renderer.io.usd import load_usd
@@ -279,3 +280,19 @@ def test_json_bad_profile_is_a_located_problem(tmp_path):
     with pytest.raises(SceneError) as err:
         load_json(tmp_path / "scene.json")
     assert "lights/0/ies/file" in str(err.value) and "line 5" in str(err.value) and "type B" in str(err.value)
+
+
+def test_validate_and_inspect_name_the_profile(tmp_path, capsys):
+    quadrant_file(tmp_path)
+    stage = floor_stage(tmp_path, ['asset inputs:shaping:ies:file = @quadrant.ies@',
+                                   "float inputs:shaping:ies:angleScale = 0.5"])
+    assert main(["validate", str(stage)]) == 0
+    out = capsys.readouterr().out
+    assert "IES profile of /L: quadrant.ies (LM-63-2002, no symmetry, 10 x 5 angles, peak 1000 cd), " \
+           "angleScale 0.5" in out
+    assert main(["inspect", str(stage), "--json"]) == 0
+    light = json.loads(capsys.readouterr().out)["lights"][0]
+    assert light["ies"]["angle_scale"] == 0.5 and light["ies"]["peak_candela"] == 1000.0
+    assert main(["inspect", str(stage)]) == 0
+    text = capsys.readouterr().out
+    assert "IES quadrant.ies" in text and "LIGHT_IES" in text

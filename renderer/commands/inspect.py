@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
                   if shadow else "no shadow")
         if shadow and shadow.get("cascades", 1) > 1:
             detail += f", {shadow['cascades']} cascades"
+        if "ies" in light:
+            detail += f"; IES {light['ies']['summary']}"
         out(f"  {light['path']:<40} {light['kind']:<8}{' spot' if light['spot'] else ''}"
             f"{' animated' if light['animated'] else ''}  {detail}", highlight=False)
     for shader in report["user_shaders"]:

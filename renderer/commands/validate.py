@@ -80,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
                 w, h = settings["resolution"]
                 print(f"  render: {w}x{h}, camera {settings['camera'] or scene.cameras[0].path}, "
                       f"{settings['format']}, output {settings['output']}")
+            for light in scene.lights:
+                if light.ies is not None:
+                    print(f"  IES profile of {light.path}: {light.ies.describe()}")
         for warning in scene.warnings:
             print(f"  ignored: {warning}")
         for warning in planned:

@@ -64,6 +64,12 @@ class IesProfile:
     def peak(self) -> float:
         return float(np.max(self.candela))
 
+    def describe(self) -> str:
+        """One line for ``luces validate`` and ``luces inspect``."""
+        symmetry = "no" if self.symmetry == "none" else self.symmetry
+        return (f"{Path(self.file).name} (LM-63-{self.version}, {symmetry} symmetry, {len(self.vertical)} x "
+                f"{len(self.horizontal)} angles, peak {self.peak:g} cd)")
+
     def grid(self) -> np.ndarray:
         """The profile on (V_GRID, H_GRID), symmetry expanded; 0 outside its vertical angles."""
         return _grid(self)

@@ -16,6 +16,10 @@ def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
         entry: dict[str, Any] = {"path": light.path, "kind": light.kind, "spot": light.is_spot,
                                  "animated": light.transform.is_animated or light.intensity.is_animated,
                                  "shadowed": s is not None}
+        if light.ies is not None:
+            entry["ies"] = {"file": light.ies.file, "angle_scale": light.ies.angle_scale,
+                            "normalize": light.ies.normalize, "symmetry": light.ies.profile.symmetry,
+                            "peak_candela": light.ies.profile.peak, "summary": light.ies.describe()}
         if s is not None:
             entry["shadow"] = {"map": "cube" if s.cube else ("orthographic" if light.kind == DISTANT
                                                               else "perspective"),

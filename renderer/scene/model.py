@@ -218,6 +218,11 @@ class IesSettings:
         """The (vertical, horizontal) float32 table that multiplies the light's emission."""
         return self.profile.table(self.angle_scale, self.normalize)
 
+    def describe(self) -> str:
+        """The profile and how it is applied, in one line."""
+        scale = f", angleScale {self.angle_scale:g}" if self.angle_scale else ""
+        return f"{self.profile.describe()}{scale}{', normalized' if self.normalize else ''}"
+
 
 # A light's linking collection (includes, excludes, includeRoot); None links everything.
 Link = tuple[tuple[str, ...], tuple[str, ...], bool] | None
