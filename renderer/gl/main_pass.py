@@ -140,6 +140,9 @@ class MainPass:
             frames = np.zeros((MAX_LIGHTS, 4))
             for i, (light, _) in enumerate(slots):
                 if light is not None and light.ies is not None:
+                    if light.ies not in self._ies_layers:
+                        raise RenderError(f"{light.path}: its IES profile is not one the scene's lights had at "
+                                          "the first frame", hint="give a light its profile in the scene file")
                     frames[i] = (*ies.light_frame(light.transform)[1], self._ies_layers[light.ies])
             self._frame_values["u_ies_frames"] = _f4(frames)
 
