@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
-from .model import DOME, Camera, DomeSettings, Instance, Light, Link, Material, Scene
+from .model import DOME, Camera, DomeSettings, IesSettings, Instance, Light, Link, Material, Scene
 from .radiometry import Emission, LightInputs, emission
 from .track import Track
 
@@ -81,6 +81,7 @@ class LightState:
     length: float = 1.0  # CylinderLight length (m, before the transform's scale)
     treat_as_line: bool = False
     light_link: Link = None  # collection:lightLink (renderer/scene/model.py in_collection); None: lights all
+    ies: IesSettings | None = None  # ShapingAPI shaping:ies:*, its profile parsed; None: no profile
 
     @property
     def shines(self) -> bool:
@@ -191,7 +192,7 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
                       shadow, source.dome, source.extracted_from, revision, scripted, light_model,
-                      float(values["length"]), bool(values["treat_as_line"]), values["light_link"])
+                      float(values["length"]), bool(values["treat_as_line"]), values["light_link"], source.ies)
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:
