@@ -142,6 +142,7 @@ NOT_PROPERTIES = {
     "job_files": "the render jobs that changed the scene (load_job)",
     "instance_groups": "PointInstancer groups drawn instanced (USD only)", "framing": "the loader's framing camera",
     "textures": "UsdUVTexture networks (USD only, docs/textures.md)",
+    "emitted_by": "a MeshLightAPI gprim's material (USD only, docs/radiometry.md)",
 }
 
 
