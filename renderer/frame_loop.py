@@ -42,6 +42,7 @@ from .io.sequence import FrameKind, check_existing, remove_dead_temps, remove_ow
 from .io.sequence_lock import SequenceLock, lock_path
 from .limits import FLOAT32_MAX, MAX_RESOLUTION
 from .plan import FrameWork, Plan, PlanSettings, make_plan
+from .plan.antialiasing import MSAA_COUNTS, MSAA_FILTERS
 from .plan.textures import DEFAULT_TEXTURE_BUDGET_BYTES
 from .progress import progress
 from .scene import DOME, Light, Scene, ShadowSettings
@@ -71,6 +72,8 @@ class RenderSettings:
     aovs: tuple[str, ...] = ()
     sh_per_vertex: bool | None = None  # None: as the DomeLights say
     supersample: int = 1  # k: render k x k samples per pixel and average them
+    msaa: int = 1  # N coverage samples per (supersampled) pixel, shaded once (renderer/gl/msaa.py); 1: off
+    msaa_filter: str = "box"  # how MSAA's samples are resolved: box or blackman-harris
     reversed_depth: bool = True  # reversed float depth in the main pass where the GL offers it (renderer/gl/depth.py)
     shadow_slope_clamp: bool = True  # casters' slope offset clamped where the GL can (renderer/gl/shadows.py)
     instancing: bool = True  # a PointInstancer's groups in one instanced call each; False: one draw per instance
@@ -83,7 +86,8 @@ class RenderSettings:
                             shadow_resolution=self.shadow_resolution, shadow_filter=self.shadow_filter,
                             shadow_budget_bytes=self.shadow_budget_mib << 20, shadow_reuse=self.shadow_reuse,
                             aovs=tuple(self.aovs), sh_per_vertex=self.sh_per_vertex,
-                            texture_budget_bytes=self.texture_budget_mib << 20, instancing=self.instancing)
+                            texture_budget_bytes=self.texture_budget_mib << 20, instancing=self.instancing,
+                            supersample=self.supersample, msaa=self.msaa, msaa_filter=self.msaa_filter)
 
     def validate(self) -> None:
         for name in ("width", "height"):
@@ -104,6 +108,12 @@ class RenderSettings:
         if max(self.width, self.height) * self.supersample > MAX_RESOLUTION:
             raise UsageError(f"{self.width}x{self.height} at {self.supersample}x supersampling exceeds "
                              f"{MAX_RESOLUTION} pixels per side", hint="lower the resolution or the supersampling")
+        if not isinstance(self.msaa, int) or isinstance(self.msaa, bool) or self.msaa not in MSAA_COUNTS:
+            raise UsageError(f"msaa {self.msaa!r} is not one of {', '.join(map(str, MSAA_COUNTS))} samples per pixel",
+                             hint="--msaa 4 or --msaa 8 (1, the default, is off)")
+        if self.msaa_filter not in MSAA_FILTERS:
+            raise UsageError(f"msaa filter {self.msaa_filter!r} is not one of {', '.join(MSAA_FILTERS)}",
+                             hint="--msaa-filter box (the default) or blackman-harris")
         if not isinstance(self.shadow_budget_mib, int) or self.shadow_budget_mib < 1:
             raise UsageError(f"shadow budget {self.shadow_budget_mib!r} MiB must be a positive integer",
                              hint="the default is 256")

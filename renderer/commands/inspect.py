@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     frames = job_frames(scene, args.frames, from_file)
     settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
                             aovs=tuple(args.aov) or None, shader_paths=tuple(args.shader_path),
-                            exposure=args.exposure)
+                            exposure=args.exposure, msaa=args.msaa, msaa_filter=args.msaa_filter)
     plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(settings.camera))
     report = plan_report(plan, scene)
     report["user_shaders"] = user_shader_report(scene, tuple(Path(p) for p in settings.shader_paths),
@@ -80,6 +80,11 @@ def run(args: argparse.Namespace) -> int:
     t = report["totals"]
     out(f"[bold]totals[/] shadow maps drawn {t['shadow_renders']} ({t['shadow_tiles_drawn']} tiles), "
         f"reused {t['shadow_reuses']}")
+    aa = report["antialiasing"]
+    msaa = f", MSAA {aa['msaa']}x ({aa['msaa_filter']} resolve)" if aa["msaa"] > 1 else ", no MSAA"
+    out(f"[bold]antialiasing[/] supersample {aa['supersample']}x{aa['supersample']}{msaa}: "
+        f"{aa['shaded_samples_per_pixel']} shaded, {aa['coverage_samples_per_pixel']} coverage samples per pixel; "
+        f"main-pass targets {_mib(aa['target_bytes'])}", highlight=False)
     mem = report["memory_bytes"]
     out("[bold]memory[/] " + ", ".join(f"{k} {_mib(v)}" for k, v in mem.items()) + f"; total {_mib(sum(mem.values()))}")
     for item in report["left_out"]:

@@ -1,6 +1,6 @@
 """What a render will use, resolved once for ``render``, ``validate`` and ``inspect``: the
 command line wins over the file's settings (a JSON scene's ``render`` object or a job), which win
-over the stage's layer settings (``luces:supersample``, ``luces:shadowBudget``) and the defaults.
+over the stage's layer settings (``luces:supersample``, ``luces:msaa``, ``luces:shadowBudget``) and the defaults.
 So ``luces validate`` checks exactly the frames and settings ``luces render`` will render."""
 from __future__ import annotations
 
@@ -10,19 +10,27 @@ from typing import Any
 from ..errors import SceneError
 from ..frames import parse_frames
 from ..lighting.default_light import DEFAULT_LIGHTS
+from ..plan.antialiasing import MSAA_FILTERS
 from ..scene import Scene
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """What render, validate and inspect read a scene with: ``--default-light``, passed to
     ``renderer.load_with_settings(default_light=...)`` (renderer/lighting/default_light.py; the
-    file's setting, else camera), and ``--shader-path`` for job_settings(shader_paths=...)."""
+    file's setting, else camera), ``--shader-path`` for job_settings(shader_paths=...), and
+    ``--msaa``/``--msaa-filter`` for job_settings(msaa=..., msaa_filter=...)."""
     parser.add_argument("--default-light", choices=DEFAULT_LIGHTS,
                         help="a scene with no lights: camera (a distant light from the camera, the default) "
                              "or none (it renders black)")
     parser.add_argument("--exposure", type=float, metavar="EV",
                         help="stops added to the camera's exposure (UsdGeomCamera exposure and its "
                              "iso, time, fStop, responsivity): the beauty is scaled by 2^EV, AOVs are not")
+    parser.add_argument("--msaa", type=int, metavar="4|8",
+                        help="coverage samples per pixel for geometry edges, shaded once per pixel (default 1: off, "
+                             "or the file's msaa / luces:msaa; docs/antialiasing.md); combines with --supersample")
+    parser.add_argument("--msaa-filter", choices=MSAA_FILTERS,
+                        help="how MSAA's samples become a pixel: box (its own samples' mean, the default) or "
+                             "blackman-harris (a 2-pixel window over its and its neighbours' samples)")
     parser.add_argument("--shader-path", action="append", default=[], metavar="DIR",
                         help="a folder user shader files are looked up in, after the scene file's own "
                              "(docs/shaders.md); repeat for several")
@@ -55,6 +63,8 @@ def job_settings(scene: Scene, from_file: dict[str, Any] | None, **given: Any):
         "shadow_resolution": from_file.get("shadow_resolution"),
         "shadow_budget_mib": int(scene.render_defaults.get("shadow_budget_mib", 256)),
         "supersample": int(scene.render_defaults.get("supersample", 1)),
+        "msaa": int(from_file.get("msaa") or scene.render_defaults.get("msaa", 1)),
+        "msaa_filter": from_file.get("msaa_filter") or "box",
         "aovs": tuple(sorted({a.split(".")[0] for a in from_file.get("aovs", [])})),
         "shader_remap": dict(from_file.get("shaders") or {}),
     }

@@ -131,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
                             shadow_reuse=False if args.no_shadow_reuse else None,
                             shadow_slope_clamp=False if args.no_shadow_slope_clamp else None,
                             aovs=tuple(args.aov) or None, supersample=args.supersample,
-                            shader_paths=tuple(args.shader_path), exposure=args.exposure)
+                            shader_paths=tuple(args.shader_path), exposure=args.exposure, msaa=args.msaa,
+                            msaa_filter=args.msaa_filter)
     workers, scheduler, gpus = cluster_request(args)
     device = gpus[0] if gpus and workers is None and scheduler is None else None
     with cluster_client(workers, scheduler, gpus) as client:

@@ -4,9 +4,9 @@ A perspective camera's depth is a/z + b, so fixed-point depth spends its steps n
 24-bit buffer resolves z^2 / (near 2^24), 17 mm at 5 m for a 1e-4 m near plane. Reversed depth
 (near at 1, far at 0, with glClipControl's 0..1 range) stored as float32 spends float's exponent
 exactly there instead, so the step is about 2^-24 of the depth at every distance. That needs
-glClipControl (GL 4.5 or ARB_clip_control) and a GL_DEPTH_COMPONENT32F buffer; moderngl wraps
-neither, so those two calls go through ctypes (renderer/gl/entry_points.py). Without them the main
-pass keeps GL's default depth, in 24 bits.
+glClipControl (GL 4.5 or ARB_clip_control) and a GL_DEPTH_COMPONENT32F buffer (multisampled with
+MSAA); moderngl wraps neither, so those calls go through ctypes (renderer/gl/entry_points.py).
+Without them the main pass keeps GL's default depth, in 24 bits.
 
 Only the main pass uses this: shadow maps keep GL's default mapping, which their lookups assume,
 so the clip-control state is set for the main pass and restored after it.
@@ -39,7 +39,8 @@ def _gl_functions() -> dict[str, Any] | None:
     uint, sizei = ctypes.c_uint, ctypes.c_int
     functions = {"glClipControl": gl_function("glClipControl", uint, uint),
                  "glBindRenderbuffer": gl_function("glBindRenderbuffer", uint, uint),
-                 "glRenderbufferStorage": gl_function("glRenderbufferStorage", uint, uint, sizei, sizei)}
+                 "glRenderbufferStorageMultisample": gl_function("glRenderbufferStorageMultisample", uint, sizei,
+                                                                 uint, sizei, sizei)}
     return functions if all(functions.values()) else None
 
 
@@ -52,14 +53,16 @@ def reversed_depth_available(ctx: moderngl.Context) -> bool:
 class MainDepth:
     """The depth attachment of the main pass and the GL state that goes with it."""
 
-    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], reversed_float: bool) -> None:
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], reversed_float: bool, samples: int = 1) -> None:
+        """``samples``: per pixel, for MSAA (renderer/gl/msaa.py); 1 is a plain buffer."""
         self.ctx = ctx
         self.reversed = reversed_float and reversed_depth_available(ctx)
-        self.renderbuffer = ctx.depth_renderbuffer(size)
-        if self.reversed:  # the same renderbuffer object, its storage made float
+        self.renderbuffer = ctx.depth_renderbuffer(size, samples=samples if samples > 1 else 0)
+        if self.reversed:  # the same renderbuffer object, its storage made float (0 samples: single-sampled)
             gl = _gl_functions()
             gl["glBindRenderbuffer"](GL_RENDERBUFFER, self.renderbuffer.glo)
-            gl["glRenderbufferStorage"](GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, *size)
+            gl["glRenderbufferStorageMultisample"](GL_RENDERBUFFER, samples if samples > 1 else 0,
+                                                   GL_DEPTH_COMPONENT32F, *size)
             gl["glBindRenderbuffer"](GL_RENDERBUFFER, 0)
         self.clear_value = 0.0 if self.reversed else 1.0
 

@@ -77,7 +77,7 @@ class FrameOutput:
         """Every colour target read as ``gl_dtype``, assembled into the output channels, top row first."""
         k = self.settings.supersample
         w, h = self.settings.width * k, self.settings.height * k
-        fbo, variant = self.main_pass.fbo, self.plan.variant
+        fbo, variant = self.main_pass.output_fbo, self.plan.variant
         layers = [np.frombuffer(fbo.read(components=4, dtype=gl_dtype, attachment=i), dtype=dtype)
                   .reshape(h, w, 4) for i in range(variant.color_targets)]
         parts = [layers[0]]

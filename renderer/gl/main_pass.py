@@ -33,7 +33,9 @@ from ..scene.shading import surface_terms
 from .counters import Counters
 from .depth import MainDepth
 from .geometry import InstanceBatch, SceneGeometry
+from .context import renderer_string
 from .light_block import ShadowSlot, block_size, unlinked_mask
+from .msaa import Resolve, check_msaa
 from .registry import ShaderRegistry, UniformData
 from .shadows import ShadowAtlas
 from .textures import TextureCache
@@ -67,7 +69,8 @@ def _pad(coeffs: np.ndarray, count: int) -> np.ndarray:
 
 class MainPass:
     """Draws every visible instance, lit by the light block (and the shadow atlas and SH blocks
-    where the variant has them), into its own framebuffer."""
+    where the variant has them), into its own framebuffer: multisampled with MSAA, then resolved
+    (renderer/gl/msaa.py) into ``output_fbo``."""
 
     def __init__(self, ctx: moderngl.Context, registry: ShaderRegistry, variant: Variant, scene: Scene,
                  geometry: SceneGeometry, settings: RenderSettings, counters: Counters) -> None:
@@ -96,9 +99,22 @@ class MainPass:
         limit = ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
             raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
-        self.color_targets = [ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(variant.color_targets)]
-        self.depth = MainDepth(ctx, (w, h), settings.reversed_depth)
-        self.fbo = ctx.framebuffer(color_attachments=self.color_targets, depth_attachment=self.depth.renderbuffer)
+        if settings.msaa > 1:
+            check_msaa(ctx, settings.msaa, renderer_string(ctx))
+        self.depth = MainDepth(ctx, (w, h), settings.reversed_depth, settings.msaa)
+        self.resolve: Resolve | None = None
+        if settings.msaa > 1:
+            geometry_target = variant.color_targets - 1 if variant.geometry_aov else None
+            self.resolve = Resolve(ctx, lambda defines: registry.program("resolve", defines), (w, h), settings.msaa,
+                                   variant.color_targets, geometry_target, settings.msaa_filter,
+                                   self.depth.renderbuffer)
+            self.color_targets = self.resolve.multisampled
+            self.fbo, self.output_fbo = self.resolve.fbo, self.resolve.resolved_fbo
+        else:
+            self.color_targets = [ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(variant.color_targets)]
+            self.fbo = ctx.framebuffer(color_attachments=self.color_targets,
+                                       depth_attachment=self.depth.renderbuffer)
+            self.output_fbo = self.fbo  # what frame output reads: the drawn targets, or MSAA's resolved ones
         self.view_projection = self.main_view_projection = np.eye(4)
         self.eye = np.zeros(3)
 
@@ -192,6 +208,8 @@ class MainPass:
         with self.target():
             self._draw_instances(state)
         self.ctx.front_face = "ccw"
+        if self.resolve is not None:
+            self.resolve.run()
         self.counters.main_passes += 1
 
     @contextmanager
@@ -388,10 +406,13 @@ class MainPass:
         return dict(cached)
 
     def release(self) -> None:
-        self.fbo.release()
+        if self.resolve is not None:
+            self.resolve.release()
+        else:
+            self.fbo.release()
+            for target in self.color_targets:
+                target.release()
         self.depth.renderbuffer.release()
-        for target in self.color_targets:
-            target.release()
         self.textures.release()
         for ubo in (self.light_ubo, self.sh_ubo, self.transfer_ubo):
             if ubo is not None:

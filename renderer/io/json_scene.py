@@ -103,6 +103,8 @@ def load_json(path: str | Path) -> tuple[Scene, dict[str, Any]]:
     settings = builder.render_settings(scene, doc.get("render", {}), "/render", render_defaults(), path.parent)
     if "samples" in doc.get("render", {}):  # what a USD stage says in customLayerData luces:supersample
         scene.render_defaults["supersample"] = settings["samples"]
+    if "msaa" in doc.get("render", {}):  # ... and in luces:msaa
+        scene.render_defaults["msaa"] = settings["msaa"]
     if builder.problems:
         fail(path, text, builder.problems)
     return scene, settings

@@ -190,7 +190,8 @@ class _Loader:
             raise SceneError(f"luces:specularModel is {model!r}", file=self.file, where="customLayerData",
                              hint="use 'blinn-phong' or 'phong'")
         scene.specular_model = model
-        for key, name in (("luces:supersample", "supersample"), ("luces:shadowBudget", "shadow_budget_mib")):
+        for key, name in (("luces:supersample", "supersample"), ("luces:msaa", "msaa"),
+                          ("luces:shadowBudget", "shadow_budget_mib")):
             if key in data:
                 value = data[key]
                 if not inputs.is_number(value) or not math.isfinite(value) or not float(value).is_integer():

@@ -11,10 +11,10 @@ _STAGE_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "t
 
 
 def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], supersample: int,
-                   shadow_budget_mib: int = 256, source: str | None = None) -> str:
+                   shadow_budget_mib: int = 256, source: str | None = None, msaa: int = 1) -> str:
     """usda text that sublayers ``scene_file`` and sets ``luces:shadow:*`` (``shadow``: name ->
     value, e.g. {"resolution": 1024, "filter": "pcf", "kernel": 2}) on every shadow-casting light,
-    with ``luces:supersample`` in its layer data. Render it directly or use it as the strongest
+    with ``luces:supersample`` (and ``luces:msaa`` where above 1) in its layer data. Render it directly or use it as the strongest
     sublayer of a shot. ``luces:shadowBudget`` (MiB) goes to the layer data too. Stage metadata (units, up axis, time range) is copied from ``source``
     (default ``scene.source``), since a stage takes it from its root layer only."""
     layer = Sdf.Layer.CreateAnonymous(".usda")
@@ -24,7 +24,8 @@ def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], sup
             if original.pseudoRoot.HasInfo(key):
                 layer.pseudoRoot.SetInfo(key, original.pseudoRoot.GetInfo(key))
     layer.subLayerPaths.append(scene_file)
-    layer.customLayerData = {"luces:supersample": int(supersample), "luces:shadowBudget": int(shadow_budget_mib)}
+    layer.customLayerData = {"luces:supersample": int(supersample), "luces:shadowBudget": int(shadow_budget_mib),
+                             **({"luces:msaa": int(msaa)} if msaa > 1 else {})}
     types = {int: Sdf.ValueTypeNames.Int, float: Sdf.ValueTypeNames.Float, str: Sdf.ValueTypeNames.String}
     for light in scene.lights:
         if light.kind == DOME or light.extracted_from is not None or not light.path.startswith("/"):

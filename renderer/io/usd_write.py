@@ -122,8 +122,9 @@ class _Writer:
                                  f"wrote its value at time {scene.start:g}")
         data = {"luces:specularModel": scene.specular_model,
                 "luces:ambient": Gf.Vec3d(*(float(x) for x in scene.ambient.at(scene.start)))}
-        if "supersample" in scene.render_defaults:
-            data["luces:supersample"] = int(scene.render_defaults["supersample"])
+        for key, name in (("supersample", "luces:supersample"), ("msaa", "luces:msaa")):
+            if key in scene.render_defaults:
+                data[name] = int(scene.render_defaults[key])
         stage.GetRootLayer().customLayerData = data
         materials = [self.material(m) for m in scene.materials]
         stage.CreateClassPrim("/Prototypes")

@@ -26,6 +26,7 @@ from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_fr
                               choose_cascades, cube_views, distant_view, spot_view, union_box, uses_cube,
                               world_box)
 from ..shadows.settings import validate_settings
+from .antialiasing import antialiasing_report, target_bytes
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
@@ -53,6 +54,9 @@ class PlanSettings:
     script_shadows: bool = False  # compile every shadow filter in, so scripts may add any shadow
     texture_budget_bytes: int = DEFAULT_TEXTURE_BUDGET_BYTES  # GPU memory for material textures
     instancing: bool = True  # draw the scene's instance groups instanced (RenderSettings.instancing)
+    supersample: int = 1  # k x k shaded samples per pixel (RenderSettings.supersample)
+    msaa: int = 1  # coverage samples per supersampled pixel (RenderSettings.msaa; renderer/plan/antialiasing.py)
+    msaa_filter: str = "box"
 
 
 @dataclass
@@ -92,6 +96,7 @@ class Plan:
     memory: dict[str, int]
     left_out: list[str]
     warnings: list[str]
+    antialiasing: dict[str, Any] = field(default_factory=dict)  # samples and target memory (antialiasing.py)
 
     @property
     def defines(self) -> dict[str, Any]:
@@ -371,10 +376,12 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     variant = Variant(**fields)
     geometry = sum(m.points.shape[0] * (24 + (24 if variant.textures else 0)) + m.triangles.shape[0] * 12
                    for m in scene.meshes)
-    pixels = settings.width * settings.height
+    framebuffer = target_bytes(settings.width, settings.height, variant.color_targets, settings.supersample,
+                               settings.msaa)
     memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
-              "framebuffer": pixels * (16 * variant.color_targets + 4), "light_block": LIGHT_BLOCK_BYTES,
+              "framebuffer": framebuffer, "light_block": LIGHT_BLOCK_BYTES,
               "sh_block": 16 * (variant.sh_order + 1) ** 2 if variant.sh_order is not None else 0,
               "textures": textures.bytes}
     work = planner.frame_work(shadowed)
-    return Plan(variant, shadowed, work, side, memory, planner.left_out, planner.warnings)
+    antialiasing = antialiasing_report(settings.supersample, settings.msaa, settings.msaa_filter, framebuffer)
+    return Plan(variant, shadowed, work, side, memory, planner.left_out, planner.warnings, antialiasing)

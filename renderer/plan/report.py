@@ -42,4 +42,5 @@ def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
             "programs": ["surface"] + (["depth"] if plan.shadowed else []),
             "lights": lights, "frames": frames, "totals": total,
             "memory_bytes": dict(plan.memory), "atlas_side": plan.atlas_side,
+            "antialiasing": dict(plan.antialiasing),
             "left_out": list(plan.left_out), "warnings": list(plan.warnings)}

@@ -1,0 +1,235 @@
+"""MSAA (renderer/gl/msaa.py): coverage at geometry edges against the analytic coverage of a lit
+quad seen head-on, shading once per pixel (interiors equal the 1x render), the two resolves, the
+geometry AOV's front-most rule, the settings' checks and what the plan and the EXRs say of it."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from renderer.cli import main
+from renderer.errors import RenderError, UsageError
+from renderer.frame_loop import Renderer, RenderSettings, render_sequence
+from renderer.gl.msaa import msaa_limit, resolve_weights
+from renderer.io.usd import load_usd
+from renderer.plan import make_plan
+from renderer.plan.antialiasing import target_bytes
+
+from conftest import camera, light, material, mesh, translate, write_stage
+
+SIZE = 64
+# A convex quad in the plane z = 0, facing the camera on +Z, with edges at four different slopes.
+QUAD = np.array([(-1.3, -0.9, 0.0), (1.1, -1.2, 0.0), (0.8, 1.0, 0.0), (-1.0, 1.3, 0.0)])
+EYE_DISTANCE = 5.0
+
+
+@pytest.fixture(scope="module")
+def quad_stage(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("msaa")
+    return write_stage(folder, material(diffuse=(0.8, 0.8, 0.8)),
+                       mesh("/Quad", QUAD, [4], [0, 1, 2, 3]),
+                       light("SphereLight", "/Lamp", translate((0.6, 0.4, 2.0)), intensity=30.0, radius=0.05, normalize=True),
+                       camera(eye=(0.0, 0.0, EYE_DISTANCE), target=(0.0, 0.0, 0.0)))
+
+
+def _render(stage, gl_ctx, **settings) -> tuple[np.ndarray, Renderer]:
+    r = Renderer(load_usd(stage), RenderSettings(SIZE, SIZE, half=False, **settings), ctx=gl_ctx)
+    return r.frame(1.0), r
+
+
+def _quad_in_pixels(r: Renderer) -> np.ndarray:
+    """The quad's corners in pixel units from the image's lower left (x right, y up)."""
+    clip = r.main_pass.view_projection @ np.c_[QUAD, np.ones(4)].T
+    ndc = clip[:2] / clip[3]
+    return ((ndc + 1.0) / 2.0 * SIZE).T
+
+
+def _sample_points(r: Renderer) -> np.ndarray:
+    """(H, W, samples, 2) where the GL puts each pixel's samples, in the units of ``_quad_in_pixels``."""
+    positions = r.main_pass.resolve.positions
+    cols, rows = np.meshgrid(np.arange(SIZE), np.arange(SIZE)[::-1])  # rows counted from the bottom, top first
+    return np.stack([cols[..., None] + positions[:, 0], rows[..., None] + positions[:, 1]], axis=-1)
+
+
+def _inside(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Which ``points`` (..., 2) lie inside the counter-clockwise convex polygon ``poly``."""
+    inside = np.ones(points.shape[:-1], dtype=bool)
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        inside &= (b[0] - a[0]) * (points[..., 1] - a[1]) - (b[1] - a[1]) * (points[..., 0] - a[0]) > 0
+    return inside
+
+
+def _area_coverage(poly: np.ndarray) -> np.ndarray:
+    """(H, W) exact share of each pixel's area inside the polygon, top row first (Sutherland-Hodgman)."""
+    out = np.zeros((SIZE, SIZE))
+    for row in range(SIZE):
+        for col in range(SIZE):
+            shape = [np.array(p, float) for p in ((col, row), (col + 1, row), (col + 1, row + 1), (col, row + 1))]
+            for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+                side = [(b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) for p in shape]
+                clipped = []
+                for i, p in enumerate(shape):
+                    q, sp, sq = shape[(i + 1) % len(shape)], side[i], side[(i + 1) % len(shape)]
+                    if sp >= 0:
+                        clipped.append(p)
+                    if (sp >= 0) != (sq >= 0):
+                        clipped.append(p + (q - p) * sp / (sp - sq))
+                shape = clipped
+                if not shape:
+                    break
+            if len(shape) >= 3:
+                x, y = np.array(shape).T
+                out[SIZE - 1 - row, col] = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    return out
+
+
+def test_msaa_4_gives_the_sample_coverage_at_edges_and_1x_only_0_or_1(quad_stage, gl_ctx):
+    one, r1 = _render(quad_stage, gl_ctx)
+    four, r4 = _render(quad_stage, gl_ctx, msaa=4)
+    poly = _quad_in_pixels(r4)
+    area = _area_coverage(poly)
+    positions = r4.main_pass.resolve.positions
+    assert positions.shape == (4, 2) and np.all((positions > 0) & (positions < 1))
+    expected = _inside(poly, _sample_points(r4)).mean(axis=-1)
+    edge = (area > 0) & (area < 1)
+    assert edge.sum() > 60  # the quad's outline crosses many pixels
+    assert set(np.unique(one[..., 3])) <= {0.0, 1.0}
+    assert np.allclose(four[..., 3], expected, atol=1e-6)  # alpha is the share of covered samples
+    assert set(np.round(np.unique(four[edge, 3]) * 4, 6)) >= {1.0, 2.0, 3.0}
+    assert np.abs(four[..., 3] - area).max() <= 0.25 + 0.15
+    err_one, err_four = np.abs(one[edge, 3] - area[edge]).mean(), np.abs(four[edge, 3] - area[edge]).mean()
+    assert err_four < 0.4 * err_one
+    r1.release()
+    r4.release()
+
+
+def test_interior_pixels_are_shaded_once_as_at_1x(quad_stage, gl_ctx):
+    one, r1 = _render(quad_stage, gl_ctx)
+    four, r4 = _render(quad_stage, gl_ctx, msaa=4)
+    covered = four[..., 3] == 1.0
+    assert covered.sum() > 300
+    lit = one[covered, :3]
+    assert np.ptp(lit[:, 0]) > 0.05 * lit[:, 0].max()  # the point light shades a gradient: a real comparison
+    np.testing.assert_allclose(four[covered, :3], lit, rtol=1e-5, atol=1e-7)
+    # an edge pixel is its covered samples' share of the one shaded value (black elsewhere)
+    partial = (four[..., 3] > 0) & (four[..., 3] < 1) & (one[..., 3] == 1)
+    ratio = four[partial, 0] / one[partial, 0]
+    np.testing.assert_allclose(ratio, four[partial, 3], rtol=1e-4)
+    r1.release()
+    r4.release()
+
+
+def test_blackman_harris_differs_from_box_only_at_edges(quad_stage, gl_ctx):
+    box, r_box = _render(quad_stage, gl_ctx, msaa=4)
+    bh, r_bh = _render(quad_stage, gl_ctx, msaa=4, msaa_filter="blackman-harris")
+    alpha = box[..., 3]
+    partial = (alpha > 0) & (alpha < 1)
+    near_edge = np.zeros_like(partial)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            near_edge |= np.roll(np.roll(partial, dy, axis=0), dx, axis=1)
+    far = ~near_edge
+    scale = box[..., :3].max()
+    assert np.abs(bh[far, :3] - box[far, :3]).max() < 2e-3 * scale  # only the shading's curvature is left
+    assert np.abs(bh[near_edge, 3] - box[near_edge, 3]).max() > 0.02
+    assert np.sum(bh[..., 3]) == pytest.approx(np.sum(box[..., 3]), rel=0.01)  # the weights keep the energy
+    weights = resolve_weights(r_bh.main_pass.resolve.positions)
+    assert weights.sum() == pytest.approx(1.0) and weights[4].sum() > 0.5  # the pixel's own samples weigh most
+    r_box.release()
+    r_bh.release()
+
+
+def test_depth_and_normal_aovs_take_the_front_most_sample_not_the_mean(tmp_path, gl_ctx):
+    """The quad 5 m away before a backdrop 8 m away: an edge pixel's Z is 5, never a mix of 5 and 8."""
+    backdrop = np.array([(-9.0, -9.0, -3.0), (9.0, -9.0, -3.0), (9.0, 9.0, -3.0), (-9.0, 9.0, -3.0)])
+    stage = write_stage(tmp_path, material(), mesh("/Quad", QUAD, [4], [0, 1, 2, 3]),
+                        mesh("/Backdrop", backdrop, [4], [0, 1, 2, 3]),
+                        light("DistantLight", "/Sun", None, intensity=1.0),
+                        camera(eye=(0.0, 0.0, EYE_DISTANCE), target=(0.0, 0.0, 0.0)))
+    four, r = _render(stage, gl_ctx, msaa=4, aovs=("Z", "N"))
+    one, r1 = _render(stage, gl_ctx, aovs=("Z", "N"))
+    names = r.channel_names()
+    z = four[..., names.index("Z")]
+    normal = four[..., [names.index(c) for c in ("N.X", "N.Y", "N.Z")]]
+    assert np.all(four[..., 3] == 1.0)  # the backdrop fills the frame
+    front = _inside(_quad_in_pixels(r), _sample_points(r)).any(axis=-1)  # pixels with a sample on the quad
+    mixed = front & ~_inside(_quad_in_pixels(r), _sample_points(r)).all(axis=-1)
+    assert mixed.sum() > 60
+    np.testing.assert_allclose(z[front], EYE_DISTANCE, rtol=1e-5)
+    np.testing.assert_allclose(z[~front], EYE_DISTANCE + 3.0, rtol=1e-5)
+    np.testing.assert_allclose(normal.reshape(-1, 3), np.broadcast_to([0.0, 0.0, 1.0], (SIZE * SIZE, 3)), atol=1e-5)
+    assert set(np.round(np.unique(one[..., names.index("Z")]), 4)) == {5.0, 8.0}  # as at 1x: no value between
+    r.release()
+    r1.release()
+
+
+def test_settings_reject_other_sample_counts_and_filters():
+    with pytest.raises(UsageError, match="msaa 3 is not one of 1, 4, 8"):
+        RenderSettings(64, 64, msaa=3).validate()
+    with pytest.raises(UsageError, match="msaa filter 'gauss'"):
+        RenderSettings(64, 64, msaa=4, msaa_filter="gauss").validate()
+
+
+def test_cli_msaa_3_is_a_usage_error(quad_stage, tmp_path, capsys):
+    code = main(["render", str(quad_stage), "--msaa", "3", "-o", str(tmp_path / "f.####.exr"), "--frames", "1",
+                 "--width", "16", "--height", "16", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "msaa 3 is not one of 1, 4, 8" in err and "Traceback" not in err
+    assert not list(tmp_path.glob("*.exr"))
+
+
+def test_more_samples_than_the_gl_allows_name_the_limit(quad_stage, gl_ctx):
+    most, name = msaa_limit(gl_ctx)
+    if most >= 8:
+        pytest.skip(f"this GL multisamples float targets {most} times")
+    with pytest.raises(RenderError, match=f"--msaa 8 exceeds this GL's {name} of {most}"):
+        _render(quad_stage, gl_ctx, msaa=8)
+
+
+def test_exr_records_the_msaa_settings(quad_stage, gl_ctx, tmp_path):
+    settings = RenderSettings(SIZE, SIZE, msaa=4, msaa_filter="blackman-harris")
+    result = render_sequence(load_usd(quad_stage), [1.0], str(tmp_path / "f.####.exr"), settings,
+                             show_progress=False, ctx=gl_ctx)
+    spec = oiio.ImageInput.open(str(result.files[0])).spec()
+    recorded = json.loads(spec.getattribute("luces:settings"))
+    assert recorded["msaa"] == 4 and recorded["msaa_filter"] == "blackman-harris"
+
+
+def test_the_plan_counts_the_samples_and_their_memory(quad_stage):
+    scene = load_usd(quad_stage)
+    for supersample, msaa in ((1, 1), (1, 4), (2, 4)):
+        settings = RenderSettings(SIZE, SIZE, supersample=supersample, msaa=msaa)
+        plan = make_plan(scene, [1.0], settings.plan_settings(), scene.camera(None))
+        aa = plan.antialiasing
+        assert aa["coverage_samples_per_pixel"] == supersample ** 2 * msaa
+        assert aa["shaded_samples_per_pixel"] == supersample ** 2
+        expected = SIZE * SIZE * supersample ** 2 * (msaa * (16 + 4) + (16 if msaa > 1 else 0))
+        assert aa["target_bytes"] == plan.memory["framebuffer"] == expected == target_bytes(SIZE, SIZE, 1,
+                                                                                            supersample, msaa)
+
+
+def test_inspect_and_a_render_job_carry_msaa(quad_stage, tmp_path, capsys):
+    job = tmp_path / "job.json"
+    job.write_text(json.dumps({"version": 1, "scene": str(quad_stage),
+                               "render": {"msaa": 4, "msaa_filter": "blackman-harris"}}))
+    assert main(["inspect", str(job), "--json"]) == 0
+    aa = json.loads(capsys.readouterr().out)["antialiasing"]
+    assert aa["msaa"] == 4 and aa["msaa_filter"] == "blackman-harris" and aa["coverage_samples_per_pixel"] == 4
+    assert main(["inspect", str(quad_stage), "--msaa", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "MSAA 4x (box resolve)" in out and "4 coverage samples per pixel" in out
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"version": 1, "scene": str(quad_stage), "render": {"msaa": 3}}))
+    assert main(["validate", str(bad)]) == 1
+    assert "render/msaa: 3 is not one of 1, 4, 8" in capsys.readouterr().out
+
+
+def test_msaa_composes_with_supersampling(quad_stage, gl_ctx):
+    both, r = _render(quad_stage, gl_ctx, msaa=4, supersample=2)
+    area = _area_coverage(_quad_in_pixels(r))
+    edge = (area > 0) & (area < 1)
+    assert len(np.unique(both[edge, 3])) > 8  # 16 coverage samples a pixel
+    assert np.abs(both[edge, 3] - area[edge]).mean() < 0.05
+    r.release()
