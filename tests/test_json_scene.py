@@ -418,7 +418,8 @@ def test_render_settings_resolve_against_the_file(tmp_path: Path) -> None:
     assert settings == {"resolution": (64, 48), "camera": "/World/Cameras/cam", "frames": [1.0, 3.0, 5.0],
                         "output": str(tmp_path / "out" / "f.####.exr"), "format": "float",
                         "aovs": ["Z", "N", "shadow.sun"], "samples": 2, "shadow_resolution": 256,
-                        "default_light": "camera", "shader_paths": None, "shaders": None}
+                        "default_light": "camera", "shader_paths": None, "shaders": None, "msaa": None,
+                        "msaa_filter": None}
     assert scene.cameras[0].path == settings["camera"]
 
 

@@ -233,3 +233,15 @@ def test_msaa_composes_with_supersampling(quad_stage, gl_ctx):
     assert len(np.unique(both[edge, 3])) > 8  # 16 coverage samples a pixel
     assert np.abs(both[edge, 3] - area[edge]).mean() < 0.05
     r.release()
+
+
+def test_quality_offers_msaa_and_its_override_layer_carries_it(quad_stage, tmp_path):
+    from renderer.io.usd_overrides import override_layer
+    from renderer.tools.quality import default_sweep
+
+    scene = load_usd(quad_stage)
+    rows = [s for s in default_sweep(scene) if s.msaa > 1]
+    assert rows and rows[0].render_settings(SIZE, SIZE, None).msaa == 4
+    layer = tmp_path / "overrides.usda"
+    layer.write_text(override_layer(scene, str(quad_stage), {"resolution": 1024}, 1, msaa=4))
+    assert load_usd(layer).render_defaults["msaa"] == 4

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         s = chosen.setting
         Path(args.write).write_text(override_layer(
             scene, relative, {"resolution": s.shadow_resolution, "filter": s.shadow_filter, "kernel": s.kernel},
-            s.supersample, s.shadow_budget_mib))
+            s.supersample, s.shadow_budget_mib, msaa=s.msaa))
     if args.json:
         print(json.dumps({"scene": args.scene, "frames": frames, "width": args.width, "height": args.height,
                           "results": [r.to_dict() for r in results],

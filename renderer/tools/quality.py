@@ -33,13 +33,14 @@ class QualitySetting:
     shadow_filter: str = "pcf"
     kernel: int = 1
     supersample: int = 1
+    msaa: int = 1  # coverage samples per pixel (renderer/gl/msaa.py), box resolve
     sh_order: int | None = None
     sh_per_vertex: bool | None = None
     shadow_budget_mib: int = 256
 
     def render_settings(self, width: int, height: int, camera: str | None) -> RenderSettings:
         return RenderSettings(width=width, height=height, camera=camera, shadow_resolution=self.shadow_resolution,
-                              shadow_filter=self.shadow_filter, supersample=self.supersample,
+                              shadow_filter=self.shadow_filter, supersample=self.supersample, msaa=self.msaa,
                               sh_per_vertex=self.sh_per_vertex, shadow_budget_mib=self.shadow_budget_mib,
                               aovs=("shadow",))
 
@@ -60,13 +61,14 @@ class QualityResult:
 
 
 def default_sweep(scene: Scene) -> list[QualitySetting]:
-    """Shadow-map size, filter, supersampling, and (with SH domes) SH order and per-vertex/pixel."""
+    """Shadow-map size, filter, supersampling, MSAA, and (with SH domes) SH order and per-vertex/pixel."""
     sweep = [QualitySetting(f"pcf {size}", shadow_resolution=size) for size in (256, 512, 1024, 2048)]
     sweep += [QualitySetting("hard 1024", shadow_filter="hard"),
               QualitySetting("pcf2 1024", kernel=2),
               QualitySetting("pcf4 1024", kernel=4),
               QualitySetting("pcss 1024", shadow_filter="pcss"),
               QualitySetting("pcf 1024 ss2", supersample=2),
+              QualitySetting("pcf 1024 msaa4", msaa=4),
               QualitySetting("pcf 2048 ss2", shadow_resolution=2048, supersample=2),
               QualitySetting("pcf 1024 ss4", supersample=4),
               QualitySetting("pcf 2048 ss4", shadow_resolution=2048, supersample=4),
