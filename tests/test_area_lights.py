@@ -11,11 +11,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import OpenImageIO as oiio
 import pytest
 
 from conftest import assert_close, camera, ground, light, material, plane_points, render, write_stage
+from renderer.errors import SceneError
 from renderer.io.usd import load_usd
 from renderer.reference import render as reference_render
+from test_textures import write_image
 
 RHO = 0.5
 COLOR = (1.0, 0.5, 0.25)
@@ -238,3 +241,63 @@ def test_normalize_keeps_power_or_scales_it_by_area(tmp_path, gl_ctx, normalize)
     small, large = image(0.5), image(1.0)
     ratio = float(np.mean(large) / np.mean(small))
     assert ratio == pytest.approx(1.0 if normalize else 4.0, rel=0.02)
+
+
+# -- a RectLight's inputs:texture:file (renderer/lighting/emission_texture.py) ------------------
+
+def textured_rect(folder, image: np.ndarray, name: str = "glow.exr") -> str:
+    write_image(folder / name, image, oiio.FLOAT)
+    m, width, height = RECTS["facing"]
+    return light("RectLight", "/Rect", m, f"asset inputs:texture:file = @{name}@", intensity=3.0, width=width,
+                 height=height, shadow_enable=False)
+
+
+def test_a_uniform_texture_is_the_rect_of_its_colour(tmp_path, gl_ctx):
+    """A constant image multiplies the radiance exactly, in the renderer and the reference."""
+    tint = (0.8, 0.4, 0.2)
+    textured = floor_stage(tmp_path, textured_rect(tmp_path, np.tile(np.array(tint), (8, 16, 1))))
+    m, width, height = RECTS["facing"]
+    plain = write_stage(tmp_path, ground(), material(diffuse=(RHO,) * 3), camera(),
+                        light("RectLight", "/Rect", m, intensity=3.0, color=tint, width=width, height=height,
+                              shadow_enable=False), name="plain.usda")
+    img, _ = render(textured, gl_ctx, size=64)
+    ref_img, _ = render(plain, gl_ctx, size=64)
+    assert rgb(ref_img).max() > 0.0
+    assert np.allclose(rgb(img), rgb(ref_img), rtol=1e-5, atol=1e-7 * rgb(ref_img).max())
+    textured_ref = reference_render(load_usd(textured), 1.0, 32, 32).beauty[..., :3]
+    plain_ref = reference_render(load_usd(plain), 1.0, 32, 32).beauty[..., :3]
+    assert np.allclose(textured_ref, plain_ref, rtol=1e-9, atol=1e-12)
+
+
+def test_a_two_tone_texture_keeps_its_power_and_the_reference_places_it(tmp_path, gl_ctx):
+    """Left half of the image bright, right half dark: UsdLux puts the image's s = 0 at the rect's
+    +X edge, so the reference's floor is brighter towards +X; the main pass lights with the mean,
+    so its total matches the reference's within 1% while the per-pixel error is what the mean
+    leaves out (measured: 34% relative mean error on the floor here, the price of the mean)."""
+    image = np.zeros((8, 16, 3))
+    image[:, :8] = 1.0
+    image[:, 8:] = 0.1
+    stage_path = floor_stage(tmp_path, textured_rect(tmp_path, image))
+    scene = load_usd(stage_path)
+    img, r = render(stage_path, gl_ctx, size=48)
+    ref = reference_render(scene, 1.0, 48, 48).beauty[..., :3].astype(np.float64)
+    ours = rgb(img)
+    assert math.isclose(float(ours.sum()), float(ref.sum()), rel_tol=0.01)
+    x = plane_points(r)[..., 0] - RECTS["facing"][0][0, 3]
+    plus, minus = (x > 0.3) & (x < 1.0), (x < -0.3) & (x > -1.0)
+    assert ref[plus].mean() > 2.0 * ref[minus].mean()
+    assert math.isclose(ours[plus].mean(), ours[minus].mean(), rel_tol=0.35)  # the mean: nearly symmetric
+    error = relative_mean_error(ours, ref)
+    assert 0.2 < error < 0.45, error  # measured 0.336
+
+
+def test_a_missing_texture_warns_and_the_rect_emits_its_colour(tmp_path, capsys):
+    m, width, height = RECTS["facing"]
+    missing = light("RectLight", "/Rect", m, "asset inputs:texture:file = @nowhere.png@", intensity=3.0,
+                    width=width, height=height)
+    path = floor_stage(tmp_path, missing)
+    scene = load_usd(path)
+    assert scene.lights[0].texture == ""
+    assert any(w.startswith("/Rect: inputs:texture:file nowhere.png not found") for w in scene.warnings)
+    with pytest.raises(SceneError, match="inputs:texture:file not found"):
+        load_usd(path, strict=True)

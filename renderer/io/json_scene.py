@@ -25,7 +25,7 @@ from ..errors import SceneError, UsageError
 from ..frames import MAX_FRAMES, expand_pattern, parse_frames
 from ..limits import FLOAT32_MAX
 from ..resources import schemas_dir
-from ..lighting import sh
+from ..lighting import emission_texture, sh
 from ..scene import DOME, Camera, DomeSettings, IesSettings, Instance, Light, Material, Mesh, Scene, ShadowSettings, Track, shapes
 from ..scene import inputs
 from ..scene.camera import look_at
@@ -260,6 +260,8 @@ class _Builder:
                                        lambda v, row=row: _single(inputs.convert(row, v, self.mpu)))
             else:
                 value = inputs.convert(row, obj[name], self.mpu)
+                if row.type == inputs.ASSET:
+                    value = str(self.path.parent / value)  # files are relative to the JSON file
                 out[name] = float(_single(value)) if row.type == inputs.FLOAT else value  # as USD stores a float
         return out
 
@@ -434,6 +436,11 @@ class _Builder:
             light.shadow = self.shadow(kind, f"{ptr}/shadow", obj["shadow"])
         if "ies" in obj:
             light.ies = self.ies(kind, f"{ptr}/ies", obj["ies"])
+        reason = emission_texture.problem(light.texture) if light.texture else None
+        if reason is not None:
+            self.warnings.append(f"{ptr}/texture: {Path(light.texture).name} {reason}: the rect emits its plain "
+                                 "colour")
+            light.texture = ""
         for name in ("shadow_link", "light_link"):
             if name in obj:
                 setattr(light, name, self.link(f"{ptr}/{name}", obj[name]))
@@ -510,7 +517,6 @@ class _Builder:
         from ..lighting import ies
 
         values = self.input_values(kind, ptr, obj, group="ies")
-        values["file"] = str(self.path.parent / values["file"])
         try:
             return IesSettings(**values, profile=ies.load(values["file"]))
         except SceneError as exc:

@@ -22,6 +22,7 @@ from pxr import Gf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..errors import SceneError
 from ..frames import MAX_FRAMES
+from ..lighting import emission_texture
 from ..lighting.mesh_lights import mesh_emitters
 from ..limits import MAX_MESH_LIGHT_EMITTERS
 from ..scene import (CYLINDER, DISK, DISTANT, DOME, PHONG, RECT, SPHERE, BLINN_PHONG, Camera, DomeSettings,
@@ -272,8 +273,8 @@ class _Loader:
             if not row.animated:
                 value = attr.Get() if attr.HasValue() else None
                 if value is not None:
-                    setattr(owner, row.scene_name,
-                            inputs.check_setting(row, value, file=self.file, where=where, mpu=self.mpu))
+                    value = inputs.check_setting(row, value, file=self.file, where=where, mpu=self.mpu)
+                    setattr(owner, row.scene_name, self.asset_path(attr) if row.type == inputs.ASSET else value)
                 continue
 
             def convert(value: Any, row: inputs.Input = row) -> Any:
@@ -287,6 +288,13 @@ class _Loader:
             track = inputs.check(row, track, file=self.file, where=where, animated=attr.GetNumTimeSamples() > 0,
                                  warnings=self.warnings)
             setattr(owner, row.scene_name, track)
+
+    def asset_path(self, attr: Usd.Attribute) -> str:
+        """An asset attribute's file: as USD resolved it, else relative to the stage's file; "" none."""
+        asset = attr.Get()
+        if not asset or not asset.path:
+            return ""
+        return asset.resolvedPath or str(Path(self.file).parent / asset.path)
 
     def input_attribute(self, prim: Usd.Prim, name: str, old: str | None) -> Usd.Attribute:
         """The attribute ``name``; where only its pre-UsdLux-21.02 name ``old`` (no ``inputs:``)
@@ -897,6 +905,8 @@ class _Loader:
                       visible=self.visibility_track(prim))
         self.read_inputs(prim, kind, light, light.shadow)
         light.ies = self.read_ies(prim, kind)
+        if light.texture:
+            light.texture = self.emission_texture(light.texture, where)
         light.shadow_link = _collection_links(api.GetShadowLinkCollectionAPI())
         light.light_link = _collection_links(api.GetLightLinkCollectionAPI())
         light.shaders = read_bindings(prim, (LIGHT, SHADOW_FILTER), self.start, self.file)
@@ -904,6 +914,19 @@ class _Loader:
         if kind == DOME:
             light.dome = self.read_dome(prim)
         self.scene.lights.append(light)
+
+    def emission_texture(self, path: str, where: str) -> str:
+        """A RectLight's texture file if it can be read; else a warning and "" (the rect emits its
+        plain colour), or with ``strict`` a SceneError."""
+        reason = emission_texture.problem(path)
+        if reason is None:
+            return path
+        if self.strict:
+            raise SceneError(f"inputs:texture:file {reason}", file=path, where=where,
+                             hint="check the path (relative paths resolve against the layer)")
+        self.warnings.append(f"{where}: inputs:texture:file {Path(path).name} {reason}: the rect emits its "
+                             "plain colour (--strict makes this an error)")
+        return ""
 
     def read_ies(self, prim: Usd.Prim, kind: str) -> IesSettings | None:
         """ShapingAPI ``shaping:ies:*`` from the table's "ies" rows, the file resolved against the
@@ -916,10 +939,7 @@ class _Loader:
             attr = self.input_attribute(prim, row.usd, row.pre_2102) if row.group == "ies" else None
             if attr and attr.HasValue():
                 value = inputs.check_setting(row, attr.Get(), file=self.file, where=where)
-                if row.type == inputs.ASSET:
-                    asset = attr.Get()
-                    value = asset.resolvedPath or str(Path(self.file).parent / value) if value else ""
-                values[row.scene_name] = value
+                values[row.scene_name] = self.asset_path(attr) if row.type == inputs.ASSET else value
         if not values.get("file"):
             return None
         return IesSettings(**values, profile=ies.load(values["file"], used_by=where))

@@ -169,7 +169,7 @@ def to_latlong(image: np.ndarray, chosen: str) -> np.ndarray:
     if chosen == "latlong":
         phi = np.arctan2(d[:, 0], d[:, 2])
         theta = np.arccos(np.clip(d[:, 1], -1.0, 1.0))
-        out = _bilinear(image, (math.pi - phi) / (2 * math.pi) * w, theta / math.pi * h, wrap=True)
+        out = bilinear(image, (math.pi - phi) / (2 * math.pi) * w, theta / math.pi * h, wrap=True)
     elif chosen in ("mirroredBall", "angular"):
         side = np.hypot(d[:, 0], d[:, 1])
         if chosen == "mirroredBall":  # the normal that reflects the view ray (0, 0, -1) into d
@@ -182,7 +182,7 @@ def to_latlong(image: np.ndarray, chosen: str) -> np.ndarray:
             r = np.arccos(np.clip(-d[:, 2], -1.0, 1.0)) / math.pi
             scale = np.where(side > 1e-12, r / np.maximum(side, 1e-12), 0.0)
             x, y = d[:, 0] * scale, d[:, 1] * scale
-        out = _bilinear(image, (x + 1.0) / 2.0 * w, (1.0 - y) / 2.0 * h, wrap=False)
+        out = bilinear(image, (x + 1.0) / 2.0 * w, (1.0 - y) / 2.0 * h, wrap=False)
     elif chosen == "cubeMapVerticalCross":
         out = _from_cross(image, d)
     else:
@@ -201,11 +201,11 @@ def _from_cross(image: np.ndarray, d: np.ndarray) -> np.ndarray:
         p = d[mine] / np.abs(d[mine, k])[:, None]  # on the face's plane, at distance 1
         s, t = p @ np.asarray(right, dtype=np.float64), p @ np.asarray(down, dtype=np.float64)
         face = image[row * f:(row + 1) * f, col * f:(col + 1) * f]
-        out[mine] = _bilinear(face, (s + 1.0) / 2.0 * f, (t + 1.0) / 2.0 * f, wrap=False)
+        out[mine] = bilinear(face, (s + 1.0) / 2.0 * f, (t + 1.0) / 2.0 * f, wrap=False)
     return out
 
 
-def _bilinear(image: np.ndarray, x: np.ndarray, y: np.ndarray, wrap: bool) -> np.ndarray:
+def bilinear(image: np.ndarray, x: np.ndarray, y: np.ndarray, wrap: bool) -> np.ndarray:
     """Bilinear lookups at continuous pixel coordinates (pixel i covers [i, i + 1]); columns wrap
     (lat-long) or clamp, rows clamp."""
     h, w = image.shape[:2]

@@ -92,8 +92,16 @@ def _sphere_samples(light: LightState, p: np.ndarray, u: np.ndarray, v: np.ndarr
 
 
 def _tinted(total: np.ndarray, lit: np.ndarray, shadow_color: np.ndarray) -> np.ndarray:
-    """(N, 3): the lit part, plus the shadowed part times ShadowAPI's shadow colour."""
-    return lit[:, None] + (total - lit)[:, None] * shadow_color
+    """(N, 3): the lit part, plus the shadowed part times ShadowAPI's shadow colour (sums (N,) or
+    (N, 3) per channel)."""
+    if total.ndim == 1:
+        total, lit = total[:, None], lit[:, None]
+    return lit + (total - lit) * shadow_color
+
+
+def _sums(w: np.ndarray, f: np.ndarray, tint: np.ndarray | None) -> np.ndarray:
+    """Sum over samples of w * f, per channel where a texture tints each sample ((C, S, 3))."""
+    return np.sum(w * f, axis=1) if tint is None else np.einsum("cs,csk->ck", w * f, tint)
 
 
 def area_light(rays: RayScene, light: LightState, hits: Hits, n: np.ndarray, view: np.ndarray, k_d: np.ndarray,
@@ -141,16 +149,22 @@ def area_light(rays: RayScene, light: LightState, hits: Hits, n: np.ndarray, vie
                                          hits.scale[lo:lo + step][ci])
             visible[ci, si] = np.where(blocked, 0.0, 1.0)
         w = np.where(live, weight, 0.0)
-        e_cos, e_cos_lit = np.sum(w * cos_n, axis=1), np.sum(w * cos_n * visible, axis=1)
-        e_cos = np.where(inside, math.pi, e_cos)  # inside a sphere light the whole hemisphere shines
-        e_cos_lit = np.where(inside, math.pi, e_cos_lit)
+        # a rect's texture: each sample's colour over the mean the emission already holds
+        tint = light.texture.at_rect(u, v) / np.where(light.texture.mean > 0.0, light.texture.mean, 1.0) \
+            if light.texture is not None and light.kind == RECT else None
+        e_cos, e_cos_lit = _sums(w, cos_n, tint), _sums(w, cos_n * visible, tint)
+        if tint is None:
+            e_cos = np.where(inside, math.pi, e_cos)  # inside a sphere light the whole hemisphere shines
+            e_cos_lit = np.where(inside, math.pi, e_cos_lit)
         flat_dirs = dirs.reshape(-1, 3)
         rep = np.repeat(np.arange(len(p)), side)
         lobe = specular_lobe(phong, nn[rep], flat_dirs, vv[rep], exponent[lo:lo + step][rep]).reshape(w.shape)
-        spec, spec_lit = np.sum(w * lobe, axis=1), np.sum(w * lobe * visible, axis=1)
+        spec, spec_lit = _sums(w, lobe, tint), _sums(w, lobe * visible, tint)
         out[lo:lo + step] = radiance * (
             light.diffuse * k_d[lo:lo + step] / math.pi * _tinted(e_cos, e_cos_lit, shadow_color)
             + light.specular * k_s[lo:lo + step] * _tinted(spec, spec_lit, shadow_color))
-        diffuse[lo:lo + step], diffuse_lit[lo:lo + step] = e_cos, e_cos_lit
+        plain = np.sum(w * cos_n, axis=1), np.sum(w * cos_n * visible, axis=1)  # visibility: untinted
+        diffuse[lo:lo + step] = np.where(inside, math.pi, plain[0])
+        diffuse_lit[lo:lo + step] = np.where(inside, math.pi, plain[1])
     vis = np.where(diffuse > 0.0, diffuse_lit / np.where(diffuse > 0.0, diffuse, 1.0), np.nan)
     return out, vis

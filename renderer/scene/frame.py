@@ -9,12 +9,14 @@ frozen records here too. The plan, the passes, the light-block packer, the ray-c
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
 from ..errors import SceneError
+from ..lighting import emission_texture
+from ..lighting.emission_texture import EmissionTexture
 from .model import DOME, Camera, DomeSettings, IesSettings, Instance, Light, Link, Material, Scene
 from .radiometry import Emission, LightInputs, emission
 from .track import Track
@@ -82,6 +84,7 @@ class LightState:
     treat_as_line: bool = False
     light_link: Link = None  # collection:lightLink (renderer/scene/model.py in_collection); None: lights all
     ies: IesSettings | None = None  # ShapingAPI shaping:ies:*, its profile parsed; None: no profile
+    texture: EmissionTexture | None = None  # a RectLight's inputs:texture:file (its mean is in ``emission``)
 
     @property
     def shines(self) -> bool:
@@ -186,13 +189,17 @@ def evaluate_light(light_id: int, source: Light, overrides: dict[str, Any], enab
                              float(s["falloff"]), float(s["falloff_gamma"]), values["shadow_link"], user_filter,
                              int(s["cascades"]), float(s["cascade_split_lambda"]), float(s["contact"]))
     emitted = emission(LightInputs(**{f.name: values[f.name] for f in fields(LightInputs)}))
+    texture = emission_texture.load(values["texture"]) if values["texture"] else None
+    if texture is not None:  # the main pass lights with the image's mean (renderer/lighting/emission_texture.py)
+        emitted = replace(emitted, rgb=emitted.rgb * texture.mean)
     return LightState(light_id, source.path, source.kind, np.asarray(values["transform"], dtype=np.float64),
                       emitted, float(values["diffuse"]), float(values["specular"]), float(values["cone_angle"]),
                       float(values["cone_softness"]), float(values["focus"]), float(values["radius"]),
                       float(values["width"]), float(values["height"]), float(values["angle"]),
                       bool(values["treat_as_point"]), bool(values["normalize"]), bool(values["visible"]), enabled,
                       shadow, source.dome, source.extracted_from, revision, scripted, light_model,
-                      float(values["length"]), bool(values["treat_as_line"]), values["light_link"], source.ies)
+                      float(values["length"]), bool(values["treat_as_line"]), values["light_link"], source.ies,
+                      texture)
 
 
 def scene_light(index: int, source: Light, t: float) -> LightState:

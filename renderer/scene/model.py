@@ -256,6 +256,7 @@ class Light:
     angle: Track = _track(0.53)  # distant, degrees
     width: Track = _track(1.0)  # rect (metres)
     height: Track = _track(1.0)
+    texture: str = ""  # rect: inputs:texture:file, resolved; "" none (renderer/lighting/emission_texture.py)
     cone_angle: Track = _track(90.0)  # ShapingAPI, degrees; >= 90 means no cone
     cone_softness: Track = _track(0.0)
     focus: Track = _track(0.0)
