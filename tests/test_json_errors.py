@@ -156,7 +156,7 @@ def test_unknown_keys_suggest_the_intended_one(tmp_path: Path) -> None:
 def test_property_of_another_light_kind(tmp_path: Path) -> None:
     doc = {**BASE, "lights": [{"name": "panel", "kind": "rect", "radius": 0.2}]}
     (p,) = problems(write(tmp_path, json.dumps(doc)))
-    assert p.reason == "'radius' does not apply when kind is \"rect\" (only when it is \"sphere\" or \"disk\")"
+    assert p.reason == "'radius' does not apply when kind is \"rect\" (only when it is \"sphere\" or \"disk\" or \"cylinder\")"
 
 
 def test_every_problem_is_reported_at_once_in_file_order(tmp_path: Path) -> None:
@@ -178,7 +178,7 @@ def test_every_problem_is_reported_at_once_in_file_order(tmp_path: Path) -> None
     assert reasons["meshes/0/shape"].endswith("(did you mean 'sphere'?)")
     assert reasons["lights/0/intensity"] == ('expected a number or keyframes ({"keyframes": [...]}), '
                                              'got a string ("bright")')
-    assert reasons["lights/1/kind"] == '"spot" is not one of "distant", "sphere", "rect", "disk", "dome"'
+    assert reasons["lights/1/kind"] == '"spot" is not one of "distant", "sphere", "rect", "disk", "cylinder", "dome"'
     assert reasons["cameras/0/near"] == "-1 must be greater than 0"
     assert reasons["render/format"] == '"exr" is not one of "half", "float"'
 

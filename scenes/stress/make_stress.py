@@ -4,7 +4,9 @@ Each case is one small .usda whose layer ``doc`` states what a correct renderer 
 tests in tests/stress/ check that statement with numbers (docs/ACCURACY.md, the stress table).
 Everything is authored in metres, +Y up, except where a case is about units. Unless a case says
 otherwise: a 4 m grey Lambertian ground (albedo 0.5, no specular) at y = 0, lights ``normalize``d
-(a SphereLight's intensity I then gives J = I/4, a DistantLight's intensity is its irradiance E).
+(a SphereLight's intensity I then gives J = I/4, a DistantLight's intensity is its irradiance E),
+and SphereLights ``treatAsPoint``: these cases check the point-light path at its limits (area
+lights have their own closed-form tests, tests/test_area_lights.py).
 """
 from __future__ import annotations
 
@@ -159,6 +161,7 @@ class Author:
         lamp.CreateIntensityAttr(intensity)
         lamp.CreateRadiusAttr(radius * self.k)
         lamp.CreateNormalizeAttr(True)
+        lamp.CreateTreatAsPointAttr(True)
         UsdLux.ShadowAPI.Apply(lamp.GetPrim())
         return lamp
 
@@ -172,6 +175,7 @@ class Author:
         lamp.CreateIntensityAttr(intensity)
         lamp.CreateRadiusAttr(radius * self.k)
         lamp.CreateNormalizeAttr(True)
+        lamp.CreateTreatAsPointAttr(True)
         return lamp
 
     def sun(self, path: str, towards, irradiance: float, angle: float = 0.0) -> UsdLux.DistantLight:
@@ -525,6 +529,7 @@ def _orbit(a: Author) -> None:
     lamp.CreateIntensityAttr(20.0)
     lamp.CreateRadiusAttr(1e-3)
     lamp.CreateNormalizeAttr(True)
+    lamp.CreateTreatAsPointAttr(True)
 
 
 _register("sequence_orbit", f"A point light orbiting a cube once every {ORBIT_PERIOD} frames for {SEQUENCE_FRAMES} "
