@@ -92,16 +92,21 @@ def edge_error(vis: np.ndarray, scene, t: float = 1.0) -> np.ndarray:
 
 
 def test_a_posts_shadow_edge_is_within_a_pixel_with_cascades_and_not_without(tmp_path, gl_ctx):
-    errors = {}
-    for cascades in (0, 1):
+    """Three cascades of 1024 texels put the post's shadow edges within a pixel of the reference,
+    and so does the plan's choice (the default, cascades 0: the fewest cascades, then the smallest
+    size up to 4x, whose texels are no larger than the pixels; here one map grown to 4096); one
+    1024 map over the ground is off by more than 1.5 px on most rows."""
+    errors, layouts = {}, {}
+    for cascades in (3, 0, 1):
         scene = load_usd(stage(tmp_path / str(cascades), post("/Post", 0.3, -3.0), cascades=cascades))
         renderer, vis = shadow(scene, gl_ctx)
         errors[cascades] = edge_error(vis[1.0], scene)
-        counts = [s.cascades for s in renderer.plan.shadowed]
-        # authored 1, or the plan's choice: the fewest cascades with texels no larger than pixels
-        assert counts == [1] if cascades == 1 else counts[0] in (2, 3, 4)
-        assert renderer.counters.shadow_passes == counts[0]  # one depth pass per cascade tile
-    assert errors[0].max() <= 1.0, f"cascades: edge {errors[0].max():.2f} px from the reference"
+        sun = renderer.plan.shadowed[0]
+        layouts[cascades] = (sun.cascades, sun.resolution)
+        assert renderer.counters.shadow_passes == sun.cascades  # one depth pass per cascade tile
+    assert layouts == {3: (3, 1024), 0: (1, 4096), 1: (1, 1024)}
+    for cascades in (3, 0):
+        assert errors[cascades].max() <= 1.0, f"{layouts[cascades]}: edge {errors[cascades].max():.2f} px off"
     assert np.median(errors[1]) > 1.5, f"one map: median edge error only {np.median(errors[1]):.2f} px"
 
 
@@ -150,20 +155,22 @@ def test_no_seam_at_the_cascade_splits(tmp_path, gl_ctx):
         assert at_split.max() <= 1.0, f"split {k}: an edge {at_split.max():.2f} px off"
 
 
-def test_sub_texel_camera_steps_do_not_make_shadows_shimmer(tmp_path, gl_ctx):
-    """The camera moves a quarter of the first cascade's texel per frame: each frame's cascades
-    are fitted anew, and the post's shadow edges move less than half a pixel between frames."""
-    first = load_usd(stage(tmp_path / "still", post("/Post", 0.3, -3.0)))
+@pytest.mark.parametrize("cascades", [3, 0])
+def test_sub_texel_camera_steps_do_not_make_shadows_shimmer(tmp_path, gl_ctx, cascades):
+    """The camera moves a quarter of the first tile's texel per frame: each frame's cascades (or
+    the plan's map fitted to the view) are fitted anew, and the post's shadow edges move less than
+    half a pixel between frames."""
+    first = load_usd(stage(tmp_path / "still", post("/Post", 0.3, -3.0), cascades=cascades))
     plan = make_plan(first, [1.0], PlanSettings(width=SIZE, height=SIZE), first.cameras[0])
     texel = plan.frames[0].views[plan.shadowed[0].index][0].texel_world
     frames = {float(t): EYE + np.array([0.25, 0.0, 0.1]) * texel * (t - 1) for t in range(1, 6)}
     scene = load_usd(stage(tmp_path / "moving", post("/Post", 0.3, -3.0), camera=cam(frames=frames),
-                           start=1.0, end=5.0))
+                           cascades=cascades, start=1.0, end=5.0))
     renderer, vis = shadow(scene, gl_ctx, tuple(frames))
-    assert renderer.counters.shadow_passes == renderer.plan.shadowed[0].cascades * len(frames)  # refitted each frame
+    sun = renderer.plan.shadowed[0]
+    assert renderer.counters.shadow_passes == sun.cascades * len(frames)  # refitted on each frame
     ref = reference(scene, 1.0, SIZE, SIZE)
     truth = np.where(floor_hits(ref), ref.visibility["/Sun"], np.nan)
-    rows, _, _ = edge_positions(vis[1.0], truth)
     edges = [edge_positions(vis[t], truth)[1] for t in frames]
     steps = np.abs(np.diff(np.stack(edges), axis=0))
     assert steps.max() < 0.5, f"an edge moved {steps.max():.2f} px between frames"

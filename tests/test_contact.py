@@ -20,14 +20,12 @@ ROOM = ROOT / "scenes" / "stress" / "camera_inside_room.usda"
 COURTYARD = ROOT / "scenes" / "courtyard.usda"
 
 
-def with_contact(path: Path, length: float, cascades: int | None = None):
-    """The scene with every light's contact length set (and, given, the distant lights' cascades)."""
+def with_contact(path: Path, length: float):
+    """The scene with every light's contact length set."""
     scene = load_usd(path)
     for light in scene.lights:
         if light.kind != "dome":
             light.shadow = replace(light.shadow, contact=length)
-        if light.kind == "distant" and cascades is not None:
-            light.shadow = replace(light.shadow, cascades=cascades)
     return scene
 
 
@@ -43,14 +41,15 @@ def render(scene, ctx, size: tuple[int, int]) -> tuple[Renderer, np.ndarray]:
 def test_contact_shadows_leave_the_inside_of_a_closed_box_exactly_dark(gl_ctx):
     """camera_inside_room: the sun's map lets light in along the sun-side inside edges (its
     texels straddle the walls' silhouette); a 0.5 m march towards the sun meets the wall. With
-    the plan's cascades (0) the inside is exactly dark; with the default single map 2 pixels
-    (of 4096) stay lit at 64x64 (measured), which is why the room asks the plan to choose."""
+    the plan's choice of maps (the default) the inside is exactly dark with the march, and
+    without it the band is there: 5 pixels of 4096 lit at 64x64 (17 with one 1024 map; measured)."""
     ref = reference(load_usd(ROOM), 1.0, 64, 64)
     assert np.all(ref.beauty[..., :3] == 0.0)
-    off, image_off = render(with_contact(ROOM, 0.0, cascades=0), gl_ctx, (64, 64))
-    on, image_on = render(with_contact(ROOM, 0.5, cascades=0), gl_ctx, (64, 64))
+    off, image_off = render(with_contact(ROOM, 0.0), gl_ctx, (64, 64))
+    on, image_on = render(with_contact(ROOM, 0.5), gl_ctx, (64, 64))
     assert "SHADOW_CONTACT" not in off.plan.defines and "SHADOW_CONTACT" in on.plan.defines
-    assert np.max(image_off[..., :3]) > 0.0  # without: the band along the inside edges
+    band = int(np.sum(image_off[..., :3].max(axis=-1) > 0.0))
+    assert 0 < band <= 16, f"without contact shadows {band} pixels lit"  # the band, as measured
     assert np.all(image_on[..., :3] == 0.0), f"{int((image_on[..., :3].max(-1) > 0).sum())} pixels lit"
 
 

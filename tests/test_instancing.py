@@ -59,7 +59,8 @@ def test_ten_thousand_cubes_are_one_instanced_call_and_cast_their_shadows(tmp_pa
                              cubes(grid(100), cube_lines=(attr("bool", "primvars:luces:castShadows", False),)))
     free, f = render(free_stage, gl_ctx, size=96)
     assert f.frame_counters["instanced_draws"] == 1  # the main pass only: the group casts nothing
-    assert float(img[..., 0].mean()) < 0.85 * float(free[..., 0].mean())
+    # (the exact reference's shadows darken the mean by 8 %)
+    assert float(img[..., 0].mean()) < 0.95 * float(free[..., 0].mean())
 
 
 def test_hidden_and_mirrored_instances(tmp_path, gl_ctx):

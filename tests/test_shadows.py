@@ -451,9 +451,10 @@ def test_a_shadow_budget_that_cannot_fit_lowers_the_largest_maps_with_a_warning(
     renderer, frames = shadowed_render(scene, gl_ctx, (64, 36), shadow_budget_mib=1)
     plan = renderer.plan
     assert plan.memory["shadow_atlas"] <= 1 << 20 and plan.atlas_side == 512
-    # the spots' texels are the smallest on screen (they light a little of the view up close)
-    assert [s.resolution for s in plan.shadowed] == [256, 64, 64, 128]
-    assert len(plan.warnings) == 13 and all("to fit the 1 MiB shadow budget" in w for w in plan.warnings)
+    # the spots' texels are the smallest on screen (they light a little of the view up close); the
+    # sun's map, which the plan fits to the view, the next
+    assert [s.resolution for s in plan.shadowed] == [128, 64, 64, 128]
+    assert len(plan.warnings) == 14 and all("to fit the 1 MiB shadow budget" in w for w in plan.warnings)
     assert plan.warnings[0] == ("/World/Lights/SpotLeft: shadow map lowered from 1024 to 512 to fit the 1 MiB "
                                 "shadow budget (0.05 texels per pixel where seen)")
     assert np.all(np.isfinite(frames[1.0]))

@@ -57,21 +57,25 @@ class ShadowPass:
             if light.shadow is None or (planned is None and not light.scripted):
                 continue  # a scene light the plan leaves unshadowed (off on every frame, or past the limit)
             if light.scripted:
-                # a scripted light keeps the plan's cascades; a new shadow has one map
-                wanted[light.id] = (light, uses_cube(light),
-                                    int(self.settings.shadow_resolution or light.shadow.resolution),
-                                    planned.cascades if planned is not None and light.kind == DISTANT else 1)
+                # a scripted light keeps the plan's cascades (and the size it chose, unless the
+                # script set another); a new shadow has one map
+                resolution = int(self.settings.shadow_resolution or light.shadow.resolution)
+                keeps = planned is not None and light.kind == DISTANT
+                if keeps and light.shadow.resolution == self.scene.lights[planned.index].shadow.resolution:
+                    resolution = planned.resolution
+                wanted[light.id] = (light, uses_cube(light), resolution, planned.cascades if keeps else 1,
+                                    planned.view_fitted if keeps else False)
             else:
-                wanted[light.id] = (light, planned.cube, planned.resolution, planned.cascades)
-        if [(i, c, r, n) for i, (_, c, r, n) in wanted.items()] == \
-                [(i, s.cube, s.resolution, s.cascades) for i, s in self.layout.items()]:
+                wanted[light.id] = (light, planned.cube, planned.resolution, planned.cascades, planned.view_fitted)
+        if [(i, *w[1:]) for i, w in wanted.items()] == \
+                [(i, s.cube, s.resolution, s.cascades, s.view_fitted) for i, s in self.layout.items()]:
             return
         layout, tile = {}, 0
-        for light_id, (light, cube, resolution, cascades) in wanted.items():
+        for light_id, (light, cube, resolution, cascades, fitted) in wanted.items():
             planned = self.planned.get(light_id)
             index, aov = (planned.index, planned.aov_channel) if planned is not None else (-1, -1)
             layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, light.shadow.filter, aov,
-                                             cascades)
+                                             cascades, fitted)
             tile += 6 if cube else cascades
         self.layout = layout
         self._allocate_atlas()
@@ -106,7 +110,7 @@ class ShadowPass:
             if light.scripted:  # the plan's views are of the scene's light, not this one
                 boxes = self.planner.instance_boxes(state) if boxes is None else boxes
                 views, key = self.planner.light_work(light, shadowed.cube, shadowed.resolution, state, boxes,
-                                                     shadowed.cascades)
+                                                     shadowed.cascades, shadowed.view_fitted)
             elif shadowed.index in work.views:
                 views, key = work.views[shadowed.index], work.keys[shadowed.index]
             else:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pxr import Sdf
 
-from ..scene import DOME, Scene
+from ..scene import DOME, Scene, inputs
 
 
 _STAGE_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "timeCodesPerSecond",
@@ -13,7 +13,8 @@ _STAGE_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "t
 def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], supersample: int,
                    shadow_budget_mib: int = 256, source: str | None = None) -> str:
     """usda text that sublayers ``scene_file`` and sets ``luces:shadow:*`` (``shadow``: name ->
-    value, e.g. {"resolution": 1024, "filter": "pcf", "kernel": 2}) on every shadow-casting light,
+    value, e.g. {"resolution": 1024, "filter": "pcf", "kernel": 2}) on every shadow-casting light
+    of a kind the input applies to (``cascades`` on distant lights only),
     with ``luces:supersample`` in its layer data. Render it directly or use it as the strongest
     sublayer of a shot. ``luces:shadowBudget`` (MiB) goes to the layer data too. Stage metadata (units, up axis, time range) is copied from ``source``
     (default ``scene.source``), since a stage takes it from its root layer only."""
@@ -31,6 +32,9 @@ def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], sup
             continue
         spec = Sdf.CreatePrimInLayer(layer, Sdf.Path(light.path))
         for name, value in shadow.items():
+            row = next((r for r in inputs.INPUTS if r.usd == f"luces:shadow:{name}"), None)
+            if row is not None and light.kind not in row.applies:
+                continue
             attr = Sdf.AttributeSpec(spec, f"luces:shadow:{name}", types[type(value)])
             attr.default = value
     return layer.ExportToString()

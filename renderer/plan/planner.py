@@ -17,20 +17,20 @@ import numpy as np
 from ..errors import SceneError
 from ..blocks import LIGHT_BLOCK
 from ..lighting.environment import needs_sh
-from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
+from ..limits import MAX_LIGHTS, MAX_SHADOW_RESOLUTION, MAX_SHADOW_TILES
 from ..scene import DISTANT, DOME, PHONG, Camera, Scene, in_collection
 from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
-from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views, clip_slice_boxes,
-                              choose_cascades, cube_views, distant_view, spot_view, union_box, uses_cube,
-                              world_box)
+from ..shadows.frusta import (CascadeFit, ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views,
+                              choose_layout, clip_slice_boxes, cube_views, distant_view, spot_view, union_box,
+                              uses_cube, world_box)
 from ..shadows.settings import validate_settings
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
 
 RECEIVER_BOXES = 64  # cascades clip the view to each seen box up to this many, to their bounds past it
-CASCADE_SAMPLE_FRAMES = 16  # the plan chooses a light's cascade count from at most this many of its frames
+CASCADE_SAMPLE_FRAMES = 16  # the plan chooses a light's cascades and their size from at most this many frames
 UNROLLED_LIGHTS = 4  # at most this many lights of each light-block group get compile-time indices
 # The light block's size, from its declaration (renderer/blocks.py: pure numpy, no GL): a 16-byte
 # header, then MAX_LIGHTS records and one zero record after them; tests/test_layers.py checks it.
@@ -65,6 +65,7 @@ class ShadowedLight:
     filter: str
     aov_channel: int
     cascades: int = 1  # a distant light's maps along the view depth (renderer/shadows/frusta.py)
+    view_fitted: bool = False  # the plan chose them: fitted to the view's slices, one map too
 
     @property
     def tiles(self) -> int:
@@ -142,30 +143,36 @@ class Planner:
                 self.warnings.append(f"{light.path}: renders without shadows: the shadow atlas holds at most "
                                      f"{MAX_SHADOW_TILES} tiles (6 per point light) and earlier lights use {tile}")
                 continue
-            cascades = self.cascade_count(i, res) if light.kind == DISTANT else 1
+            cascades, fitted = 1, False
+            if light.kind == DISTANT:
+                cascades, res, fitted = self.cascade_layout(i, res)
             if tile + cascades > MAX_SHADOW_TILES:
                 cascades = MAX_SHADOW_TILES - tile
                 self.warnings.append(f"{light.path}: {cascades} shadow cascades: the shadow atlas holds at most "
                                      f"{MAX_SHADOW_TILES} tiles and earlier lights use {tile}")
             filt = self.settings.shadow_filter or light.shadow.filter
-            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1, cascades))
+            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1, cascades,
+                                     fitted))
             tile += 6 if cube else cascades
         return out
 
-    def cascade_count(self, index: int, resolution: int) -> int:
-        """Scene light ``index``'s cascades: ``luces:shadow:cascades``, or where that is 0 the most
-        any sampled frame needs for texels no larger than pixels (renderer/shadows/frusta.py)."""
+    def cascade_layout(self, index: int, resolution: int) -> tuple[int, int, bool]:
+        """Scene light ``index``'s (cascades, tile size, fitted to the view): ``luces:shadow:cascades``
+        at ``resolution``, or where that is 0 the plan's choice over the sampled frames: the fewest
+        cascades and the smallest size whose texels are no larger than pixels on all of them
+        (renderer/shadows/frusta.py, choose_layout)."""
         authored = int(self.scene.lights[index].shadow.cascades)
         if authored or not self.states:
-            return max(authored, 1)
+            return max(authored, 1), resolution, False
         step = max(1, len(self.states) // CASCADE_SAMPLE_FRAMES)
-        counts = []
+        fits = []
         for state in self.states[::step]:
             light = state.lights[index]
             receivers, casters = self.receivers_casters(light, state, self.instance_boxes(state))
-            counts.append(choose_cascades(light, self.frustum(state), receivers, casters, resolution,
-                                          light.shadow.cascade_split_lambda))
-        return max(counts)
+            fits.append(CascadeFit(light, self.frustum(state), receivers, casters))
+        count, size = choose_layout(fits, resolution, self.scene.lights[index].shadow.cascade_split_lambda,
+                                    MAX_SHADOW_RESOLUTION)
+        return count, size, True
 
     def texel_footprints(self, shadowed: list[ShadowedLight]) -> dict[int, float]:
         """Each shadowed light's texels per pixel on the first frame: the largest ratio of a texel's
@@ -188,7 +195,7 @@ class Planner:
         out = {}
         for s in shadowed:
             light = state.lights[s.index]
-            views, _ = self.views_for(light, s.cube, s.resolution, state, boxes, s.cascades)
+            views, _ = self.views_for(light, s.cube, s.resolution, state, boxes, s.cascades, s.view_fitted)
             ratio = 0.0
             for v in views:
                 clip = homogeneous @ v.view_projection.T
@@ -236,11 +243,11 @@ class Planner:
         return boxes
 
     def light_work(self, light: LightState, cube: bool, resolution: int, state: FrameState,
-                   boxes: list, cascades: int = 1) -> tuple[list[ShadowView], str]:
+                   boxes: list, cascades: int = 1, view_fitted: bool = False) -> tuple[list[ShadowView], str]:
         """The light's shadow views this frame and the key of its map: a digest of everything the
         map depends on (views, the casters they see and where, resolution, depth bias), so a map
         is reused exactly when it would be drawn the same."""
-        views, casters = self.views_for(light, cube, resolution, state, boxes, cascades)
+        views, casters = self.views_for(light, cube, resolution, state, boxes, cascades, view_fitted)
         digest = hashlib.sha1(f"{resolution}:{light.shadow.bias!r}".encode())
         for v in views:
             digest.update(v.view_projection.tobytes())
@@ -272,13 +279,13 @@ class Planner:
         return seen, [boxes[i] for i in self.caster_indices(light, state, boxes)]
 
     def views_for(self, light: LightState, cube: bool, resolution: int, state: FrameState,
-                  boxes: list, cascades: int = 1) -> tuple[list[ShadowView], list[int]]:
-        """The light's shadow views this frame (``cascades`` of them for a distant light) and the
-        casters they can see."""
+                  boxes: list, cascades: int = 1, view_fitted: bool = False) -> tuple[list[ShadowView], list[int]]:
+        """The light's shadow views this frame (``cascades`` of them for a distant light, fitted to
+        the view's slices where there are several or ``view_fitted``) and the casters they can see."""
         casters = self.caster_indices(light, state, boxes)
         if light.kind == DISTANT:
             receivers, caster_boxes = self.receivers_casters(light, state, boxes)
-            if cascades > 1:
+            if cascades > 1 or view_fitted:
                 views = cascade_views(light, self.frustum(state), receivers, caster_boxes, resolution, cascades,
                                       light.shadow.cascade_split_lambda)
             else:
@@ -302,7 +309,7 @@ class Planner:
                 if s.index not in on or not light.shadow.enabled:
                     last.pop(s.index, None)
                     continue
-                views, key = self.light_work(light, s.cube, s.resolution, state, boxes, s.cascades)
+                views, key = self.light_work(light, s.cube, s.resolution, state, boxes, s.cascades, s.view_fitted)
                 work.views[s.index] = views
                 work.keys[s.index] = key
                 if self.settings.shadow_reuse and last.get(s.index) == key:

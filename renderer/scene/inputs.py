@@ -193,10 +193,9 @@ INPUTS: tuple[Input, ...] = (
     Input("luces:shadow:kernel", "shadow.kernel", INT, 1, "taps", SHADOWED, SHADOW_KERNEL, ERROR,
           "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8",
           animated=False),
-    Input("luces:shadow:cascades", "shadow.cascades", INT, 1, "maps", frozenset({DISTANT}), CASCADES, ERROR,
-          "maps along the view depth, 1 to 4; 0 lets the plan choose (renderer/shadows/frusta.py). One is the "
-          "default: on llvmpipe the plan's 4 for the demo cost 2.6x the frame for 0.2 % less error "
-          "(docs/cascades.md)", animated=False),
+    Input("luces:shadow:cascades", "shadow.cascades", INT, 0, "maps", frozenset({DISTANT}), CASCADES, ERROR,
+          "maps along the view depth, 1 to 4; 0 (the default) lets the plan choose the count and their size, "
+          "up to 4x luces:shadow:resolution, for texels no larger than pixels (docs/cascades.md)", animated=False),
     Input("luces:shadow:cascadeSplitLambda", "shadow.cascade_split_lambda", DOUBLE, 0.75, "", frozenset({DISTANT}),
           UNIT, ERROR, "the blend of logarithmic (1) and uniform (0) cascade splits; outside 0..1 a split "
                        "falls outside the view", animated=False),

@@ -178,7 +178,7 @@ class ShadowSettings:
     normal_offset: float = 1.0
     filter: str = "pcf"
     kernel: int = 1
-    cascades: int = 1  # distant lights: maps along the view depth; 0: the plan chooses
+    cascades: int = 0  # distant lights: maps along the view depth; 0: the plan chooses
     cascade_split_lambda: float = 0.75
     contact: float = 0.0  # contact-shadow march length (m); 0: off
 

@@ -4,7 +4,7 @@ Pure numpy (no GL), so the plan, the tests and the renderer agree on the same ma
 Distant lights get an orthographic box fitted to the receivers the camera can see and the casters
 between them and the light, snapped to whole texels so shadows do not shimmer, or cascades: one
 such box per slice of the view depth (practical split scheme), each fitted to its slice clipped to
-the receivers' bounds; spot lights a
+the receivers' bounds, their count and size chosen by the plan (choose_layout); spot lights a
 perspective frustum from the cone; point, rect and disk lights six cube faces slightly wider than
 90 degrees so filtering never crosses a face edge.
 """
@@ -25,6 +25,7 @@ CASCADE_MARGIN_TEXELS = 4  # texels around each cascade's slice: room for the fi
 # (shaders/include/shadows.glsl), so the next one is fitted from there on.
 CASCADE_BLEND = 0.1
 MAX_CASCADES = 4
+PLAN_GROWTH = 4  # a map the plan sizes (choose_layout) is at most this many times its authored size a side
 LAST_SPLIT = 1e30  # the split of the last cascade: every depth is nearer
 # +X, -X, +Y, -Y, +Z, -Z: the axis each face looks along, and its up vector (OpenGL cube convention).
 CUBE_FACES = [((1, 0, 0), (0, -1, 0)), ((-1, 0, 0), (0, -1, 0)), ((0, 1, 0), (0, 0, 1)),
@@ -130,7 +131,8 @@ def _fit_ortho(view: np.ndarray, points: np.ndarray, casters: list[tuple[np.ndar
     scale = max(abs(x0), abs(x1), abs(y0), abs(y1), abs(z_lo), abs(z_hi), 1.0)
     span = max(span, 1e-6, scale * 1e-12)
     step = 2.0 ** math.floor(math.log2(span)) / 16.0
-    extent = math.ceil(span / step) * step * resolution / (resolution - 2 * margin)
+    # (a span a rounding error over a step keeps that step)
+    extent = math.ceil(span / step - 1e-6) * step * resolution / (resolution - 2 * margin)
     texel = extent / resolution
     cx = math.floor(((x0 + x1) / 2) / texel) * texel
     cy = math.floor(((y0 + y1) / 2) / texel) * texel
@@ -144,14 +146,20 @@ def union_box(boxes: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, n
     return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
 
 
+def _square_span(points: np.ndarray) -> float:
+    """The side of the smallest light-space square around ``points`` (its x and y)."""
+    return float(max(np.ptp(points[:, 0]), np.ptp(points[:, 1])))
+
+
 def distant_view(light: LightState, receivers: tuple[np.ndarray, np.ndarray],
                  casters: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> ShadowView:
     """Orthographic box around the visible receivers, deep enough for every caster towards the light.
-    Its width is the receivers' light-space diagonal, which turning the light changes little."""
+    Its width is the larger side of the receivers' light-space bounds (not their diagonal: up to
+    1.4x finer texels), plus a texel for the snapping; it moves only when the light turns or the
+    seen receivers change, so a still light's map is reused while the camera moves."""
     view = _light_view(light)
     rc = box_corners(*receivers) @ view[:3, :3].T
-    span = math.hypot(np.ptp(rc[:, 0]), np.ptp(rc[:, 1]))
-    return _fit_ortho(view, rc, casters, span, resolution)
+    return _fit_ortho(view, rc, casters, _square_span(rc), resolution, margin=1)
 
 
 @dataclass(frozen=True)
@@ -258,11 +266,13 @@ def cascade_views(light: LightState, frustum: ViewFrustum, receivers: list[tuple
                   split_lambda: float) -> list[ShadowView]:
     """``count`` orthographic tiles along the view depth, each fitted to its slice of the view
     clipped to the receivers' boxes (from the previous split's blend band on), texel-snapped. The
-    splits span the depths where the camera sees a receiver.
+    splits span the depths where the camera sees a receiver; one tile (``count`` 1) is the map
+    fitted to all of what the camera sees, no cascade (split 0).
 
-    A slice's width is the diagonal of its unclipped light-space bounds at most (which moving the
-    camera does not change) and of the clipped ones where those are smaller; quantised, so it
-    steps rarely: between steps texel snapping keeps every texel where it was.
+    A slice's width is the light-space diameter of the unclipped slice at most (which moving or
+    turning the camera does not change) and the larger side of the clipped part's light-space
+    bounds where that is smaller; quantised, so it steps rarely: between steps texel snapping
+    keeps every texel where it was.
     """
     view = _light_view(light)
     whole = clip_slice_boxes(frustum, frustum.near, frustum.far, receivers)
@@ -283,10 +293,10 @@ def cascade_views(light: LightState, frustum: ViewFrustum, receivers: list[tuple
         nearest = float(np.min(points @ frustum.depth_plane[:3] + frustum.depth_plane[3]))
         lp = points @ view[:3, :3].T
         slice_lp = frustum.slice_corners(d0, d1) @ view[:3, :3].T
-        span = min(math.hypot(np.ptp(lp[:, 0]), np.ptp(lp[:, 1])),
+        span = min(_square_span(lp),
                    float(np.max(np.linalg.norm(slice_lp[:, None, :2] - slice_lp[None, :, :2], axis=-1))))
         fitted = _fit_ortho(view, lp, casters, span, resolution, CASCADE_MARGIN_TEXELS)
-        split = d1 if c < count - 1 else LAST_SPLIT
+        split = d1 if c < count - 1 else (LAST_SPLIT if count > 1 else 0.0)
         out.append(ShadowView(fitted.view, fitted.projection, fitted.near, fitted.far, True, fitted.texel_world,
                               fitted.extent, split, max(nearest, frustum.near)))
     return out
@@ -298,21 +308,40 @@ def texels_per_pixel(views: list[ShadowView], frustum: ViewFrustum) -> float:
     return max(v.texel_world / frustum.pixel(max(v.nearest, frustum.near)) for v in views)
 
 
-def choose_cascades(light: LightState, frustum: ViewFrustum, receivers: list[tuple[np.ndarray, np.ndarray]],
-                    casters: list[tuple[np.ndarray, np.ndarray]], resolution: int, split_lambda: float) -> int:
-    """The fewest cascades (1 to MAX_CASCADES) whose texels are no larger than a pixel where the
-    camera sees them; where none is, the count whose worst texel is smallest."""
-    ratios = []
+@dataclass(frozen=True)
+class CascadeFit:
+    """What a distant light's tiles are fitted to on one frame: the light, the camera's frustum,
+    the receivers it sees and the casters."""
+
+    light: LightState
+    frustum: ViewFrustum
+    receivers: list[tuple[np.ndarray, np.ndarray]]
+    casters: list[tuple[np.ndarray, np.ndarray]]
+
+
+def choose_layout(fits: list[CascadeFit], resolution: int, split_lambda: float,
+                  max_resolution: int) -> tuple[int, int]:
+    """(cascades, tile size) of a distant light whose count the plan chooses: the fewest cascades
+    (1 to MAX_CASCADES), then the smallest size (``resolution``, doubled up to PLAN_GROWTH times it
+    and ``max_resolution``), whose texels are no larger than a pixel where the camera sees them on
+    every frame of ``fits``. One larger map comes before two cascades: it costs its depth pass,
+    where a cascade costs every pixel of the main pass a selection and, across its blend band, a
+    second filtered lookup. Where no layout is that fine, the one whose worst texel is smallest
+    (the fewest texels among equals); the shadow budget may then halve it."""
+    sizes = [resolution << k for k in range(int(math.log2(PLAN_GROWTH)) + 1)
+             if resolution << k <= max(max_resolution, resolution)]
+    best: tuple[tuple[float, int], int, int] | None = None
     for count in range(1, MAX_CASCADES + 1):
-        views = cascade_views(light, frustum, receivers, casters, resolution, count, split_lambda)
-        if count == 1:  # one map: the whole view's receivers, as the single-map fit covers them
-            single = distant_view(light, union_box(receivers), casters, resolution)
-            views = [ShadowView(single.view, single.projection, single.near, single.far, True, single.texel_world,
-                                single.extent, 0.0, views[0].nearest)]
-        ratios.append(texels_per_pixel(views, frustum))
-        if ratios[-1] <= 1.0:
-            return count
-    return 1 + int(np.argmin(ratios))
+        for size in sizes:
+            worst = max(texels_per_pixel(cascade_views(f.light, f.frustum, f.receivers, f.casters, size, count,
+                                                       split_lambda), f.frustum) for f in fits)
+            if worst <= 1.0:
+                return count, size
+            key = (round(worst, 3), count * size * size)
+            if best is None or key < best[0]:
+                best = (key, count, size)
+    assert best is not None
+    return best[1], best[2]
 
 
 def box_in_frustum(box: tuple[np.ndarray, np.ndarray], view_projection: np.ndarray) -> bool:

@@ -4,6 +4,10 @@ against the exact reference (renderer/reference/), then find the Pareto front.
 Used by ``luces quality`` and benchmarks; the reference is supersampled so that antialiasing is
 measured too. Errors: relative RMSE of the beauty (RMSE / RMS of the reference), mean HDR-FLIP, and
 per-light shadow mismatch (share of pixels whose visibility differs by more than 0.5).
+
+The sweep is the table AXES: each row one setting and the values it takes (its first is the
+default). default_sweep renders the defaults, each other value of each axis alone, and the few
+combinations of COMBINED; a new axis is one field of QualitySetting and one row.
 """
 from __future__ import annotations
 
@@ -19,20 +23,23 @@ import numpy as np
 from ..errors import UsageError
 from ..gl.context import create_context
 from ..frame_loop import Renderer, RenderSettings
-from ..scene import DOME, Scene
+from ..scene import DISTANT, DOME, Scene
 
 REFERENCE_SAMPLES = 4  # per pixel side: as fine as the finest supersampling swept
 
 
 @dataclass(frozen=True)
 class QualitySetting:
-    """One point of the sweep: render settings plus per-light shadow kernel and SH order."""
+    """One point of the sweep: render settings plus per-light shadow kernel, cascades, contact
+    shadows and SH order. The defaults are the renderer's."""
 
     label: str
     shadow_resolution: int = 1024
     shadow_filter: str = "pcf"
     kernel: int = 1
     supersample: int = 1
+    cascades: int = 0  # every distant light's luces:shadow:cascades (0: the plan chooses)
+    contact: float = 0.0  # every shadowed light's luces:shadow:contact (m; 0: off)
     sh_order: int | None = None
     sh_per_vertex: bool | None = None
     shadow_budget_mib: int = 256
@@ -59,23 +66,60 @@ class QualityResult:
                 "shadow_mismatch_percent": self.shadow_mismatch, "pareto": self.pareto}
 
 
+def _textured_dome(scene: Scene) -> bool:
+    return any(light.kind == DOME and light.dome is not None and light.dome.texture is not None
+               for light in scene.lights)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One axis of the sweep: a QualitySetting field, the values it takes (the first its default),
+    how a value reads in a result's label, and whether a scene has anything it changes."""
+
+    field: str
+    values: tuple
+    label: Callable[[Any], str]
+    applies: Callable[[Scene], bool] = lambda scene: True
+
+
+AXES: tuple[Axis, ...] = (
+    Axis("shadow_resolution", (1024, 256, 512, 2048), lambda v: f"res {v}"),
+    Axis("shadow_filter", ("pcf", "hard", "pcss"), str),
+    Axis("kernel", (1, 2, 4), lambda v: f"kernel {v}"),
+    Axis("cascades", (0, 1, 2, 3, 4), lambda v: "plan's cascades" if v == 0 else f"{v} cascade{'s' * (v > 1)}",
+         lambda scene: any(light.kind == DISTANT for light in scene.lights)),
+    Axis("contact", (0.0, 0.3), lambda v: f"contact {v:g} m"),
+    Axis("supersample", (1, 2, 4), lambda v: f"ss{v}"),
+    Axis("sh_order", (None, 1, 2, 3, 4), lambda v: f"sh order {v}", _textured_dome),
+    Axis("sh_per_vertex", (None, True), lambda v: "sh per-vertex", _textured_dome),
+)
+# Points that change several axes at once (field -> value), where the front usually lies.
+COMBINED: tuple[dict[str, Any], ...] = (
+    {"shadow_resolution": 2048, "supersample": 2},
+    {"cascades": 1, "supersample": 2},
+    {"contact": 0.3, "supersample": 2},
+    {"shadow_resolution": 2048, "supersample": 4},
+    {"shadow_resolution": 4096, "supersample": 4, "shadow_budget_mib": 1024},
+    {"sh_order": 2, "sh_per_vertex": True},
+)
+_AXES = {axis.field: axis for axis in AXES}
+
+
+def setting(**values: Any) -> QualitySetting:
+    """The QualitySetting with these axis values (the others their defaults), labelled by them
+    in the order of AXES ("defaults" for none)."""
+    parts = [axis.label(values[axis.field]) for axis in AXES
+             if axis.field in values and values[axis.field] != axis.values[0]]
+    return QualitySetting(", ".join(parts) or "defaults", **values)
+
+
 def default_sweep(scene: Scene) -> list[QualitySetting]:
-    """Shadow-map size, filter, supersampling, and (with SH domes) SH order and per-vertex/pixel."""
-    sweep = [QualitySetting(f"pcf {size}", shadow_resolution=size) for size in (256, 512, 1024, 2048)]
-    sweep += [QualitySetting("hard 1024", shadow_filter="hard"),
-              QualitySetting("pcf2 1024", kernel=2),
-              QualitySetting("pcf4 1024", kernel=4),
-              QualitySetting("pcss 1024", shadow_filter="pcss"),
-              QualitySetting("pcf 1024 ss2", supersample=2),
-              QualitySetting("pcf 2048 ss2", shadow_resolution=2048, supersample=2),
-              QualitySetting("pcf 1024 ss4", supersample=4),
-              QualitySetting("pcf 2048 ss4", shadow_resolution=2048, supersample=4),
-              QualitySetting("pcf 4096 ss4", shadow_resolution=4096, supersample=4, shadow_budget_mib=1024)]
-    textured = [light for light in scene.lights if light.kind == DOME and light.dome is not None
-                and light.dome.texture is not None]
-    if textured:
-        sweep += [QualitySetting(f"sh order {order}", sh_order=order) for order in (1, 2, 3, 4)]
-        sweep += [QualitySetting("sh order 2 per-vertex", sh_order=2, sh_per_vertex=True)]
+    """The defaults, then each other value of each axis the scene uses, then COMBINED (those whose
+    axes it uses)."""
+    used = {axis.field for axis in AXES if axis.applies(scene)}
+    sweep = [setting()]
+    sweep += [setting(**{axis.field: value}) for axis in AXES if axis.field in used for value in axis.values[1:]]
+    sweep += [setting(**values) for values in COMBINED if all(k in used or k not in _AXES for k in values)]
     return sweep
 
 
@@ -84,7 +128,9 @@ def _scene_for(scene: Scene, setting: QualitySetting) -> Scene:
 
     out = copy.deepcopy(scene)
     for light in out.lights:
-        light.shadow = replace(light.shadow, kernel=setting.kernel)
+        light.shadow = replace(light.shadow, kernel=setting.kernel, contact=setting.contact)
+        if light.kind == DISTANT:
+            light.shadow = replace(light.shadow, cascades=setting.cascades)
     if setting.sh_order is not None:
         out.lights = [light for light in out.lights if light.extracted_from is None]
         for light in out.lights:
