@@ -22,7 +22,9 @@ from benchmarks.doc_sections import sections  # noqa: E402
 
 DOC = ROOT / "docs" / "ACCURACY.md"
 PARTS = {  # section name -> the command that writes it
-    "quality": [sys.executable, "benchmarks/quality_sweeps.py"],
+    "quality-demo": [sys.executable, "benchmarks/quality_sweeps.py", "--part", "demo"],
+    "sun-shadow-study": [sys.executable, "benchmarks/cascades_bench.py"],  # also docs/BENCHMARKS.md's 'cascades'
+    "quality": [sys.executable, "benchmarks/quality_sweeps.py", "--part", "scenes"],
     "shadows": [sys.executable, "benchmarks/shadow_quality.py"],
     "sh": [sys.executable, "benchmarks/sh_accuracy.py"],
     "stress": [sys.executable, "tests/stress/report.py", "--heavy"],
@@ -35,6 +37,11 @@ model, exact visibility, brute-force dome irradiance) by the scripts named in ea
 `python benchmarks/accuracy_report.py` (last run {date}). Timings are llvmpipe on a shared 2-core
 machine: medians, and comparisons are within one run.
 
+- [The demo at full size](#the-demo-at-full-size-1280x720): the `luces quality` sweep of the demo at
+  1280x720, cascades and contact shadows among its axes, with the plot.
+- [The sun-shadow study](#the-sun-shadow-study-demo-courtyard-1280x720): one map, 1 to 4 cascades, the
+  plan's choice, contact shadows and `--supersample 2` on the demo at 1280x720, against the point and
+  the area reference, and where the error lies.
 - [Error against run time (`luces quality` sweeps)](#error-against-run-time-luces-quality-sweeps): the demo and the
   reference scenes over shadow-map size, filter and supersampling, with the Pareto front and the
   `--budget 0.01` check.

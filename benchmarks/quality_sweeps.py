@@ -1,7 +1,9 @@
 """Error against run time of the demo and the shadow reference scenes (the `luces quality` sweep),
-and the demo's --budget 0.01 check at 640x360; writes its section of docs/ACCURACY.md.
+and the demo's --budget 0.01 check at 640x360: the 'quality' section of docs/ACCURACY.md; and the
+sweep of the demo at the size it renders (1280x720, frame 1), as `luces quality
+scenes/courtyard.usda --frames 1` runs it: the 'quality-demo' section, with its plot.
 
-Run: python benchmarks/quality_sweeps.py [--width 320 --height 180]
+Run: python benchmarks/quality_sweeps.py [--part scenes|demo|all] [--width 320 --height 180]
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
-from benchmarks.doc_sections import write_section  # noqa: E402
+from benchmarks.doc_sections import made_by, write_section  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.exr import read_exr  # noqa: E402
 from renderer.tools.quality import plot, reference_frames, relative_rmse, run_sweep  # noqa: E402
@@ -83,12 +85,47 @@ def budget_section() -> list[str]:
             f"{float(np.mean(errors)):.4f} — {'meets' if max(errors) <= 0.01 else 'does NOT meet'} 0.01.", ""]
 
 
+def demo_section(width: int, height: int) -> list[str]:
+    """The demo's sweep at full size on frame 1 (the pixel-area reference at 1280x720 takes minutes
+    and gigabytes a frame), plotted into docs/images/quality_courtyard_full.png."""
+    ctx = create_context()
+    gl = renderer_string(ctx)
+    results = run_sweep(renderer.load(ROOT / "scenes" / "courtyard.usda"), [1.0], width, height, ctx=ctx)
+    ctx.release()
+    image = ROOT / "docs" / "images" / "quality_courtyard_full.png"
+    plot(results, str(image), f"courtyard.usda, {width}x{height}, frame 1")
+    lines = [f"## The demo at full size ({width}x{height})", "",
+             made_by(f"python benchmarks/quality_sweeps.py --part demo --demo-size {width}x{height}", (width, height), gl)
+             + " The sweep of `luces quality scenes/courtyard.usda --frames 1` (renderer/tools/quality.py: each "
+             "axis of its table alone, then its combinations), against the exact reference with 4 x 4 rays a "
+             "pixel, box-filtered; ms/frame the median of 3 renders after a warm-up, every shadow map redrawn "
+             "on each.", "", f"![error vs run time, the demo at {width}x{height}](images/{image.name})", "",
+             "| setting | ms/frame | rel. RMSE | mean HDR-FLIP | shadow mismatch % (per light) | front |",
+             "|---|---|---|---|---|---|"]
+    for r in sorted(results, key=lambda r: r.ms_per_frame):
+        mismatch = ", ".join(f"{Path(k).name} {v:.3f}" for k, v in r.shadow_mismatch.items())
+        flip = f"{r.flip:.4f}" if r.flip is not None else "-"
+        lines.append(f"| {r.setting.label} | {r.ms_per_frame:.1f} | {r.relative_rmse:.4f} | {flip} | {mismatch} | "
+                     f"{'yes' if r.pareto else ''} |")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--part", choices=["scenes", "demo", "all"], default="all",
+                        help="scenes: the 'quality' section; demo: the full-size 'quality-demo' section")
     parser.add_argument("--width", type=int, default=320)
     parser.add_argument("--height", type=int, default=180)
+    parser.add_argument("--demo-size", default="1280x720", help="the demo sweep's WxH (default 1280x720)")
     parser.add_argument("--skip-budget", action="store_true", help="leave out the 640x360 --budget check")
     args = parser.parse_args()
+    if args.part in ("demo", "all"):
+        width, height = (int(v) for v in args.demo_size.split("x"))
+        lines = demo_section(width, height)
+        write_section(ROOT / "docs" / "ACCURACY.md", "quality-demo", "\n".join(lines), new_file="# Accuracy\n")
+        print("\n".join(lines))
+    if args.part == "demo":
+        return
     lines = ["## Error against run time (`luces quality` sweeps)", "",
              f"Made by `python benchmarks/quality_sweeps.py` on {datetime.date.today().isoformat()}.", ""]
     lines += sweep_section(args.width, args.height)

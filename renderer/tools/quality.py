@@ -45,10 +45,12 @@ class QualitySetting:
     shadow_budget_mib: int = 256
 
     def render_settings(self, width: int, height: int, camera: str | None) -> RenderSettings:
+        """Every map is redrawn on every render (no reuse): the sweep renders each frame several
+        times, and a frame's time is what it costs when its lights move."""
         return RenderSettings(width=width, height=height, camera=camera, shadow_resolution=self.shadow_resolution,
                               shadow_filter=self.shadow_filter, supersample=self.supersample,
                               sh_per_vertex=self.sh_per_vertex, shadow_budget_mib=self.shadow_budget_mib,
-                              aovs=("shadow",))
+                              shadow_reuse=False, aovs=("shadow",))
 
 
 @dataclass
