@@ -201,7 +201,7 @@ def test_inspect_shows_the_cascades(tmp_path, authored):
 
 def test_over_budget_the_maps_that_see_nothing_on_screen_are_halved_first(tmp_path):
     """A sun in two cascades, a spot on the post and two spots aimed away from the view: five 1024
-    tiles, a 4096 atlas; in 16 MiB (2048^2) the two spots that light nothing the camera sees give
+    tiles, a 4096x2048 atlas; in 16 MiB (2048^2) the two spots that light nothing the camera sees give
     way and the others keep their 1024 texels."""
     def spot(path: str, eye, target) -> str:
         return light("SphereLight", path, look_at(eye, target), attr("float", "inputs:shaping:cone:angle", 30.0),
@@ -216,6 +216,6 @@ def test_over_budget_the_maps_that_see_nothing_on_screen_are_halved_first(tmp_pa
                      scene.cameras[0])
     assert {s.path: s.resolution for s in plan.shadowed} == {"/Sun": 1024, "/Seen": 1024, "/AwayA": 512,
                                                              "/AwayB": 512}
-    assert plan.atlas_side == 2048
+    assert plan.atlas_size == (2048, 2048)
     assert plan.warnings == [f"/Away{k}: shadow map lowered from 1024 to 512 to fit the 16 MiB shadow budget "
                              "(its tiles see nothing the camera sees)" for k in "AB"]

@@ -153,7 +153,7 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
     else:
         assert plan.memory["sh_block"] == 0
     if not shadowed:
-        assert plan.atlas_side == 0 and plan.memory["shadow_atlas"] == 0
+        assert plan.atlas_size == (0, 0) and plan.memory["shadow_atlas"] == 0
     assert plan.memory["framebuffer"] == W * H * (16 * (1 + int(plan.defines.get("SHADOW_AOV_TARGETS", 0))) + 4)
 
 

@@ -446,11 +446,11 @@ def point_lights(folder: Path, count: int) -> Path:
 def test_a_shadow_budget_that_cannot_fit_lowers_the_largest_maps_with_a_warning(tmp_path, gl_ctx, capsys):
     """The demo's nine 1024 tiles (a 4096^2 atlas, 64 MiB) in 1 MiB: maps are halved, the one whose
     texels are smallest on screen first, each step stated in plan.warnings with its texels per
-    pixel, until the atlas fits in 512^2 (1 MiB)."""
+    pixel, until the atlas fits in 1 MiB (512x256 here)."""
     scene = load_usd(SCENES / "courtyard.usda")
     renderer, frames = shadowed_render(scene, gl_ctx, (64, 36), shadow_budget_mib=1)
     plan = renderer.plan
-    assert plan.memory["shadow_atlas"] <= 1 << 20 and plan.atlas_side == 512
+    assert plan.memory["shadow_atlas"] <= 1 << 20 and plan.atlas_size == (512, 256)
     # the spots' texels are the smallest on screen (they light a little of the view up close); the
     # sun's map, which the plan fits to the view, the next
     assert [s.resolution for s in plan.shadowed] == [128, 64, 64, 128]
@@ -469,7 +469,7 @@ def test_a_shadow_budget_that_cannot_fit_lowers_the_largest_maps_with_a_warning(
 
 
 def test_a_shadow_budget_that_cannot_fit_even_64x64_maps_is_an_error(tmp_path, capsys):
-    """Eleven point lights are 66 tiles: at 64^2 they need a 1024^2 atlas (4 MiB) > 1 MiB."""
+    """Eleven point lights are 66 tiles: at 64^2 they need a 1024x512 atlas (2 MiB) > 1 MiB."""
     scene = load_usd(point_lights(tmp_path, 11))
     with pytest.raises(RenderError, match="even at 64x64"):
         make_plan(scene, [1.0], PlanSettings(width=64, height=64, shadow_budget_bytes=1 << 20), scene.camera())

@@ -84,10 +84,10 @@ class ShadowPass:
         """A fresh atlas for the layout's tiles; every map is drawn anew into it. With no tiles a
         16x16 placeholder keeps the compiled shadow code's samplers and block bound."""
         sizes = [s.resolution for s in self.layout.values() for _ in range(s.tiles)] or [16]
-        side, _ = pack_tiles(sizes)
+        width, height, _ = pack_tiles(sizes)
         budget = self.settings.shadow_budget_bytes
-        if self.atlas is not None and side * side * BYTES_PER_TEXEL > budget:
-            raise RenderError(f"the shadow maps scripts asked for need a {side}x{side} atlas, over the "
+        if self.atlas is not None and width * height * BYTES_PER_TEXEL > budget:
+            raise RenderError(f"the shadow maps scripts asked for need a {width}x{height} atlas, over the "
                               f"{budget >> 20} MiB shadow budget",
                               hint="lower their resolution (update_shadow) or raise shadow_budget_mib")
         if self.atlas is not None:

@@ -62,12 +62,12 @@ class ShadowAtlas:
             raise RenderError(f"{len(sizes)} shadow tiles exceed the limit of {MAX_SHADOW_TILES}",
                               hint="turn shadows off (shadow:enable = false) on some point lights")
         self.ctx = ctx
-        self.side, self.tiles = pack_tiles(sizes)
+        self.width, self.height, self.tiles = pack_tiles(sizes)
         limit = ctx.info["GL_MAX_TEXTURE_SIZE"]
-        if self.side > limit:
-            raise RenderError(f"shadow atlas {self.side}x{self.side} exceeds this GL's texture limit {limit}",
+        if self.width > limit:
+            raise RenderError(f"shadow atlas {self.width}x{self.height} exceeds this GL's texture limit {limit}",
                               hint="lower luces:shadow:resolution or the shadow budget")
-        self.texture = ctx.depth_texture((self.side, self.side))
+        self.texture = ctx.depth_texture((self.width, self.height))
         self.compare = ctx.sampler(texture=self.texture, filter=(moderngl.LINEAR, moderngl.LINEAR),
                                    compare_func="<=", repeat_x=False, repeat_y=False)
         self.raw = ctx.sampler(texture=self.texture, filter=(moderngl.NEAREST, moderngl.NEAREST),
@@ -81,7 +81,7 @@ class ShadowAtlas:
 
     @property
     def bytes(self) -> int:
-        return self.side * self.side * BYTES_PER_TEXEL
+        return self.width * self.height * BYTES_PER_TEXEL
 
     def set_tile(self, index: int, view: ShadowView, settings: ShadowState, soft_size: float,
                  first_texel: float | None = None) -> None:
@@ -92,10 +92,10 @@ class ShadowAtlas:
         the penumbra keeps its world size across splits. PCSS sizes its kernel from each tile's
         own texel and the light's size, so it does already; the normal offset stays in each
         cascade's texels, since that is what keeps its acne away (docs/cascades.md)."""
-        tile, inv = self.tiles[index], 1.0 / self.side
+        tile, u, v = self.tiles[index], 1.0 / self.width, 1.0 / self.height
         rec = self.records["tiles"][index]
         rec["view_projection"] = view.view_projection.T  # GLSL's mat4 is stored column by column
-        rec["rect"] = (tile.x * inv, tile.y * inv, tile.size * inv, tile.size * inv)
+        rec["rect"] = (tile.x * u, tile.y * v, tile.size * u, tile.size * v)
         code = FILTER_USER + settings.user_filter if settings.user_filter >= 0 else FILTERS[settings.filter]
         taps = int(settings.kernel)
         if first_texel is not None:
@@ -135,7 +135,7 @@ class ShadowAtlas:
         self.compare.use(compare_unit)
         self.raw.use(raw_unit)
         for name, value in (("u_shadow_compare", compare_unit), ("u_shadow_depth", raw_unit),
-                            ("u_atlas_texel", (1.0 / self.side, 1.0 / self.side)),
+                            ("u_atlas_texel", (1.0 / self.width, 1.0 / self.height)),
                             ("u_view_plane", tuple(float(v) for v in self.view_plane))):
             if name in program:  # the GLSL compiler drops what a variant does not use
                 program[name].value = value

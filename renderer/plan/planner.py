@@ -89,7 +89,7 @@ class Plan:
     variant: Variant
     shadowed: list[ShadowedLight]
     frames: list[FrameWork]
-    atlas_side: int
+    atlas_size: tuple[int, int]  # width, height of the shadow atlas (renderer/shadows/atlas.py)
     memory: dict[str, int]
     left_out: list[str]
     warnings: list[str]
@@ -208,16 +208,16 @@ class Planner:
             out[s.index] = ratio
         return out
 
-    def fit_budget(self, shadowed: list[ShadowedLight]) -> int:
-        """Atlas side. Over budget, maps are halved (each with a warning) where that costs the
+    def fit_budget(self, shadowed: list[ShadowedLight]) -> tuple[int, int]:
+        """Atlas width and height. Over budget, maps are halved (each with a warning) where that costs the
         image least: the map whose texels are smallest on screen (texel_footprints) first, so the
         budget goes where the camera looks; among equals, the largest."""
         footprint = self.texel_footprints(shadowed)
         while True:
             sizes = [s.resolution for s in shadowed for _ in range(s.tiles)]
-            side, _ = pack_tiles(sizes)
-            if side * side * BYTES_PER_TEXEL <= self.settings.shadow_budget_bytes or not sizes:
-                return side
+            width, height, _ = pack_tiles(sizes)
+            if width * height * BYTES_PER_TEXEL <= self.settings.shadow_budget_bytes or not sizes:
+                return width, height
             candidates = [s for s in shadowed if s.resolution > 64]
             if not candidates:
                 from ..errors import RenderError
@@ -325,7 +325,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
     planner = Planner(scene, frames, settings, camera)
     shadowed = planner.shadowed_lights()
-    side = planner.fit_budget(shadowed)
+    atlas = planner.fit_budget(shadowed)
     fields: dict[str, Any] = {}
     # The first few lights of each group get indices the compiler knows (see shaders/surface.frag).
     # Lights scripts add later are shaded by the loop after them: no recompile.
@@ -379,9 +379,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     geometry = sum(m.points.shape[0] * (24 + (24 if variant.textures else 0)) + m.triangles.shape[0] * 12
                    for m in scene.meshes)
     pixels = settings.width * settings.height
-    memory = {"geometry": geometry, "shadow_atlas": side * side * BYTES_PER_TEXEL,
+    memory = {"geometry": geometry, "shadow_atlas": atlas[0] * atlas[1] * BYTES_PER_TEXEL,
               "framebuffer": pixels * (16 * variant.color_targets + 4), "light_block": LIGHT_BLOCK_BYTES,
               "sh_block": 16 * (variant.sh_order + 1) ** 2 if variant.sh_order is not None else 0,
               "textures": textures.bytes}
     work = planner.frame_work(shadowed)
-    return Plan(variant, shadowed, work, side, memory, planner.left_out, planner.warnings)
+    return Plan(variant, shadowed, work, atlas, memory, planner.left_out, planner.warnings)

@@ -41,5 +41,5 @@ def plan_report(plan: Plan, scene: Scene) -> dict[str, Any]:
     return {"scene": scene.source, "variant": {k: defines[k] for k in sorted(defines)},
             "programs": ["surface"] + (["depth"] if plan.shadowed else []),
             "lights": lights, "frames": frames, "totals": total,
-            "memory_bytes": dict(plan.memory), "atlas_side": plan.atlas_side,
+            "memory_bytes": dict(plan.memory), "atlas_size": list(plan.atlas_size),
             "left_out": list(plan.left_out), "warnings": list(plan.warnings)}
