@@ -269,9 +269,9 @@ def test_inspect_prints_the_plan_for_people(capsys):
     assert "3: 4 lights on; shadow maps drawn 2, reused 2" in out
     # frame 1: sun, two spots, lamp (1 + 1 + 1 + 6 tiles); frames 2, 3: sun and lamp (7 tiles each)
     assert "totals shadow maps drawn 8 (23 tiles), reused 4" in out
-    # the plan's choice for the sun (luces:shadow:cascades 0, the default): one map, grown from 1024
+    # the plan's choice for the sun (luces:shadow:cascades 0, the default): one map, grown from 1024 in steps of sqrt(2)
     # until its texels are no larger than the pixels where the camera sees the courtyard's near edge
-    assert "orthographic 4096px x1 pcf" in out
+    assert "orthographic 2896px x1 pcf" in out
 
 
 def test_inspect_outside_the_stage_range_plans_held_frames_without_error(capsys):

@@ -322,14 +322,15 @@ class CascadeFit:
 def choose_layout(fits: list[CascadeFit], resolution: int, split_lambda: float,
                   max_resolution: int) -> tuple[int, int]:
     """(cascades, tile size) of a distant light whose count the plan chooses: the fewest cascades
-    (1 to MAX_CASCADES), then the smallest size (``resolution``, doubled up to PLAN_GROWTH times it
-    and ``max_resolution``), whose texels are no larger than a pixel where the camera sees them on
+    (1 to MAX_CASCADES), then the smallest size (``resolution``, grown in steps of sqrt(2), whole
+    multiples of 16, up to PLAN_GROWTH times it and ``max_resolution``), whose texels are no larger than a pixel where the camera sees them on
     every frame of ``fits``. One larger map comes before two cascades: it costs its depth pass,
     where a cascade costs every pixel of the main pass a selection and, across its blend band, a
     second filtered lookup. Where no layout is that fine, the one whose worst texel is smallest
     (the fewest texels among equals); the shadow budget may then halve it."""
-    sizes = [resolution << k for k in range(int(math.log2(PLAN_GROWTH)) + 1)
-             if resolution << k <= max(max_resolution, resolution)]
+    steps = range(2 * int(math.log2(PLAN_GROWTH)) + 1)  # sqrt(2) apart: half the texels of the next power of two
+    sizes = [resolution] + [16 * round(resolution * 2 ** (k / 2) / 16) for k in steps[1:]]
+    sizes = [size for size in sizes if size <= max(max_resolution, resolution)]
     best: tuple[tuple[float, int], int, int] | None = None
     for count in range(1, MAX_CASCADES + 1):
         for size in sizes:
