@@ -54,7 +54,7 @@ class Setting:
     supersample: int = 1
 
 
-SETTINGS = (Setting("one 1024 map (the old default)", 1), Setting("2 cascades", 2), Setting("3 cascades", 3),
+SETTINGS = (Setting("one 1024 map (cascades 1)", 1), Setting("2 cascades", 2), Setting("3 cascades", 3),
             Setting("4 cascades", 4), Setting("the plan's choice (the default)", 0),
             Setting("one 1024 map + contact", 1, contact=True), Setting("the plan's choice + contact", 0, contact=True),
             Setting("one 1024 map, ss2", 1, supersample=2), Setting("the plan's choice, ss2", 0, supersample=2))

@@ -99,7 +99,9 @@ def demo_section(width: int, height: int) -> list[str]:
              + " The sweep of `luces quality scenes/courtyard.usda --frames 1` (renderer/tools/quality.py: each "
              "axis of its table alone, then its combinations), against the exact reference with 4 x 4 rays a "
              "pixel, box-filtered; ms/frame the median of 3 renders after a warm-up, every shadow map redrawn "
-             "on each.", "", f"![error vs run time, the demo at {width}x{height}](images/{image.name})", "",
+             "on each. Each setting is timed on its own, one after another: on a shared machine its times "
+             "drift with the load (docs/BENCHMARKS.md's cascade section times its settings in turn, frame by "
+             "frame); the errors do not.", "", f"![error vs run time, the demo at {width}x{height}](images/{image.name})", "",
              "| setting | ms/frame | rel. RMSE | mean HDR-FLIP | shadow mismatch % (per light) | front |",
              "|---|---|---|---|---|---|"]
     for r in sorted(results, key=lambda r: r.ms_per_frame):
