@@ -115,7 +115,11 @@ FEATURES = {
     "two-filters": ([lamp(), spot('uniform token luces:shadow:filter = "hard"')], {},
                     ALWAYS | SHADOW_BITS | {"SHADOW_FILTER_HARD", "LIGHT_CONES"}),
     "rect": ([light("RectLight", "/Rect", look_at((0.0, 4.0, 1.0), (0.0, 0.0, 0.0)), intensity=10.0,
-                    shadow_enable=False)], {}, ALWAYS | {"LIGHT_AREA_SHAPES"}),
+                    shadow_enable=False)], {}, ALWAYS | {"LIGHT_AREA_SHAPES", "AREA_RECT_LIGHTS"}),
+    "sphere-and-disk": ([light("SphereLight", "/Ball", None, intensity=10.0, shadow_enable=False),
+                         light("DiskLight", "/Disk", look_at((0.0, 4.0, 1.0), (0.0, 0.0, 0.0)), intensity=10.0,
+                               shadow_enable=False)], {},
+                        ALWAYS | {"LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS", "AREA_DISK_LIGHTS"}),
     "focus": ([spot(shadow_enable=False, shaping_focus=2.0)], {}, ALWAYS | {"LIGHT_CONES", "LIGHT_FOCUS"}),
     "off-every-frame": ([lamp(intensity=0.0)], {}, ALWAYS),
     "phong": ([lamp(shadow_enable=False)], {"specular_model": "phong"}, ALWAYS),  # a model file, not a define
@@ -230,7 +234,7 @@ def test_the_demo_plan(tmp_path):
     its sphere lights (not treatAsPoint) are area lights (docs/radiometry.md)."""
     frames = [float(f) for f in range(1, 49)]
     plan, scene = plan_of(COURTYARD, frames)
-    assert set(plan.defines) == ALWAYS | SHADOW_BITS | {"LIGHT_CONES", "LIGHT_AREA_SHAPES"}
+    assert set(plan.defines) == ALWAYS | SHADOW_BITS | {"LIGHT_CONES", "LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}
     assert [(s.path, s.tiles) for s in plan.shadowed] == [(SUN, 1), (SPOTS[0], 1), (SPOTS[1], 1), (LAMP, 6)]
     renders = passes(plan, scene, "shadow_renders")
     assert renders[0] == [SUN, *SPOTS, LAMP] and renders[1:] == [[SUN, LAMP]] * 47

@@ -22,7 +22,7 @@ class Variant:
     unrolled_shadowed: int = 0  # shadowed lights with compile-time indices
     unrolled_lights: int = 0  # ... and unshadowed ones
     specular_phong: bool = False  # the built-in Phong surface model instead of Blinn-Phong (no define: a model file)
-    light_area: bool = False  # area emitters (shaders/include/area_lights.glsl)
+    light_area_shapes: tuple[str, ...] = ()  # area emitters' kinds, sorted (shaders/include/area_lights.glsl)
     light_cones: bool = False  # ShapingAPI cones
     light_focus: bool = False  # ShapingAPI focus
     light_ies: bool = False  # ShapingAPI IES profiles: their tables and each light's frame (shaders/include/ies.glsl)
@@ -54,7 +54,8 @@ class Variant:
         """The ``#define``s of shaders/surface.*: a name with "" for a switch, with a number for a count."""
         out: dict[str, Any] = {"MAX_LIGHTS": MAX_LIGHTS, "SHADOWED_SLOTS": self.shadowed_slots,
                                "UNROLLED_SHADOWED": self.unrolled_shadowed, "UNROLLED_LIGHTS": self.unrolled_lights}
-        switches = {"LIGHT_AREA_SHAPES": self.light_area,
+        switches = {"LIGHT_AREA_SHAPES": bool(self.light_area_shapes),
+                    **{f"AREA_{kind.upper()}_LIGHTS": True for kind in self.light_area_shapes},
                     "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "LIGHT_IES": self.light_ies,
                     "LIGHT_LINKING": self.light_linking, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
@@ -74,12 +75,14 @@ class Variant:
         return out
 
 
-def light_features(lights: list[Light]) -> dict[str, bool]:
-    """The Variant's light switches: cone, focus, IES, area-emitter and linking code only for scenes with such lights."""
-    features: dict[str, bool] = {}
+def light_features(lights: list[Light]) -> dict[str, Any]:
+    """The Variant's light switches: cone, focus, IES, area-emitter (per shape) and linking code only
+    for scenes with such lights."""
+    features: dict[str, Any] = {}
+    shapes = {light.kind for light in lights if shaded_as_area(light.kind, light.treat_as_point)}
+    if shapes:
+        features["light_area_shapes"] = tuple(sorted(shapes))
     for light in lights:
-        if shaded_as_area(light.kind, light.treat_as_point):
-            features["light_area"] = True
         if light.kind != DOME and light.kind != DISTANT and np.any(light.cone_angle.values < 90.0):
             features["light_cones"] = True
         if light.kind != DOME and np.any(light.focus.values > 0.0):

@@ -16,9 +16,17 @@
 // representative point of Karis 2013 (the point of the emitter nearest the mirror ray), and
 // lobe_scale makes irradiance * lobe(to_light) * lobe_scale the lobe's integral over the emitter.
 // A cylinder keeps Karis' normalisation W / (W + solid angle) at its representative point.
+//
+// Each shape's code is compiled only when the scene has that shape (AREA_RECT_LIGHTS,
+// AREA_DISK_LIGHTS, AREA_SPHERE_LIGHTS, AREA_CYLINDER_LIGHTS from the plan's variant): a CPU
+// rasterizer runs every side of a branch its pixels diverge on, and the polygon's corner arrays
+// are its costliest part.
 #ifndef LUCES_AREA_LIGHTS
 #define LUCES_AREA_LIGHTS
 #include "brdf.glsl"
+#if defined(AREA_RECT_LIGHTS) || defined(AREA_DISK_LIGHTS) || defined(AREA_CYLINDER_LIGHTS)
+#define AREA_POLYGONS
+#endif
 const int AREA_RECT = 1;
 const int AREA_DISK = 2;
 const int AREA_SPHERE = 3;
@@ -31,14 +39,23 @@ const vec2 AREA_DISK_DIRECTIONS[AREA_DISK_SIDES] = vec2[](
     vec2(-0.5, 0.866025404), vec2(-0.866025404, 0.5), vec2(-1.0, 0.0), vec2(-0.866025404, -0.5),
     vec2(-0.5, -0.866025404), vec2(0.0, -1.0), vec2(0.5, -0.866025404), vec2(0.866025404, -0.5));
 const float AREA_DISK_CIRCUMRADIUS = 1.023326708;
+// The most corners a polygon of the compiled shapes has: a disk's 12-gon, a cylinder's decagon, a rect.
+#if defined(AREA_DISK_LIGHTS)
+#define AREA_CORNERS AREA_DISK_SIDES
+#elif defined(AREA_CYLINDER_LIGHTS)
+#define AREA_CORNERS 10
+#else
+#define AREA_CORNERS 4
+#endif
 
 // E / L of a polygon of radiance 1 with `count` vertices v[] (relative to the shaded point, in
 // order) on a surface of unit normal n: Lambert's formula, E/L = 1/2 sum_edges theta (a x b)/|a x b|.n,
 // over the polygon clipped to the horizon dot(n, x) >= 0 (Sutherland-Hodgman: a clipped edge becomes
 // part of the horizon's great circle, which the sum then counts). theta = atan(|a x b|, a.b) keeps
 // float32 accurate for the tiny edges of a distant light, where acos of a cosine near 1 is not.
-float polygon_irradiance(vec3 v[AREA_DISK_SIDES], int count, vec3 n) {
-    vec3 c[AREA_DISK_SIDES + 1];
+#ifdef AREA_POLYGONS
+float polygon_irradiance(vec3 v[AREA_CORNERS], int count, vec3 n) {
+    vec3 c[AREA_CORNERS + 1];
     int m = 0;
     for (int k = 0; k < count; ++k) {
         vec3 a = v[k], b = v[k + 1 == count ? 0 : k + 1];
@@ -55,6 +72,8 @@ float polygon_irradiance(vec3 v[AREA_DISK_SIDES], int count, vec3 n) {
     }
     return 0.5 * abs(sum);
 }
+
+#endif
 
 // Solid angle of the triangle a, b, c seen from the origin (Van Oosterom & Strackee 1983).
 float triangle_solid_angle(vec3 a, vec3 b, vec3 c) {
@@ -138,17 +157,22 @@ void area_light(int i, Surface s, inout LightSample l) {
     vec3 d = lights[i].position.xyz - s.position;
     vec3 radiance = l.irradiance * (dot(d, d) * lights[i].area_scale.x);
     vec3 mirror = reflect(-s.to_eye, s.normal);
-    float e, omega;
-    vec3 nearest;
+    float e = 0.0, omega = 0.0;
+    vec3 nearest = d;
+#ifdef AREA_SPHERE_LIGHTS
     if (shape == AREA_SPHERE) {
         e = sphere_irradiance(d, v.w, s.normal, omega);
         nearest = sphere_point_nearest_ray(d, v.w, mirror);
-    } else {
-        vec3 corners[AREA_DISK_SIDES];
+    }
+#endif
+#ifdef AREA_POLYGONS
+    if (shape != AREA_SPHERE) {
+        vec3 corners[AREA_CORNERS];
         int count = 4;
         float front = 1.0;
         vec3 side = v.xyz;
         vec3 facing_rim = vec3(0.0), rim_side = vec3(0.0);
+#ifdef AREA_CYLINDER_LIGHTS
         if (shape == AREA_CYLINDER) {
             // The side's visible part: between the silhouette lines (half-width r D / sqrt(D^2 - r^2)
             // from the axis, which subtends the cylinder's angle asin(r / D) at distance D) and the
@@ -161,15 +185,21 @@ void area_light(int i, Surface s, inout LightSample l) {
             side = normalize(cross(along, across + vec3(1e-20))) * width;
             facing_rim = across * (v.w * inversesqrt(max(D2, 1e-30)));  // the rim point nearest the shaded point
             rim_side = side * (v.w / width);
-        } else {
+        } else
+#endif
+        {
             front = dot(d, lights[i].axis_cos_outer.xyz) < 0.0 ? 1.0 : 0.0;  // one-sided: emits along -Z only
         }
+#ifdef AREA_DISK_LIGHTS
         if (shape == AREA_DISK) {
             count = AREA_DISK_SIDES;
             for (int k = 0; k < AREA_DISK_SIDES; ++k)
                 corners[k] = d + AREA_DISK_CIRCUMRADIUS
                     * (u.xyz * AREA_DISK_DIRECTIONS[k].x + side * AREA_DISK_DIRECTIONS[k].y);
-        } else if (shape == AREA_CYLINDER) {
+        } else
+#endif
+#ifdef AREA_CYLINDER_LIGHTS
+        if (shape == AREA_CYLINDER) {
             count = 10;
             vec3 diagonal = 0.707106781 * (facing_rim + rim_side), other = 0.707106781 * (facing_rim - rim_side);
             corners[0] = d - u.xyz - side;
@@ -182,26 +212,34 @@ void area_light(int i, Surface s, inout LightSample l) {
             corners[7] = d + u.xyz + facing_rim;
             corners[8] = d + u.xyz + other;
             corners[9] = d + u.xyz - side;
-        } else {
+        } else
+#endif
+        {
             corners[0] = d - u.xyz - side;
             corners[1] = d + u.xyz - side;
             corners[2] = d + u.xyz + side;
             corners[3] = d - u.xyz + side;
         }
         e = front * polygon_irradiance(corners, count, s.normal);
+#ifdef AREA_DISK_LIGHTS
         if (shape == AREA_DISK) {
             // On its axis exact, 2 pi (1 - cos alpha); elsewhere the projected area A cos / d^2 in its place.
             float projected = PI * length(cross(u.xyz, side)) * abs(dot(normalize(d), normalize(cross(u.xyz, side))))
                 / max(dot(d, d), 1e-30);
             omega = front * 2.0 * PI * (1.0 - inversesqrt(1.0 + projected / PI));
-        } else {
+        } else
+#endif
+        {
             // the rectangle's solid angle (for a cylinder: of its silhouette rectangle, the rims left out)
             vec3 a = d - u.xyz - side, b = d + u.xyz - side, c = d + u.xyz + side, e4 = d - u.xyz + side;
             omega = front * (triangle_solid_angle(a, b, c) + triangle_solid_angle(a, c, e4));
         }
+#ifdef AREA_CYLINDER_LIGHTS
         if (shape == AREA_CYLINDER) {
             nearest = sphere_point_nearest_ray(segment_point_nearest_ray(d - u.xyz, d + u.xyz, mirror), v.w, mirror);
-        } else {
+        } else
+#endif
+        {
             // The mirror ray meets the emitter's plane (or heads along it), clamped into the shape.
             vec3 normal = lights[i].axis_cos_outer.xyz;
             float towards = -dot(mirror, normal);
@@ -213,6 +251,7 @@ void area_light(int i, Surface s, inout LightSample l) {
             nearest = d + u.xyz * at.x + side * at.y;
         }
     }
+#endif
     l.to_light = normalize(nearest);
     l.n_dot_l = dot(s.normal, l.to_light);
     l.cosine_irradiance = radiance * e;
@@ -226,20 +265,28 @@ void area_light(int i, Surface s, inout LightSample l) {
     vec3 e_in = cross(e_out, mirror);
     vec2 sigma = lobe_sigmas(s.exponent, s.n_dot_v);
     float weight = 2.0 * PI * sigma.x * sigma.y;  // the lobe's integral over directions, peak 1
-    float cover;
+    float cover = 0.0;
+#ifdef AREA_SPHERE_LIGHTS
     if (shape == AREA_SPHERE) {
         vec3 c = normalize(d);
         float half_width = 0.886226925 * asin(min(v.w * inversesqrt(max(dot(d, d), 1e-30)), 1.0));  // sqrt(pi)/2
         float along = dot(c, mirror);
         cover = gaussian_cover(atan(dot(c, e_in), along), half_width, sigma.x)
               * gaussian_cover(atan(dot(c, e_out), along), half_width, sigma.y) * (along > 0.0 ? 1.0 : 0.0);
-    } else if (shape == AREA_CYLINDER) {
+    }
+#endif
+#ifdef AREA_CYLINDER_LIGHTS
+    if (shape == AREA_CYLINDER) {
         cover = omega / (weight + omega) * lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
-    } else {
+    }
+#endif
+#if defined(AREA_RECT_LIGHTS) || defined(AREA_DISK_LIGHTS)
+    if (shape == AREA_RECT || shape == AREA_DISK) {
         vec3 side = shape == AREA_DISK ? v.xyz * 0.886226925 : v.xyz;  // a disk as the square of its area
         vec3 half_u = shape == AREA_DISK ? u.xyz * 0.886226925 : u.xyz;
         cover = plane_cover(d, half_u, side, lights[i].axis_cos_outer.xyz, mirror, e_in, e_out, sigma);
     }
+#endif
     float lobe = lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
     l.lobe_scale = weight * cover / max(omega * lobe, 1e-30);
 }
