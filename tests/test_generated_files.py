@@ -32,7 +32,8 @@ def _generator(name: str, folder: Path = SCENES):
 
 def _write_usd_scenes(out: Path) -> list[Path]:
     written = []
-    for module, names in (("make_courtyard", ["courtyard.usda"]), ("make_many_lights", ["many_lights.usda"])):
+    for module, names in (("make_courtyard", ["courtyard.usda"]), ("make_many_lights", ["many_lights.usda"]),
+                          ("make_shader_ball", ["shader_ball.usda"])):
         for name in names:
             _generator(module).build(out / name)
             written.append(out / name)
