@@ -190,7 +190,7 @@ SHADOW_TILE = Struct("ShadowTile", (
     Field("soft", "vec4", comment="x light size for PCSS (m, or tan(angle/2) for distant), y extent, z texels "
                                   "the casters' slope offset is clamped to (0: unclamped), w a cascade's far "
                                   "split in view depth (0: not a cascade)"),
-    Field("contact", "vec4", comment="x contact-shadow march length (m; 0: none), yzw unused"),
+    Field("contact", "vec4", comment="x contact-shadow march length (m; 0: none), y texels a filter may reach (a cube face's margin), zw unused"),
 ))
 
 SHADOW_BLOCK = Block("ShadowBlock", (

@@ -104,7 +104,7 @@ class ShadowAtlas:
         rec["projection"] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)
         clamped = SLOPE_CLAMP_TEXELS if self.offset_clamp is not None else 0.0  # its floor for perspective maps
         rec["soft"] = (soft_size, view.extent, clamped, view.split)
-        rec["contact"] = (float(settings.contact), 0.0, 0.0, 0.0)
+        rec["contact"] = (float(settings.contact), view.reach, 0.0, 0.0)
 
     def render_tile(self, index: int, view: ShadowView, draw_casters, bias: float) -> None:
         """Depth-only pass of ``draw_casters(view_projection)`` into one tile."""

@@ -23,7 +23,7 @@ from ..scene.camera import projection_matrix, view_matrix
 from ..scene.frame import FrameState, LightState, frame_state
 from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
 from ..shadows.frusta import (ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views, clip_slice_boxes,
-                              choose_cascades, cube_views, distant_view, spot_view, union_box, uses_cube,
+                              choose_cascades, cube_margin, cube_views, distant_view, spot_view, union_box, uses_cube,
                               world_box)
 from ..shadows.settings import validate_settings
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
@@ -284,7 +284,8 @@ class Planner:
             else:
                 views = [distant_view(light, union_box(receivers), caster_boxes, resolution)]
         elif cube:
-            views = cube_views(light, [b for b in boxes if b is not None], resolution)
+            soft = (self.settings.shadow_filter or light.shadow.filter) == "pcss"
+            views = cube_views(light, [b for b in boxes if b is not None], resolution, cube_margin(resolution, soft))
         else:
             views = [spot_view(light, [b for b in boxes if b is not None], resolution)]
         seen_casters = [i for i in casters if any(box_in_frustum(boxes[i], v.view_projection) for v in views)]

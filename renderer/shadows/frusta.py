@@ -18,6 +18,7 @@ import numpy as np
 from ..scene import DISTANT
 from ..scene.camera import _BOX_FACES, _clip_polygon
 from ..scene.frame import LightState
+from .settings import MAX_SOFT_TEXELS
 
 CUBE_MARGIN_TEXELS = 6  # extra texels around each cube face: the widest filter that stays seamless
 CASCADE_MARGIN_TEXELS = 4  # texels around each cascade's slice: room for the filter and the normal offset
@@ -44,6 +45,7 @@ class ShadowView:
     extent: float  # ortho: width of the box (m); perspective: 2*tan(fov/2)
     split: float = 0.0  # a cascade's far end in view depth (LAST_SPLIT for the last); 0: not a cascade
     nearest: float = 0.0  # a cascade's nearest receiver depth (where its texels are largest on screen)
+    reach: float = MAX_SOFT_TEXELS  # texels a filter may read from its lookup and stay seamless (a cube face's margin)
 
     @property
     def view_projection(self) -> np.ndarray:
@@ -336,15 +338,24 @@ def spot_view(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], res
                       2.0 * tan_half / resolution, 2.0 * tan_half)
 
 
-def cube_views(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int) -> list[ShadowView]:
-    """Six faces around a point-like light, each widened by CUBE_MARGIN_TEXELS."""
+def cube_margin(resolution: int, soft: bool) -> int:
+    """Texels beyond each cube face's edge: CUBE_MARGIN_TEXELS, or for PCSS (``soft``) room for its
+    widest disk and a bilinear tap (MAX_SOFT_TEXELS + 1), at most an eighth of the tile. A PCSS
+    disk that reached past the margin read the face's clamped edge there: a seam across the wide
+    penumbrae of area lights."""
+    return min(MAX_SOFT_TEXELS + 1, resolution // 8) if soft else CUBE_MARGIN_TEXELS
+
+
+def cube_views(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int,
+               margin: int = CUBE_MARGIN_TEXELS) -> list[ShadowView]:
+    """Six faces around a point-like light, each widened by ``margin`` texels (``cube_margin``)."""
     eye = light.transform[:3, 3]
-    inner = resolution - 2 * CUBE_MARGIN_TEXELS
+    inner = resolution - 2 * margin
     tan_half = resolution / inner
     near, far = _near_far(eye, boxes, tan_half)
     proj = _perspective(tan_half, near, far)
     return [ShadowView(_look(eye, np.array(f, dtype=np.float64), np.array(u, dtype=np.float64)), proj, near, far,
-                       False, 2.0 * tan_half / resolution, 2.0 * tan_half)
+                       False, 2.0 * tan_half / resolution, 2.0 * tan_half, reach=float(margin - 1))
             for f, u in CUBE_FACES]
 
 

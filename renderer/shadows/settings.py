@@ -17,7 +17,7 @@ FILTERS: dict[str, int] = {name: code for code, name in enumerate(_BY_NAME["filt
 MIN_SHADOW_RESOLUTION = int(_BY_NAME["resolution"].range.min)
 MAX_SHADOW_RESOLUTION = int(_BY_NAME["resolution"].range.max)
 MAX_KERNEL = int(_BY_NAME["kernel"].range.max)
-MAX_SOFT_TEXELS = 24  # widest PCSS kernel radius; also bounded by the cube-face margin
+MAX_SOFT_TEXELS = 64  # widest PCSS disk radius; a cube face's margin bounds it too (frusta.cube_margin)
 
 
 def validate_settings(settings: ShadowSettings, where: str, file: str | None = None) -> None:
