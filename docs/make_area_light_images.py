@@ -7,6 +7,8 @@
 - docs/images/light-linking.png: three spheres under a white rect light that lights them all, a red
   one linked to the middle sphere only (collection:lightLink includeRoot 0, includes) and a blue
   one that excludes it.
+- docs/images/mesh-lights.png: MeshLightAPI geometry (renderer/lighting/mesh_lights.py): a glowing
+  sphere and a glowing card beside a grey box, each lighting the floor and casting its shadows.
 
 Stages are written as .usda text into a temporary folder; the pictures and the shader ball's error
 go between <!-- area-light-images:begin --> and <!-- area-light-images:end --> of docs/radiometry.md.
@@ -158,10 +160,45 @@ def light_linking(folder: Path) -> None:
     write_png(IMAGES / "light-linking.png", to_display(render(stage(folder, "linking.usda", *prims), 512, 256)))
 
 
+def emitting(body: str, intensity: float, color) -> str:
+    """A gprim's text made a MeshLightAPI emitter."""
+    head, rest = body.split("(prepend apiSchemas = [\"MaterialBindingAPI\"])", 1)
+    return (head + '(prepend apiSchemas = ["MaterialBindingAPI", "MeshLightAPI"])'
+            + rest.replace("{", f"{{\n    float inputs:intensity = {intensity}\n    color3f inputs:color = {tuple(color)}\n"
+                                  '    uniform token luces:shadow:filter = "pcss"', 1))
+
+
+def mesh_lights(folder: Path) -> None:
+    card = '''def Mesh "Card" (prepend apiSchemas = ["MaterialBindingAPI"])
+{
+    point3f[] points = [(1.2, 0.1, -0.6), (1.2, 0.1, 0.6), (1.2, 1.3, 0.6), (1.2, 1.3, -0.6)]
+    int[] faceVertexCounts = [4]
+    int[] faceVertexIndices = [0, 1, 2, 3]
+    uniform token subdivisionScheme = "none"
+    rel material:binding = </Dark>
+}
+'''
+    box = '''def Cube "Box" (prepend apiSchemas = ["MaterialBindingAPI"])
+{
+    double size = 0.6
+    double3 xformOp:translate = (0.3, 0.3, 0.2)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+    rel material:binding = </Grey>
+}
+'''
+    prims = [look("Floor_look", (0.45, 0.45, 0.45), (0.0, 0.0, 0.0), 0.9), floor("Floor_look"),
+             look("Grey", (0.5, 0.5, 0.5), (0.1, 0.1, 0.1), 0.5), look("Dark", (0.05, 0.05, 0.05), (0.0, 0.0, 0.0), 0.9),
+             box, emitting(card, 3.0, (0.4, 0.7, 1.0)),
+             emitting(sphere("Glow", (-0.9, 0.45, -0.1), 0.3, "Dark"), 6.0, (1.0, 0.55, 0.2)),
+             camera((0.4, 2.2, 4.5), (0.0, 0.4, 0.0), 2.0, 14.0)]
+    write_png(IMAGES / "mesh-lights.png", to_display(render(stage(folder, "mesh_lights.usda", *prims), 512, 256)))
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         highlights(Path(tmp))
         light_linking(Path(tmp))
+        mesh_lights(Path(tmp))
     error = shader_ball()
     body = "\n".join([
         "Made by `python docs/make_area_light_images.py`.", "",
@@ -179,7 +216,11 @@ def main() -> None:
         "(images/light-linking.png)", "",
         "Light linking (`collection:lightLink`): a white RectLight lights all three spheres, a red one "
         "only the middle sphere (`includeRoot = 0`, `includes = </Middle>`), a blue one all but it "
-        "(`excludes = </Middle>`)."])
+        "(`excludes = </Middle>`).", "",
+        "![MeshLightAPI: a glowing sphere and a glowing card beside a grey box](images/mesh-lights.png)", "",
+        "MeshLightAPI geometry (*Mesh lights* above): the sphere's 2048 facets merge into 8 rect "
+        "emitters, the card is one; both are drawn with their radiance, light the floor and the box, "
+        "and cast PCSS shadows (of the box; neither shadows itself)."])
     write_section(ROOT / "docs" / "radiometry.md", "area-light-images", body, must_exist=True)
     print(body)
 

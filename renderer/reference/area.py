@@ -3,9 +3,11 @@ surface, with a shadow ray per sample, so area-light tests and ``luces quality``
 
 Rect, disk and cylinder lights are sampled uniformly over their area (jittered strata of the
 rect's (u, v), the disk's (r^2, phi), the cylinder side's (x, phi)); a sphere by uniform
-directions in the cone it subtends (its visible cap, sampled in solid angle). With the default
-32 x 32 strata the estimate of an unshadowed pixel is within 0.1% of the closed forms (the
-tests check it against Lambert's polygon formula and the sphere's form factor). The emitted
+directions in the cone it subtends (its visible cap, sampled in solid angle). A light that looks
+large gets 32 x 32 strata per pixel, and then the estimate of an unshadowed pixel is within 0.1% of
+the closed forms (the tests check it against Lambert's polygon formula and the sphere's form
+factor); one that looks small from every shaded point gets fewer (``strata_side``), as its
+integrand varies less over it. The emitted
 radiance is the light's L (renderer/scene/radiometry.py: J over the projected area J refers to),
 times the ShapingAPI cone and focus of the direction from the light's centre to the shaded point
 (as the renderer: a spot's cone edge stays where its axis and angle put it, whatever its size).
@@ -22,7 +24,9 @@ from ..scene.radiometry import axis_scales
 from .lobes import cone_factor, specular_lobe
 from .raycast import Hits, RayScene
 
-AREA_SAMPLES = 1024  # strata per pixel (32 x 32)
+AREA_SAMPLES = 1024  # strata per pixel (32 x 32) at most
+_MIN_SIDE = 8  # strata per side at least (64 a pixel)
+_SIDE_PER_RADIAN = 100.0  # strata per side per radian of the light's angular radius
 _RAYS_PER_CHUNK = 1 << 20
 _SEED = 20240618  # fixed: the reference is reproducible
 
@@ -34,6 +38,29 @@ def _strata(count: int, samples: int, rng: np.random.Generator) -> tuple[np.ndar
     u = (i[None, :] + rng.random((count, side * side))) / side
     v = (j[None, :] + rng.random((count, side * side))) / side
     return u, v
+
+
+def _extent(light: LightState) -> float:
+    """The radius of a sphere about the light's centre that holds the whole emitter (m)."""
+    scale = float(np.max(axis_scales(light.transform)))
+    if light.kind == RECT:
+        return 0.5 * math.hypot(light.width, light.height) * scale
+    if light.kind == DISK or light.kind == SPHERE:
+        return light.radius * scale
+    return math.hypot(0.5 * light.length, light.radius) * scale  # cylinder
+
+
+def strata_side(light: LightState, points: np.ndarray, samples: int = AREA_SAMPLES) -> int:
+    """Strata per side for ``light`` at ``points``: ceil(100 alpha) within 8 .. sqrt(samples), alpha the
+    light's angular radius from the nearest point. Jittered strata of an integrand that varies by
+    about alpha over the light leave an error of about alpha / strata: 0.1% or less either way."""
+    most = max(int(round(math.sqrt(samples))), 1)
+    if len(points) == 0:
+        return most
+    extent = _extent(light)
+    nearest = float(np.min(np.linalg.norm(points - _frame(light)[0], axis=1)))
+    alpha = math.asin(min(extent / nearest, 1.0)) if nearest > 0.0 else math.pi / 2
+    return int(min(max(math.ceil(_SIDE_PER_RADIAN * alpha), _MIN_SIDE), most))
 
 
 def _frame(light: LightState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -120,7 +147,7 @@ def area_light(rays: RayScene, light: LightState, hits: Hits, n: np.ndarray, vie
     out = np.zeros((count, 3))
     diffuse = np.zeros(count)
     diffuse_lit = np.zeros(count)
-    side = max(int(round(math.sqrt(samples))), 1) ** 2
+    side = strata_side(light, hits.position, samples) ** 2
     step = max(1, _RAYS_PER_CHUNK // side)
     for lo in range(0, count, step):
         p, nn, vv = hits.position[lo:lo + step], n[lo:lo + step], view[lo:lo + step]
