@@ -42,14 +42,19 @@ def sweep_section(width: int, height: int) -> list[str]:
         plot(results, str(image), f"{name}, {width}x{height}, frames {', '.join(f'{f:g}' for f in frames)}")
         lines += [f"### {name} ({width}x{height}, frames {', '.join(f'{f:g}' for f in frames)})", "",
                   f"![error vs run time, {name}](images/{image.name})", "",
-                  "| setting | ms/frame | rel. RMSE | mean HDR-FLIP | shadow mismatch % (per light) | front |",
-                  "|---|---|---|---|---|---|"]
-        for r in sorted(results, key=lambda r: r.ms_per_frame):
-            mismatch = ", ".join(f"{Path(k).name} {v:.3f}" for k, v in r.shadow_mismatch.items())
-            flip = f"{r.flip:.4f}" if r.flip is not None else "-"
-            lines.append(f"| {r.setting.label} | {r.ms_per_frame:.1f} | {r.relative_rmse:.4f} | {flip} | {mismatch} | "
-                         f"{'yes' if r.pareto else ''} |")
-        lines.append("")
+                  *results_table(results), ""]
+    return lines
+
+
+def results_table(results: list) -> list[str]:
+    """A sweep's results as markdown table lines, fastest first."""
+    lines = ["| setting | ms/frame | rel. RMSE | mean HDR-FLIP | shadow mismatch % (per light) | front |",
+             "|---|---|---|---|---|---|"]
+    for r in sorted(results, key=lambda r: r.ms_per_frame):
+        mismatch = ", ".join(f"{Path(k).name} {v:.3f}" for k, v in r.shadow_mismatch.items())
+        flip = f"{r.flip:.4f}" if r.flip is not None else "-"
+        lines.append(f"| {r.setting.label} | {r.ms_per_frame:.1f} | {r.relative_rmse:.4f} | {flip} | {mismatch} | "
+                     f"{'yes' if r.pareto else ''} |")
     return lines
 
 
@@ -102,13 +107,7 @@ def demo_section(width: int, height: int) -> list[str]:
              "on each. Each setting is timed on its own, one after another: on a shared machine its times "
              "drift with the load (docs/BENCHMARKS.md's cascade section times its settings in turn, frame by "
              "frame); the errors do not.", "", f"![error vs run time, the demo at {width}x{height}](images/{image.name})", "",
-             "| setting | ms/frame | rel. RMSE | mean HDR-FLIP | shadow mismatch % (per light) | front |",
-             "|---|---|---|---|---|---|"]
-    for r in sorted(results, key=lambda r: r.ms_per_frame):
-        mismatch = ", ".join(f"{Path(k).name} {v:.3f}" for k, v in r.shadow_mismatch.items())
-        flip = f"{r.flip:.4f}" if r.flip is not None else "-"
-        lines.append(f"| {r.setting.label} | {r.ms_per_frame:.1f} | {r.relative_rmse:.4f} | {flip} | {mismatch} | "
-                     f"{'yes' if r.pareto else ''} |")
+             *results_table(results)]
     return lines
 
 

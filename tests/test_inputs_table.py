@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 import pytest
 
 from conftest import camera, ground, light, material, translate, write_stage
@@ -35,7 +36,14 @@ def test_the_loaders_import_no_gl() -> None:
 
 
 def _other_value(row: Input, folder: Path):
-    """A valid value of the row that is not its default (exact in float32); for a file, a profile in ``folder``."""
+    """A valid value of the row that is not its default (exact in float32); for a file, a profile or
+    an image in ``folder``."""
+    if row.type == ASSET and row.group != "ies":
+        path = folder / "glow.exr"
+        image = oiio.ImageBuf(oiio.ImageSpec(4, 2, 3, oiio.FLOAT))
+        oiio.ImageBufAlgo.fill(image, (0.5, 0.25, 1.0))
+        assert image.write(str(path))
+        return str(path)
     if row.type == ASSET:
         path = folder / "profile.ies"
         path.write_text("IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 10\n0 90\n0\n100 50\n")
