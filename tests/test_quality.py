@@ -34,7 +34,7 @@ def test_pareto_front_and_budget_choice():
 def test_budget_recommendation_rendered_meets_the_budget(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     scene_file = DEMO
-    budget = 0.02
+    budget = 0.03  # at 96x54 the demo's best is 2.6% (ss4): its sphere lights are areas, and the reference's too
     code = main(["quality", scene_file, "--frames", "1", "--width", "96", "--height", "54", "--budget", str(budget),
                  "--json", "--plot", "q.png", "--write", "chosen.usda"])
     assert code == 0
@@ -44,7 +44,7 @@ def test_budget_recommendation_rendered_meets_the_budget(tmp_path, monkeypatch, 
     assert (tmp_path / "q.png").stat().st_size > 0
     labels = {r["setting"]["label"] for r in report["results"]}
     assert {"defaults", "res 256", "hard", "pcss", "ss2", "1 cascade", "4 cascades", "contact 0.3 m",
-            "res 2048, ss2"} <= labels
+            "res 2048, ss2", "msaa4"} <= labels
     # every result carries a per-light shadow mismatch for the four shadowed lights of the demo
     assert all(len(r["shadow_mismatch_percent"]) == 4 for r in report["results"])
 

@@ -28,7 +28,7 @@ REPO = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((REPO / "schemas" / "scene.schema.json").read_text())
 POS = (0.5, 2.0, 0.3)
 _TYPE_NAMES = {"distant": "DistantLight", "sphere": "SphereLight", "rect": "RectLight", "disk": "DiskLight",
-               "dome": "DomeLight"}
+               "cylinder": "CylinderLight", "dome": "DomeLight"}
 
 
 def stage(folder: Path, *extra: str, lights: tuple[str, ...] | None = None, cam: str | None = None,
