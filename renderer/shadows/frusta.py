@@ -116,6 +116,9 @@ def _light_view(light: LightState) -> np.ndarray:
     return _look(np.zeros(3), -to_light)
 
 
+TEXEL_FLOOR = 2.0 ** -19  # the smallest texel, relative to the coordinates' magnitude (float32)
+
+
 def _fit_ortho(view: np.ndarray, points: np.ndarray, casters: list[tuple[np.ndarray, np.ndarray]],
                span: float, resolution: int, margin: int = 0) -> ShadowView:
     """Orthographic box around light-space ``points`` (the receivers to cover) of width ``span``
@@ -129,16 +132,18 @@ def _fit_ortho(view: np.ndarray, points: np.ndarray, casters: list[tuple[np.ndar
         if cc[:, 0].max() >= x0 and cc[:, 0].min() <= x1 and cc[:, 1].max() >= y0 and cc[:, 1].min() <= y1:
             z_hi = max(z_hi, cc[:, 2].max())
     # Stable extent: quantised to 1/16 of its power of two, then texel-snapped.
-    # Floors relative to the coordinates too: far from the origin a micron is below float64's step.
+    # Floors relative to the coordinates too: the GL holds positions in float32, so a texel is at
+    # least 2^-19 of them (about 16 of float32's steps), or a tile fitted to a speck by the camera
+    # would be finer than the positions it compares (acne).
     scale = max(abs(x0), abs(x1), abs(y0), abs(y1), abs(z_lo), abs(z_hi), 1.0)
-    span = max(span, 1e-6, scale * 1e-12)
+    span = max(span, 1e-6, scale * resolution * TEXEL_FLOOR)
     step = 2.0 ** math.floor(math.log2(span)) / 16.0
     # (a span a rounding error over a step keeps that step)
     extent = math.ceil(span / step - 1e-6) * step * resolution / (resolution - 2 * margin)
     texel = extent / resolution
     cx = math.floor(((x0 + x1) / 2) / texel) * texel
     cy = math.floor(((y0 + y1) / 2) / texel) * texel
-    depth = max(z_hi - z_lo, 1e-6, scale * 1e-12)
+    depth = max(z_hi - z_lo, extent)  # a flat slice gets a box as deep as wide: its depths stay apart
     near, far = -z_hi - 0.01 * depth, -z_lo + 0.01 * depth
     proj = _ortho(cx - extent / 2, cx + extent / 2, cy - extent / 2, cy + extent / 2, near, far)
     return ShadowView(view, proj, near, far, True, texel, extent)

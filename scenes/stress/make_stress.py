@@ -322,9 +322,6 @@ def _clip_scene_with_speck(near: float, far: float, distance: float) -> Callable
                    (-1.0 * half, 1.0 * half)]
         points = [tuple(to_world[:3, :3] @ (x, y, -distance) + to_world[:3, 3]) for x, y in corners]
         a.mesh("/World/Speck", points, [4], [0, 1, 2, 3], a.material(diffuse=(0.1, 0.1, 0.8)), double_sided=True)
-        # One sun map: for the speck's pixels the plan would choose cascades, and a cascade this near
-        # the camera shows acne on the speck (a known bug, docs/cascades.md); this case is about depth.
-        a.stage.GetPrimAtPath("/World/Sun").CreateAttribute("luces:shadow:cascades", Sdf.ValueTypeNames.Int).Set(1)
     return build
 
 
