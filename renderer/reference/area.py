@@ -179,10 +179,10 @@ def area_light(rays: RayScene, light: LightState, hits: Hits, n: np.ndarray, vie
         # a rect's texture: each sample's colour over the mean the emission already holds
         tint = light.texture.at_rect(u, v) / np.where(light.texture.mean > 0.0, light.texture.mean, 1.0) \
             if light.texture is not None and light.kind == RECT else None
-        e_cos, e_cos_lit = _sums(w, cos_n, tint), _sums(w, cos_n * visible, tint)
-        if tint is None:
-            e_cos = np.where(inside, math.pi, e_cos)  # inside a sphere light the whole hemisphere shines
-            e_cos_lit = np.where(inside, math.pi, e_cos_lit)
+        # untinted: the visibility's sums (inside a sphere light the whole hemisphere shines)
+        plain = (np.where(inside, math.pi, np.sum(w * cos_n, axis=1)),
+                 np.where(inside, math.pi, np.sum(w * cos_n * visible, axis=1)))
+        e_cos, e_cos_lit = plain if tint is None else (_sums(w, cos_n, tint), _sums(w, cos_n * visible, tint))
         flat_dirs = dirs.reshape(-1, 3)
         rep = np.repeat(np.arange(len(p)), side)
         lobe = specular_lobe(phong, nn[rep], flat_dirs, vv[rep], exponent[lo:lo + step][rep]).reshape(w.shape)
@@ -190,8 +190,6 @@ def area_light(rays: RayScene, light: LightState, hits: Hits, n: np.ndarray, vie
         out[lo:lo + step] = radiance * (
             light.diffuse * k_d[lo:lo + step] / math.pi * _tinted(e_cos, e_cos_lit, shadow_color)
             + light.specular * k_s[lo:lo + step] * _tinted(spec, spec_lit, shadow_color))
-        plain = np.sum(w * cos_n, axis=1), np.sum(w * cos_n * visible, axis=1)  # visibility: untinted
-        diffuse[lo:lo + step] = np.where(inside, math.pi, plain[0])
-        diffuse_lit[lo:lo + step] = np.where(inside, math.pi, plain[1])
+        diffuse[lo:lo + step], diffuse_lit[lo:lo + step] = plain
     vis = np.where(diffuse > 0.0, diffuse_lit / np.where(diffuse > 0.0, diffuse, 1.0), np.nan)
     return out, vis
