@@ -108,3 +108,14 @@ def test_switching_the_light_off_darkens_its_surface_too(tmp_path, gl_ctx):
         renderer.registry.update_light(key, intensity=0.0)
     dark = renderer.frame(1.0)
     assert rgb(img).max() > 1.0 and rgb(dark).max() == 0.0
+
+
+def test_validate_says_what_render_will_do_with_a_mesh_light(tmp_path, capsys):
+    """luces validate names the emitters the sphere becomes and the merge, as the render does."""
+    from renderer.cli import main
+
+    ball = emitting("Sphere", "/Ball", attr("double", "radius", 0.3), xform(translate((0.0, 0.8, 0.0))))
+    assert main(["validate", str(stage(tmp_path, ball))]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "lights: 8 rect" in out
+    assert "warning: /Ball: MeshLightAPI emission of 2048 flat facets is merged into 8 rect emitters" in out

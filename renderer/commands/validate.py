@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
                 if light.ies is not None:
                     print(f"  IES profile of {light.path}: {light.ies.describe()}")
         for warning in scene.warnings:
-            print(f"  ignored: {warning}")
+            print(f"  warning: {warning}")
         for warning in planned:
             print(f"  warning: {warning}")
     return 1 if failed else 0
