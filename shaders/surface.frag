@@ -117,12 +117,8 @@ void add_lights(int first, int unrolled, int end, bool shadowed, Surface s, inou
 }
 
 void main() {
-    // Interpolated normals can cancel (vertex normals +Y and -Y): fall back to the facet's own.
-    vec3 eye_offset = u_eye - v_position;
-    vec3 facet = cross(dFdx(v_position), dFdy(v_position));
-    if (dot(facet, eye_offset) < 0.0) facet = -facet;
-    vec3 n = normalize(dot(v_normal, v_normal) > 1e-8 ? v_normal : facet);  // one normalize for either
-    vec3 to_eye = normalize(eye_offset);
+    vec3 n = interpolated_normal(v_position, v_normal, u_eye);
+    vec3 to_eye = normalize(u_eye - v_position);
     bool back_side = u_double_sided && dot(n, to_eye) < 0.0;
 #ifdef TEXTURES
     if (slot_on(SLOT_NORMAL)) n = mapped_normal(n, v_tangent, v_uv);

@@ -78,14 +78,16 @@ class FrameOutput:
         k = self.settings.supersample
         w, h = self.settings.width * k, self.settings.height * k
         fbo, variant = self.main_pass.output_fbo, self.plan.variant
-        layers = [np.frombuffer(fbo.read(components=4, dtype=gl_dtype, attachment=i), dtype=dtype)
-                  .reshape(h, w, 4) for i in range(variant.color_targets)]
-        parts = [layers[0]]
+
+        def layer(i: int) -> np.ndarray:
+            return np.frombuffer(fbo.read(components=4, dtype=gl_dtype, attachment=i), dtype=dtype).reshape(h, w, 4)
+
+        parts = [layer(0)]
         if variant.shadow_aov_targets:
-            shadows = layers[1:1 + variant.shadow_aov_targets]
+            shadows = [layer(1 + i) for i in range(variant.shadow_aov_targets)]
             parts.append(np.concatenate(shadows, axis=2)[:, :, :len(self.plan.shadowed)])
-        if variant.geometry_aov:
-            geometry = layers[-1]
+        if variant.geometry_aov and {"N", "Z"} & set(self.settings.aovs):  # MSAA has it for its resolve alone
+            geometry = layer(variant.color_targets - 1)
             if "N" in self.settings.aovs:
                 parts.append(geometry[:, :, :3])
             if "Z" in self.settings.aovs:

@@ -36,7 +36,7 @@ from .depth import MainDepth
 from .geometry import InstanceBatch, SceneGeometry
 from .context import renderer_string
 from .light_block import ShadowSlot, block_size, unlinked_mask
-from .msaa import Resolve, check_msaa
+from .msaa import Msaa
 from .registry import ShaderRegistry, UniformData
 from .shadows import ShadowAtlas
 from .textures import TextureCache
@@ -71,8 +71,8 @@ def _pad(coeffs: np.ndarray, count: int) -> np.ndarray:
 
 class MainPass:
     """Draws every visible instance, lit by the light block (and the shadow atlas and SH blocks
-    where the variant has them), into its own framebuffer: multisampled with MSAA, then resolved
-    (renderer/gl/msaa.py) into ``output_fbo``."""
+    where the variant has them), into its own framebuffer; with MSAA, its coverage pass follows and
+    the resolve (renderer/gl/msaa.py) writes ``output_fbo``."""
 
     def __init__(self, ctx: moderngl.Context, registry: ShaderRegistry, variant: Variant, scene: Scene,
                  geometry: SceneGeometry, settings: RenderSettings, counters: Counters) -> None:
@@ -102,22 +102,17 @@ class MainPass:
         limit = ctx.info["GL_MAX_RENDERBUFFER_SIZE"]
         if max(w, h) > limit:
             raise RenderError(f"{w}x{h} exceeds this GL's renderbuffer limit {limit}", hint="render smaller")
-        if settings.msaa > 1:
-            check_msaa(ctx, settings.msaa, renderer_string(ctx))
-        self.depth = MainDepth(ctx, (w, h), settings.reversed_depth, settings.msaa)
-        self.resolve: Resolve | None = None
-        if settings.msaa > 1:
-            geometry_target = variant.color_targets - 1 if variant.geometry_aov else None
-            self.resolve = Resolve(ctx, lambda defines: registry.program("resolve", defines), (w, h), settings.msaa,
-                                   variant.color_targets, geometry_target, settings.msaa_filter,
-                                   self.depth.renderbuffer)
-            self.color_targets = self.resolve.multisampled
-            self.fbo, self.output_fbo = self.resolve.fbo, self.resolve.resolved_fbo
+        self.depth = MainDepth(ctx, (w, h), settings.reversed_depth)
+        self.msaa: Msaa | None = None
+        if settings.msaa > 1:  # the variant has the geometry target then: the resolve matches against it
+            self.msaa = Msaa(ctx, registry.program, (w, h), settings.msaa, variant.color_targets,
+                             settings.msaa_filter, settings.reversed_depth, renderer_string(ctx))
+            self.color_targets = self.msaa.shaded
         else:
             self.color_targets = [ctx.renderbuffer((w, h), 4, dtype="f4") for _ in range(variant.color_targets)]
-            self.fbo = ctx.framebuffer(color_attachments=self.color_targets,
-                                       depth_attachment=self.depth.renderbuffer)
-            self.output_fbo = self.fbo  # what frame output reads: the drawn targets, or MSAA's resolved ones
+        self.fbo = ctx.framebuffer(color_attachments=self.color_targets, depth_attachment=self.depth.renderbuffer)
+        # what frame output reads: the drawn targets, or MSAA's resolved ones
+        self.output_fbo = self.fbo if self.msaa is None else self.msaa.resolved_fbo
         self.view_projection = self.main_view_projection = np.eye(4)
         self.eye = np.zeros(3)
 
@@ -230,9 +225,10 @@ class MainPass:
         """Every visible instance, nearest first, into the cleared framebuffer."""
         with self.target():
             self._draw_instances(state)
+        if self.msaa is not None:
+            self.msaa.draw_coverage(self.view_projection, lambda clip: self._draw_coverage(state, clip))
+            self.msaa.run()
         self.ctx.front_face = "ccw"
-        if self.resolve is not None:
-            self.resolve.run()
         self.counters.main_passes += 1
 
     @contextmanager
@@ -280,11 +276,7 @@ class MainPass:
                     prog["u_unlinked"].write(self._link_mask(inst.path))
                 self._write_user_uniforms(prog, self.registry.material_uniforms(material, self._time),
                                           FIRST_USER_TEXTURE_UNIT + self._light_textures)
-                if inst.double_sided:
-                    self.ctx.disable(moderngl.CULL_FACE)
-                else:
-                    self.ctx.enable(moderngl.CULL_FACE)
-                    self.ctx.front_face = "cw" if det < 0 else "ccw"  # a batch's members: all > 0
+                self._cull(inst, det)
                 if batch is None:
                     vao, has_transfer = self.geometry.main_vao(index, prog)
                 else:
@@ -297,6 +289,40 @@ class MainPass:
                 if batch is not None:
                     self.counters.instanced_draws += 1
                     self.counters.instances_drawn += instances
+
+    def _draw_coverage(self, state: FrameState, clip: np.ndarray) -> None:
+        """Every visible instance, nearest first, with the MSAA coverage program (shaders/coverage.*)
+        for the clip matrix ``clip``: the main pass's triangles, culled alike, whole meshes."""
+        programs: dict[bool, moderngl.Program] = {}
+        for item in self._front_to_back(state):
+            batch = item if isinstance(item, InstanceBatch) else None
+            index = item if batch is None else batch.members[0]
+            inst = state.instances[index]
+            uniforms = self._model_uniforms(inst)
+            if uniforms is None:
+                continue  # zero scale: nothing to see
+            prog = programs.get(batch is not None)
+            if prog is None:
+                prog = programs[batch is not None] = self.registry.program("coverage", {"INSTANCED": ""} if batch else {})
+                prog["u_view_projection"].write(_f4(clip.T))
+                for name in ("u_eye", "u_view_forward"):
+                    prog[name].write(self._frame_values[name])
+            for name in ("u_model", "u_normal_matrix", "u_double_sided"):
+                if name in prog:  # an instanced draw takes its matrices from the instance buffer
+                    prog[name].write(uniforms[name])
+            self._cull(inst, uniforms["det"])
+            if batch is None:
+                self.geometry.main_vao(index, prog)[0].render(moderngl.TRIANGLES)
+            else:
+                self.geometry.instanced_vao(batch, prog).render(moderngl.TRIANGLES, instances=len(batch.members))
+
+    def _cull(self, inst: InstanceState, det: float) -> None:
+        """Back faces culled, unless the instance is double-sided; a mirroring transform's front turned."""
+        if inst.double_sided:
+            self.ctx.disable(moderngl.CULL_FACE)
+        else:
+            self.ctx.enable(moderngl.CULL_FACE)
+            self.ctx.front_face = "cw" if det < 0 else "ccw"  # a batch's members: all > 0
 
     def _link_mask(self, path: str) -> bytes:
         """The instance's ``u_unlinked``: the light slots whose collection:lightLink leaves it out."""
@@ -408,34 +434,41 @@ class MainPass:
                      for value in (getattr(material, f.name) for f in fields(material))))
         cached = self._uniform_cache.get(key)
         if cached is None:
-            model = inst.transform
-            det = float(np.linalg.det(model[:3, :3]))
-            if det == 0.0 or not np.isfinite(det):
+            model_uniforms = self._model_uniforms(inst)
+            if model_uniforms is None:
                 return None
             kd, ks, exponent = surface_terms(material)
-            # Inverse transpose (column-major bytes of the inverse), scaled to stretch by at most 1:
-            # the shader normalizes it anyway, and its test for normals that cancel out stays
-            # meaningful at any scene scale.
-            normal_matrix = np.linalg.inv(model[:3, :3])
-            normal_matrix /= np.linalg.norm(normal_matrix, 2)
-            cached = {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(normal_matrix),
-                      "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
+            cached = {**model_uniforms, "u_kd": _f4(kd), "u_ks": _f4(ks), "u_exponent": _f4(exponent),
                       "u_roughness": _f4(material.roughness),
                       "u_emissive": _f4(material.emissive_color),
                       "u_diffuse_color": _f4(material.diffuse_color), "u_specular_color": _f4(material.specular_color),
                       "u_metallic": _f4(material.metallic),
-                      "u_specular_workflow": np.int32(material.use_specular_workflow).tobytes(),
-                      "u_double_sided": np.int32(inst.double_sided).tobytes()}
+                      "u_specular_workflow": np.int32(material.use_specular_workflow).tobytes()}
             if len(self._uniform_cache) > 4 * len(self.scene.instances) + 64:
                 self._uniform_cache.clear()  # animated scenes: keep memory flat
             self._uniform_cache[key] = cached
         return dict(cached)
 
+    @staticmethod
+    def _model_uniforms(inst: InstanceState) -> dict[str, Any] | None:
+        """The transform's uniforms (and determinant), or None for a zero or non-finite scale."""
+        model = inst.transform
+        det = float(np.linalg.det(model[:3, :3]))
+        if det == 0.0 or not np.isfinite(det):
+            return None
+        # Inverse transpose (column-major bytes of the inverse), scaled to stretch by at most 1:
+        # the shader normalizes it anyway, and its test for normals that cancel out stays
+        # meaningful at any scene scale.
+        normal_matrix = np.linalg.inv(model[:3, :3])
+        normal_matrix /= np.linalg.norm(normal_matrix, 2)
+        return {"det": det, "u_model": _f4(model.T), "u_normal_matrix": _f4(normal_matrix),
+                "u_double_sided": np.int32(inst.double_sided).tobytes()}
+
     def release(self) -> None:
-        if self.resolve is not None:
-            self.resolve.release()
+        self.fbo.release()
+        if self.msaa is not None:
+            self.msaa.release()
         else:
-            self.fbo.release()
             for target in self.color_targets:
                 target.release()
         self.depth.renderbuffer.release()

@@ -1,33 +1,44 @@
-"""MSAA for geometry edges: the main pass draws into multisampled float targets and this resolves
-them, in scene-linear float, into one value per pixel (docs/antialiasing.md).
+"""MSAA for geometry edges: the main pass shades once per pixel, a coverage pass finds which
+surface each of N samples a pixel sees, and the resolve gives each sample the shade of the nearby
+pixel that shows that surface, then filters the samples in scene-linear float (docs/antialiasing.md).
 
-The surface shader runs once per pixel and primitive, as GL runs it without sample shading (it
-reads no gl_SampleID), so shadow lookups and lighting cost what they cost at 1x; only coverage
-and depth are tested per sample. Two resolves of the beauty and the shadow AOV targets:
+Why not the GL's own multisampled shading: a CPU rasterizer (llvmpipe) runs the fragment shader
+for every 4x4 block a triangle touches in any sample, and the demo's spheres are a few pixels a
+triangle, so multisampled shading cost 2x the 1x pass there. Here the costly shader runs exactly as
+at 1x, and the coverage pass's shader writes one key: a normal and a depth.
 
-- ``box``: each pixel is the mean of its own samples (glBlitFramebuffer, ``ctx.copy_framebuffer``);
-- ``blackman-harris``: a fullscreen pass reads the samples of the pixel and its eight neighbours
-  (texelFetch on a sampler2DMS) and weights each by a radial Blackman-Harris window of radius
-  ``BLACKMAN_HARRIS_RADIUS`` pixels at the sample's distance from the pixel centre. The positions
-  are the GL's own (glGetMultisamplefv), so the weights follow whatever pattern the driver uses.
-
-The geometry AOV target (N and Z) is never averaged: a pixel takes the front-most of its covered
-samples (the least Z above 0; 0, the background, where none is covered).
+- Coverage: N samples a pixel in multisampled RGBA32F keys (``coverage.*``). Where the GL allows
+  fewer than N but at least N/2, two passes of N/2, each with the camera shifted by a sixteenth of
+  a pixel diagonally (``PASS_OFFSETS``): the two standard 4x patterns make an 8-rooks pattern.
+- Matching (``shaders/resolve.frag``): among the 3x3 pixels around the sample's pixel, the one
+  whose geometry target (Z, N) is nearest the sample's key, relative depth plus a quarter of
+  1 - cos of the normals' angle; never background for a covered sample, nor a surface for an
+  uncovered one; ties go to the centre nearest the sample. A pixel whose samples all see its own
+  centre's surface is exactly its 1x value.
+- Resolve: ``box``, each pixel the mean of its own samples; ``blackman-harris``, the samples of the
+  pixel and its eight neighbours weighted by a radial Blackman-Harris window of radius
+  ``BLACKMAN_HARRIS_RADIUS`` pixels at each sample's distance from the pixel centre.
+- The geometry AOV target (N and Z) is never averaged: a pixel takes the shade of its front-most
+  covered sample (least Z above 0; 0, the background, where none is covered).
 """
 from __future__ import annotations
 
 import ctypes
 import math
+from typing import Callable
 
 import moderngl
 import numpy as np
 
 from ..errors import RenderError
 from ..plan.antialiasing import MSAA_COUNTS
+from .depth import MainDepth
 from .entry_points import gl_function
 
 BLACKMAN_HARRIS_RADIUS = 1.0  # pixels: a window two pixels wide, over the pixel's 3x3 neighbourhood
 _BLACKMAN_HARRIS = (0.35875, 0.48829, 0.14128, 0.01168)
+# Where the GL allows only N/2 samples: the camera's shift, in pixels, of each of the two passes.
+PASS_OFFSETS = {1: ((0.0, 0.0),), 2: ((-1 / 16, -1 / 16), (1 / 16, 1 / 16))}
 
 GL_SAMPLE_POSITION = 0x8E50
 GL_TEXTURE_2D_MULTISAMPLE = 0x9100
@@ -67,13 +78,15 @@ def msaa_limit(ctx: moderngl.Context) -> tuple[int, str]:
     return limits[name], name
 
 
-def check_msaa(ctx: moderngl.Context, samples: int, renderer: str) -> None:
-    """A RenderError naming the limit when this GL cannot multisample float targets ``samples`` times."""
-    most, name = msaa_limit(ctx)
-    if samples > most:
-        allowed = [n for n in MSAA_COUNTS if 1 < n <= most]
-        raise RenderError(f"--msaa {samples} exceeds this GL's {name} of {most} ({renderer})",
-                          hint=f"use --msaa {allowed[-1]}" if allowed else "leave --msaa out (or use --supersample)")
+def coverage_passes(samples: int, most: int, limit_name: str, renderer: str) -> int:
+    """How many coverage passes give ``samples`` where the GL allows ``most`` a pass: 1, or 2 of
+    half as many; a RenderError naming the limit where even that is too many."""
+    for passes in PASS_OFFSETS:
+        if samples // passes <= most:
+            return passes
+    allowed = [n for n in MSAA_COUNTS if 1 < n <= 2 * most]
+    raise RenderError(f"--msaa {samples} exceeds this GL's {limit_name} of {most} ({renderer})",
+                      hint=f"use --msaa {allowed[-1]}" if allowed else "leave --msaa out (or use --supersample)")
 
 
 def sample_positions(ctx: moderngl.Context, fbo: moderngl.Framebuffer, samples: int) -> np.ndarray:
@@ -98,50 +111,99 @@ STANDARD_POSITIONS = {
 }
 
 
-class Resolve:
-    """Multisampled colour targets of the main pass and their resolve into single-sample ones."""
+def shifted(view_projection: np.ndarray, offset: tuple[float, float], size: tuple[int, int]) -> np.ndarray:
+    """``view_projection`` with the image moved by ``offset`` pixels (so that a sample at p sees
+    what p - offset sees unshifted)."""
+    shift = np.eye(4)
+    shift[0, 3], shift[1, 3] = 2.0 * offset[0] / size[0], 2.0 * offset[1] / size[1]
+    return shift @ view_projection
 
-    def __init__(self, ctx: moderngl.Context, program_for, size: tuple[int, int], samples: int, targets: int,
-                 geometry_target: int | None, filter_name: str, depth: moderngl.Renderbuffer) -> None:
-        """``program_for(defines)``: the resolve program (shaders/resolve.*) with those defines;
-        ``geometry_target``: the index of the N/Z target, resolved front-most, or None."""
+
+class Msaa:
+    """The main pass's shaded targets (textures, read by the resolve), the coverage pass's
+    multisampled keys, and the resolved targets the frame is read from."""
+
+    def __init__(self, ctx: moderngl.Context, program_for: Callable[[str, dict], moderngl.Program],
+                 size: tuple[int, int], samples: int, targets: int, filter_name: str, reversed_depth: bool,
+                 renderer: str) -> None:
+        """``program_for(name, defines)``: a registry program (shaders/coverage.*, resolve.*);
+        ``targets``: the main pass's colour targets, the last of them its N/Z geometry target."""
         self.ctx, self.size, self.samples, self.filter = ctx, size, samples, filter_name
-        self.geometry_target = geometry_target
-        self.multisampled = [ctx.texture(size, 4, dtype="f4", samples=samples) for _ in range(targets)]
-        self.fbo = ctx.framebuffer(color_attachments=self.multisampled, depth_attachment=depth)
+        most, limit_name = msaa_limit(ctx)
+        self.offsets = PASS_OFFSETS[coverage_passes(samples, most, limit_name, renderer)]
+        per_pass = samples // len(self.offsets)
+        self.shaded = [ctx.texture(size, 4, dtype="f4") for _ in range(targets)]
+        self.depth = MainDepth(ctx, size, reversed_depth, per_pass)  # the coverage passes'
+        self.keys = [ctx.texture(size, 4, dtype="f4", samples=per_pass) for _ in self.offsets]
+        self.coverage_fbos = [ctx.framebuffer(color_attachments=[k], depth_attachment=self.depth.renderbuffer)
+                              for k in self.keys]
         self.resolved = [ctx.renderbuffer(size, 4, dtype="f4") for _ in range(targets)]
-        self.resolved_fbo = ctx.framebuffer(color_attachments=self.resolved)
-        self._sources = [ctx.framebuffer(color_attachments=[t]) for t in self.multisampled]
-        self._targets = [ctx.framebuffer(color_attachments=[t]) for t in self.resolved]
-        self.positions = sample_positions(ctx, self.fbo, samples)
-        defines = {"SAMPLES": samples}
-        self._filter = program_for({**defines, "RESOLVE_BLACKMAN_HARRIS": ""})
-        self._filter["u_weights"].write(resolve_weights(self.positions).astype(np.float32).tobytes())
-        self._nearest = program_for({**defines, "RESOLVE_NEAREST": ""})
-        self._vao = ctx.vertex_array(self._filter, [])
-        self._nearest_vao = ctx.vertex_array(self._nearest, [])
+        self.marks = ctx.depth_renderbuffer(size)  # STAGE_MARK's: which pixels need the search
+        self.resolved_fbo = ctx.framebuffer(color_attachments=self.resolved, depth_attachment=self.marks)
+        self.flags = ctx.texture(size, 1, dtype="f1")
+        self.flags_fbo = ctx.framebuffer(color_attachments=[self.flags])
+        gl_positions = sample_positions(ctx, self.coverage_fbos[0], per_pass)
+        self.positions = np.vstack([gl_positions - offset for offset in self.offsets])  # (samples, 2), 0..1
+        box = filter_name == "box"
+        weights = np.full((1, samples), 1.0 / samples) if box else resolve_weights(self.positions)
+        units = {"u_shaded": np.arange(targets), "u_coverage": targets + np.arange(len(self.keys)),
+                 "u_flags": np.array([targets + len(self.keys)])}
+        values = {"u_weights": weights.astype(np.float32), "u_pixel_weights": weights.sum(axis=1).astype(np.float32),
+                  "u_positions": (self.positions - 0.5).astype(np.float32)}
+        values.update({name: unit.astype(np.int32) for name, unit in units.items()})
+        self._stages: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
+        for stage in ("CLASSIFY", "MARK", "INTERIOR", "EDGE"):
+            program = program_for("resolve", {"TARGETS": targets, "GEOMETRY_TARGET": targets - 1,
+                                              "PASSES": len(self.offsets), "SAMPLES": per_pass,
+                                              "RADIUS": 0 if box else 1, f"STAGE_{stage}": ""})
+            for name, value in values.items():
+                if name in program:  # each stage reads some of them
+                    program[name].write(value.tobytes())
+            self._stages[stage] = program, ctx.vertex_array(program, [])
+
+    def draw_coverage(self, view_projection: np.ndarray, draw: Callable[[np.ndarray], None]) -> None:
+        """The coverage passes: ``draw(clip_matrix)`` draws every visible instance with the coverage
+        program (as the main pass draws them) for the camera shifted by each pass's offset."""
+        for fbo, offset in zip(self.coverage_fbos, self.offsets):
+            fbo.use()
+            fbo.viewport = (0, 0, *self.size)
+            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=self.depth.clear_value)
+            with self.depth.state():
+                draw(self.depth.clip_matrix(shifted(view_projection, offset, self.size)))
 
     def run(self) -> None:
-        """Every target resolved: box by a blit, Blackman-Harris and the geometry AOV by a fullscreen pass."""
-        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-        for index, (source, target) in enumerate(zip(self._sources, self._targets)):
-            if index == self.geometry_target:
-                self._draw(self._nearest, self._nearest_vao, index, target)
-            elif self.filter == "box":
-                self.ctx.copy_framebuffer(target, source)
-            else:
-                self._draw(self._filter, self._vao, index, target)
+        """Every target resolved into ``resolved_fbo``: the pixels classified, their neighbourhoods
+        marked in the depth buffer, then the fixed filter where no sample needs a search and the
+        search elsewhere (shaders/resolve.frag's stages)."""
+        ctx = self.ctx
+        ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        for unit, texture in enumerate(self.shaded + self.keys):
+            texture.use(unit)
+        ctx.disable(moderngl.DEPTH_TEST)
+        self._fullscreen(self.flags_fbo, "CLASSIFY")
+        self.flags.use(len(self.shaded) + len(self.keys))
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "1"  # always: the mark is written everywhere
+        masks = self.resolved_fbo.color_mask
+        self.resolved_fbo.color_mask = tuple((False,) * 4 for _ in self.resolved)
+        self._fullscreen(self.resolved_fbo, "MARK")
+        self.resolved_fbo.color_mask = masks
+        self.resolved_fbo.depth_mask = False
+        for stage, test in (("INTERIOR", "<"), ("EDGE", ">")):  # the fullscreen triangle's depth is 0.5
+            ctx.depth_func = test
+            self._fullscreen(self.resolved_fbo, stage)
+        self.resolved_fbo.depth_mask = True
+        ctx.depth_func = "<"
+        ctx.disable(moderngl.DEPTH_TEST)
 
-    def _draw(self, program: moderngl.Program, vao: moderngl.VertexArray, index: int,
-              target: moderngl.Framebuffer) -> None:
-        target.use()
-        target.viewport = (0, 0, *self.size)
-        self.multisampled[index].use(0)
-        program["u_samples"].value = 0
-        vao.render(moderngl.TRIANGLES, vertices=3)
+    def _fullscreen(self, fbo: moderngl.Framebuffer, stage: str) -> None:
+        fbo.use()
+        fbo.viewport = (0, 0, *self.size)
+        self._stages[stage][1].render(moderngl.TRIANGLES, vertices=3)
 
     def release(self) -> None:
-        for obj in (self._vao, self._nearest_vao, *self._sources, *self._targets, self.fbo, self.resolved_fbo,
-                    *self.multisampled, *self.resolved):
+        for program, vao in self._stages.values():
+            vao.release()
+        for obj in (*self.coverage_fbos, self.resolved_fbo, self.flags_fbo, self.flags, self.marks, *self.shaded,
+                    *self.keys, *self.resolved, self.depth.renderbuffer):
             obj.release()
-

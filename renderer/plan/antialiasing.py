@@ -1,5 +1,5 @@
 """Antialiasing as the plan sees it: supersampling (k x k shaded samples per pixel) and MSAA (N
-coverage samples per pixel, shaded once; renderer/gl/msaa.py), and the main pass's target memory.
+coverage samples per pixel, each taking the shade of a pixel nearby; renderer/gl/msaa.py), and the main pass's target memory.
 Pure: no GL (docs/antialiasing.md)."""
 from __future__ import annotations
 
@@ -10,11 +10,13 @@ MSAA_FILTERS = ("box", "blackman-harris")
 
 
 def target_bytes(width: int, height: int, color_targets: int, supersample: int = 1, msaa: int = 1) -> int:
-    """GPU memory of the main pass's targets: RGBA32F colour and 32-bit depth per sample (k^2 N of
-    them a pixel) and, with MSAA, the single-sample colour targets it resolves into."""
+    """GPU memory of the main pass's targets: RGBA32F colour and 32-bit depth per shaded sample
+    (k^2 a pixel) and, with MSAA, per coverage sample (k^2 N) an RGBA32F key and a depth, and the
+    single-sample colour targets the resolve writes (an upper bound where the GL takes two coverage
+    passes of N/2: their depth buffer is shared)."""
     pixels = width * height * supersample * supersample
-    resolved = 16 * color_targets if msaa > 1 else 0
-    return pixels * (msaa * (16 * color_targets + 4) + resolved)
+    coverage = msaa * (16 + 4) + 16 * color_targets if msaa > 1 else 0
+    return pixels * (16 * color_targets + 4 + coverage)
 
 
 def antialiasing_report(supersample: int, msaa: int, msaa_filter: str, framebuffer_bytes: int) -> dict[str, Any]:

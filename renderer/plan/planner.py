@@ -368,7 +368,8 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
             fields["sh_order"] = max(int(fields["sh_order"]), 2)
     else:
         planner.left_out.append("SH code and SH block: no DomeLight with a texture or SH coefficients")
-    fields["geometry_aov"] = bool({"Z", "N"} & set(settings.aovs))
+    # MSAA's resolve matches each coverage sample against the shaded pixels' N and Z
+    fields["geometry_aov"] = bool({"Z", "N"} & set(settings.aovs)) or settings.msaa > 1
     fields["vertex_color"] = any(m.colors is not None for m in scene.meshes)
     if not fields["vertex_color"]:
         planner.left_out.append("vertex colour attribute: no mesh has a per-vertex displayColor")
