@@ -7,10 +7,13 @@
 //
 // Four stages, so that the search runs only near edges (a CPU rasterizer runs both sides of a
 // branch, but skips a block whose every pixel fails the depth test):
-// STAGE_CLASSIFY: 1 where every sample of the pixel sees the surface at its centre, else 0;
-// STAGE_MARK: depth 0.75 where the whole (2 RADIUS + 1)^2 neighbourhood is 1, else 0.25;
-// STAGE_INTERIOR (drawn at depth 0.5, passing where 0.75): the fixed filter of the shaded pixels;
+// STAGE_CLASSIFY: 1 where every sample of the pixel sees the surface at its centre, else 0 (with
+// RADIUS 0 as the mark itself: depth 0.75 or 0.25);
+// STAGE_MARK (RADIUS 1): depth 0.75 where the whole 3x3 neighbourhood is 1, else 0.25;
+// STAGE_INTERIOR (drawn at depth 0.5, passing where 0.75): the fixed filter of the shaded pixels
+// (RADIUS 0 has none: the shaded targets are copied whole first);
 // STAGE_EDGE (passing where 0.25): each sample's search, as above.
+#include "common.glsl"
 uniform sampler2D u_shaded[TARGETS];       // the main pass's targets, shaded once per pixel
 uniform sampler2DMS u_coverage[PASSES];    // each coverage pass's keys, SAMPLES a pixel
 uniform vec2 u_positions[PASSES * SAMPLES];  // each sample's offset from its pixel's centre, in pixels
@@ -18,7 +21,7 @@ uniform float u_weights[(2 * RADIUS + 1) * (2 * RADIUS + 1) * PASSES * SAMPLES];
 #if defined(STAGE_INTERIOR) || defined(STAGE_EDGE)
 layout(location = 0) out vec4 out_values[TARGETS];
 #endif
-#ifdef STAGE_CLASSIFY
+#if defined(STAGE_CLASSIFY) && RADIUS > 0
 layout(location = 0) out float out_flag;
 #endif
 #ifdef STAGE_MARK
@@ -31,7 +34,8 @@ uniform float u_pixel_weights[(2 * RADIUS + 1) * (2 * RADIUS + 1)];  // each nei
 const float BACKGROUND_MISMATCH = 1e6;  // a sample that sees a surface never takes the background's shade
 const float NORMAL_WEIGHT = 0.25;       // a turn of 90 degrees weighs as a 25% depth difference
 const float DISTANCE_WEIGHT = 1e-4;     // among equal matches, the pixel centre nearest the sample
-const float SAME_SURFACE = 1e-3;        // a sample this close to its pixel's centre takes its shade unsearched
+const float SAME_SURFACE = 2e-3;        // a sample this close to its pixel's centre takes its shade unsearched
+                                        // (above the key's rounding: 1.2e-4 of depth, 4 degrees of normal)
 
 ivec2 last_pixel;
 
@@ -39,15 +43,16 @@ vec4 shaded(int target, ivec2 pixel) {
     return texelFetch(u_shaded[target], clamp(pixel, ivec2(0), last_pixel), 0);
 }
 
-float mismatch(vec4 key, vec4 geometry) {
-    bool sees = key.w > 0.0, shows = geometry.w > 0.0;
+float mismatch(float key, vec4 geometry) {
+    bool sees = key > 0.0, shows = geometry.w > 0.0;
     if (sees != shows) return BACKGROUND_MISMATCH;
     if (!sees) return 0.0;
-    return abs(key.w - geometry.w) / key.w + NORMAL_WEIGHT * (1.0 - dot(key.xyz, geometry.xyz));
+    float depth = key_depth(key);
+    return abs(depth - geometry.w) / depth + NORMAL_WEIGHT * (1.0 - dot(key_normal(key), geometry.xyz));
 }
 
 // The 1x pixel whose shade the sample of `pixel` at `offset` with `key` takes.
-ivec2 source_of(ivec2 pixel, vec4 key, vec2 offset) {
+ivec2 source_of(ivec2 pixel, float key, vec2 offset) {
     ivec2 best = pixel;
     float best_cost = 2.0 * BACKGROUND_MISMATCH;
     for (int dy = -1; dy <= 1; ++dy) {
@@ -64,8 +69,8 @@ ivec2 source_of(ivec2 pixel, vec4 key, vec2 offset) {
     return best;
 }
 
-vec4 key_of(ivec2 pixel, int pass, int s) {
-    return texelFetch(u_coverage[pass], clamp(pixel, ivec2(0), last_pixel), s);
+float key_of(ivec2 pixel, int pass, int s) {
+    return texelFetch(u_coverage[pass], clamp(pixel, ivec2(0), last_pixel), s).r;
 }
 
 
@@ -78,7 +83,11 @@ void main() {
     for (int pass = 0; pass < PASSES; ++pass) {
         for (int s = 0; s < SAMPLES; ++s) same = same && mismatch(key_of(p, pass, s), own) < SAME_SURFACE;
     }
+#if RADIUS > 0
     out_flag = same ? 1.0 : 0.0;
+#else
+    gl_FragDepth = same ? 0.75 : 0.25;
+#endif
 }
 #endif
 
@@ -125,7 +134,7 @@ void main() {
             float own_weight = 0.0;  // of the samples of q that see the surface at q's centre
             for (int pass = 0; pass < PASSES; ++pass) {
                 for (int s = 0; s < SAMPLES; ++s, ++w) {
-                    vec4 key = key_of(q, pass, s);
+                    float key = key_of(q, pass, s);
                     if (mismatch(key, own) < SAME_SURFACE) {
                         own_weight += u_weights[w];
                         continue;
@@ -141,11 +150,11 @@ void main() {
     }
     for (int t = 0; t < TARGETS; ++t) out_values[t] = sums[t];
     // N and Z: the front-most of the pixel's own samples that sees a surface, or the background (0)
-    vec4 front = vec4(0.0);
+    float front = 0.0;
     int front_sample = -1;
     for (int i = 0; i < PASSES * SAMPLES; ++i) {
-        vec4 key = key_of(p, i / SAMPLES, i % SAMPLES);
-        if (key.w > 0.0 && (front_sample < 0 || key.w < front.w)) {
+        float key = key_of(p, i / SAMPLES, i % SAMPLES);
+        if (key > 0.0 && (front_sample < 0 || key_depth(key) < key_depth(front))) {
             front = key;
             front_sample = i;
         }

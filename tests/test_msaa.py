@@ -1,6 +1,8 @@
 """MSAA (renderer/gl/msaa.py): coverage at geometry edges against the analytic coverage of a lit
-quad seen head-on, shading once per pixel (interiors equal the 1x render), the two resolves, the
-geometry AOV's front-most rule, the settings' checks and what the plan and the EXRs say of it."""
+quad seen head-on, shading once per pixel (interiors equal the 1x render), edge samples taking the
+shade of the pixel nearby that shows their surface, 8 samples in two passes where the GL allows 4,
+the two resolves, the geometry AOV's front-most rule, the settings' checks and what the plan and
+the EXRs say of it."""
 from __future__ import annotations
 
 import json
@@ -12,7 +14,7 @@ import pytest
 from renderer.cli import main
 from renderer.errors import RenderError, UsageError
 from renderer.frame_loop import Renderer, RenderSettings, render_sequence
-from renderer.gl.msaa import msaa_limit, resolve_weights
+from renderer.gl.msaa import coverage_passes, msaa_limit, resolve_weights
 from renderer.io.usd import load_usd
 from renderer.plan import make_plan
 from renderer.plan.antialiasing import target_bytes
@@ -48,7 +50,7 @@ def _quad_in_pixels(r: Renderer) -> np.ndarray:
 
 def _sample_points(r: Renderer) -> np.ndarray:
     """(H, W, samples, 2) where the GL puts each pixel's samples, in the units of ``_quad_in_pixels``."""
-    positions = r.main_pass.resolve.positions
+    positions = r.main_pass.msaa.positions
     cols, rows = np.meshgrid(np.arange(SIZE), np.arange(SIZE)[::-1])  # rows counted from the bottom, top first
     return np.stack([cols[..., None] + positions[:, 0], rows[..., None] + positions[:, 1]], axis=-1)
 
@@ -90,7 +92,7 @@ def test_msaa_4_gives_the_sample_coverage_at_edges_and_1x_only_0_or_1(quad_stage
     four, r4 = _render(quad_stage, gl_ctx, msaa=4)
     poly = _quad_in_pixels(r4)
     area = _area_coverage(poly)
-    positions = r4.main_pass.resolve.positions
+    positions = r4.main_pass.msaa.positions
     assert positions.shape == (4, 2) and np.all((positions > 0) & (positions < 1))
     expected = _inside(poly, _sample_points(r4)).mean(axis=-1)
     edge = (area > 0) & (area < 1)
@@ -135,7 +137,7 @@ def test_blackman_harris_differs_from_box_only_at_edges(quad_stage, gl_ctx):
     assert np.abs(bh[far, :3] - box[far, :3]).max() < 2e-3 * scale  # only the shading's curvature is left
     assert np.abs(bh[near_edge, 3] - box[near_edge, 3]).max() > 0.02
     assert np.sum(bh[..., 3]) == pytest.approx(np.sum(box[..., 3]), rel=0.01)  # the weights keep the energy
-    weights = resolve_weights(r_bh.main_pass.resolve.positions)
+    weights = resolve_weights(r_bh.main_pass.msaa.positions)
     assert weights.sum() == pytest.approx(1.0) and weights[4].sum() > 0.5  # the pixel's own samples weigh most
     r_box.release()
     r_bh.release()
@@ -180,12 +182,53 @@ def test_cli_msaa_3_is_a_usage_error(quad_stage, tmp_path, capsys):
     assert not list(tmp_path.glob("*.exr"))
 
 
-def test_more_samples_than_the_gl_allows_name_the_limit(quad_stage, gl_ctx):
-    most, name = msaa_limit(gl_ctx)
-    if most >= 8:
-        pytest.skip(f"this GL multisamples float targets {most} times")
-    with pytest.raises(RenderError, match=f"--msaa 8 exceeds this GL's {name} of {most}"):
-        _render(quad_stage, gl_ctx, msaa=8)
+def test_msaa_8_gives_eight_coverage_levels_where_the_gl_allows_four(quad_stage, gl_ctx):
+    """Where the GL multisamples 4 times, --msaa 8 is two coverage passes of 4 with the camera
+    shifted by -1/16 and +1/16 of a pixel: eight distinct sample rows and columns."""
+    most, _ = msaa_limit(gl_ctx)
+    eight, r8 = _render(quad_stage, gl_ctx, msaa=8)
+    four, r4 = _render(quad_stage, gl_ctx, msaa=4)
+    msaa = r8.main_pass.msaa
+    assert len(msaa.offsets) == (1 if most >= 8 else 2) and msaa.positions.shape == (8, 2)
+    assert np.all((msaa.positions >= 0) & (msaa.positions < 1))
+    if len(msaa.offsets) == 2:
+        assert len(np.unique(np.round(msaa.positions[:, 0] * 16))) == 8
+        assert len(np.unique(np.round(msaa.positions[:, 1] * 16))) == 8
+    poly = _quad_in_pixels(r8)
+    area = _area_coverage(poly)
+    edge = (area > 0) & (area < 1)
+    assert np.allclose(eight[..., 3], _inside(poly, _sample_points(r8)).mean(axis=-1), atol=1e-6)
+    assert len(set(np.round(np.unique(eight[edge, 3]) * 8, 6))) >= 6
+    err_four, err_eight = (np.abs(x[edge, 3] - area[edge]).mean() for x in (four, eight))
+    assert err_eight < 0.8 * err_four
+    r8.release()
+    r4.release()
+
+
+def test_more_samples_than_two_passes_give_name_the_limit():
+    assert coverage_passes(4, 4, "GL_MAX_SAMPLES", "a GL") == 1
+    assert coverage_passes(8, 4, "GL_MAX_SAMPLES", "a GL") == 2
+    with pytest.raises(RenderError, match="--msaa 8 exceeds this GL's GL_MAX_SAMPLES of 2 \\(a GL\\)") as caught:
+        coverage_passes(8, 2, "GL_MAX_SAMPLES", "a GL")
+    assert caught.value.hint == "use --msaa 4"
+
+
+def test_an_edge_sample_takes_the_shade_of_the_pixel_nearby_that_shows_its_surface(quad_stage, gl_ctx):
+    """A pixel whose centre misses the quad but whose samples hit it shows the quad as the
+    neighbouring pixel shaded it (the point light's gradient is smooth over a pixel), in the share
+    its covered samples give."""
+    one, r1 = _render(quad_stage, gl_ctx)
+    four, r4 = _render(quad_stage, gl_ctx, msaa=4)
+    outside = (one[..., 3] == 0) & (four[..., 3] > 0)
+    assert outside.sum() > 20
+    colour = four[outside, 0] / four[outside, 3]  # the covered samples' mean shade
+    assert colour.min() > 0.05 * one[..., 0].max()
+    for (y, x), c in zip(zip(*np.nonzero(outside)), colour):
+        window = one[max(y - 1, 0):y + 2, max(x - 1, 0):x + 2]
+        shown = window[window[..., 3] == 1.0, 0]  # the quad's pixels around it, as 1x shaded them
+        assert shown.min() * (1 - 1e-5) <= c <= shown.max() * (1 + 1e-5)
+    r1.release()
+    r4.release()
 
 
 def test_exr_records_the_msaa_settings(quad_stage, gl_ctx, tmp_path):
@@ -205,9 +248,12 @@ def test_the_plan_counts_the_samples_and_their_memory(quad_stage):
         aa = plan.antialiasing
         assert aa["coverage_samples_per_pixel"] == supersample ** 2 * msaa
         assert aa["shaded_samples_per_pixel"] == supersample ** 2
-        expected = SIZE * SIZE * supersample ** 2 * (msaa * (16 + 4) + (16 if msaa > 1 else 0))
-        assert aa["target_bytes"] == plan.memory["framebuffer"] == expected == target_bytes(SIZE, SIZE, 1,
-                                                                                            supersample, msaa)
+        targets = plan.variant.color_targets
+        assert targets == (2 if msaa > 1 else 1)  # MSAA's resolve matches samples against N and Z
+        coverage = msaa * (16 + 4) + 16 * targets if msaa > 1 else 0  # keys and depth a sample, the resolved
+        expected = SIZE * SIZE * supersample ** 2 * (16 * targets + 4 + coverage)
+        assert aa["target_bytes"] == plan.memory["framebuffer"] == expected == target_bytes(
+            SIZE, SIZE, targets, supersample, msaa)
 
 
 def test_inspect_and_a_render_job_carry_msaa(quad_stage, tmp_path, capsys):

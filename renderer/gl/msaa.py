@@ -7,7 +7,8 @@ for every 4x4 block a triangle touches in any sample, and the demo's spheres are
 triangle, so multisampled shading cost 2x the 1x pass there. Here the costly shader runs exactly as
 at 1x, and the coverage pass's shader writes one key: a normal and a depth.
 
-- Coverage: N samples a pixel in multisampled RGBA32F keys (``coverage.*``). Where the GL allows
+- Coverage: N samples a pixel in multisampled R32F keys (``coverage.*``): the depth along the
+  view axis with the normal in its lowest mantissa bits (shaders/include/common.glsl). Where the GL allows
   fewer than N but at least N/2, two passes of N/2, each with the camera shifted by a sixteenth of
   a pixel diagonally (``PASS_OFFSETS``): the two standard 4x patterns make an 8-rooks pattern.
 - Matching (``shaders/resolve.frag``): among the 3x3 pixels around the sample's pixel, the one
@@ -134,7 +135,7 @@ class Msaa:
         per_pass = samples // len(self.offsets)
         self.shaded = [ctx.texture(size, 4, dtype="f4") for _ in range(targets)]
         self.depth = MainDepth(ctx, size, reversed_depth, per_pass)  # the coverage passes'
-        self.keys = [ctx.texture(size, 4, dtype="f4", samples=per_pass) for _ in self.offsets]
+        self.keys = [ctx.texture(size, 1, dtype="f4", samples=per_pass) for _ in self.offsets]
         self.coverage_fbos = [ctx.framebuffer(color_attachments=[k], depth_attachment=self.depth.renderbuffer)
                               for k in self.keys]
         self.resolved = [ctx.renderbuffer(size, 4, dtype="f4") for _ in range(targets)]
@@ -152,7 +153,9 @@ class Msaa:
                   "u_positions": (self.positions - 0.5).astype(np.float32)}
         values.update({name: unit.astype(np.int32) for name, unit in units.items()})
         self._stages: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
-        for stage in ("CLASSIFY", "MARK", "INTERIOR", "EDGE"):
+        self._copies = [(ctx.framebuffer(color_attachments=[r]), ctx.framebuffer(color_attachments=[t]))
+                        for r, t in zip(self.resolved, self.shaded)] if box else []
+        for stage in ("CLASSIFY", "EDGE") if box else ("CLASSIFY", "MARK", "INTERIOR", "EDGE"):
             program = program_for("resolve", {"TARGETS": targets, "GEOMETRY_TARGET": targets - 1,
                                               "PASSES": len(self.offsets), "SAMPLES": per_pass,
                                               "RADIUS": 0 if box else 1, f"STAGE_{stage}": ""})
@@ -172,26 +175,35 @@ class Msaa:
                 draw(self.depth.clip_matrix(shifted(view_projection, offset, self.size)))
 
     def run(self) -> None:
-        """Every target resolved into ``resolved_fbo``: the pixels classified, their neighbourhoods
-        marked in the depth buffer, then the fixed filter where no sample needs a search and the
-        search elsewhere (shaders/resolve.frag's stages)."""
+        """Every target resolved into ``resolved_fbo``: the pixels classified and their
+        neighbourhoods marked in the depth buffer, then the fixed filter (the box's: a copy) where
+        no sample needs a search, and the search elsewhere (shaders/resolve.frag's stages)."""
         ctx = self.ctx
         ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
         for unit, texture in enumerate(self.shaded + self.keys):
             texture.use(unit)
-        ctx.disable(moderngl.DEPTH_TEST)
-        self._fullscreen(self.flags_fbo, "CLASSIFY")
-        self.flags.use(len(self.shaded) + len(self.keys))
+        masks = self.resolved_fbo.color_mask
+        no_colour = tuple((False,) * 4 for _ in self.resolved)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "1"  # always: the mark is written everywhere
-        masks = self.resolved_fbo.color_mask
-        self.resolved_fbo.color_mask = tuple((False,) * 4 for _ in self.resolved)
-        self._fullscreen(self.resolved_fbo, "MARK")
+        if "MARK" in self._stages:
+            ctx.disable(moderngl.DEPTH_TEST)
+            self._fullscreen(self.flags_fbo, "CLASSIFY")
+            self.flags.use(len(self.shaded) + len(self.keys))
+            ctx.enable(moderngl.DEPTH_TEST)
+            self.resolved_fbo.color_mask = no_colour
+            self._fullscreen(self.resolved_fbo, "MARK")
+        else:
+            for target, source in self._copies:
+                ctx.copy_framebuffer(target, source)
+            self.resolved_fbo.color_mask = no_colour
+            self._fullscreen(self.resolved_fbo, "CLASSIFY")
         self.resolved_fbo.color_mask = masks
         self.resolved_fbo.depth_mask = False
         for stage, test in (("INTERIOR", "<"), ("EDGE", ">")):  # the fullscreen triangle's depth is 0.5
-            ctx.depth_func = test
-            self._fullscreen(self.resolved_fbo, stage)
+            if stage in self._stages:
+                ctx.depth_func = test
+                self._fullscreen(self.resolved_fbo, stage)
         self.resolved_fbo.depth_mask = True
         ctx.depth_func = "<"
         ctx.disable(moderngl.DEPTH_TEST)
@@ -204,6 +216,6 @@ class Msaa:
     def release(self) -> None:
         for program, vao in self._stages.values():
             vao.release()
-        for obj in (*self.coverage_fbos, self.resolved_fbo, self.flags_fbo, self.flags, self.marks, *self.shaded,
+        for obj in (*self.coverage_fbos, *(fbo for pair in self._copies for fbo in pair), self.resolved_fbo, self.flags_fbo, self.flags, self.marks, *self.shaded,
                     *self.keys, *self.resolved, self.depth.renderbuffer):
             obj.release()
