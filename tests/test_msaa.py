@@ -250,7 +250,7 @@ def test_the_plan_counts_the_samples_and_their_memory(quad_stage):
         assert aa["shaded_samples_per_pixel"] == supersample ** 2
         targets = plan.variant.color_targets
         assert targets == (2 if msaa > 1 else 1)  # MSAA's resolve matches samples against N and Z
-        coverage = msaa * (16 + 4) + 16 * targets if msaa > 1 else 0  # keys and depth a sample, the resolved
+        coverage = msaa * (4 + 4) + 16 * targets if msaa > 1 else 0  # key and depth a sample, the resolved
         expected = SIZE * SIZE * supersample ** 2 * (16 * targets + 4 + coverage)
         assert aa["target_bytes"] == plan.memory["framebuffer"] == expected == target_bytes(
             SIZE, SIZE, targets, supersample, msaa)

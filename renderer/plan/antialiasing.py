@@ -11,11 +11,11 @@ MSAA_FILTERS = ("box", "blackman-harris")
 
 def target_bytes(width: int, height: int, color_targets: int, supersample: int = 1, msaa: int = 1) -> int:
     """GPU memory of the main pass's targets: RGBA32F colour and 32-bit depth per shaded sample
-    (k^2 a pixel) and, with MSAA, per coverage sample (k^2 N) an RGBA32F key and a depth, and the
+    (k^2 a pixel) and, with MSAA, per coverage sample (k^2 N) an R32F key and a depth, and the
     single-sample colour targets the resolve writes (an upper bound where the GL takes two coverage
     passes of N/2: their depth buffer is shared)."""
     pixels = width * height * supersample * supersample
-    coverage = msaa * (16 + 4) + 16 * color_targets if msaa > 1 else 0
+    coverage = msaa * (4 + 4) + 16 * color_targets if msaa > 1 else 0
     return pixels * (16 * color_targets + 4 + coverage)
 
 
