@@ -33,12 +33,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.doc_sections import made_by, write_section  # noqa: E402
+from benchmarks.reference_cache import pixel_area_reference  # noqa: E402
 from benchmarks.shadow_quality import relative_rmse  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.usd import load_usd  # noqa: E402
 from renderer.reference import render as reference  # noqa: E402
-from renderer.tools.quality import reference_frames  # noqa: E402
 
 SCENE = ROOT / "scenes" / "courtyard.usda"
 CONTACT = 0.3  # m, on every light where a setting asks
@@ -109,7 +109,8 @@ def main() -> None:
     instance = np.full(size[0] * size[1], -1)
     instance[point.hits.pixels] = point.hits.instance
     edges = geometry_edges(instance.reshape(size[1], size[0]))
-    area_beauty, area_visibility = reference_frames(load_usd(SCENE), [1.0], *size, None)[1.0]
+    area = pixel_area_reference(SCENE, 1.0, *size)
+    area_beauty, area_visibility = area.beauty, area.visibility
     renderers, first = {}, {}
     for s in SETTINGS:
         r = Renderer(demo(s), RenderSettings(width=size[0], height=size[1], supersample=s.supersample,

@@ -21,31 +21,17 @@ sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
 from benchmarks.doc_sections import made_by, write_section  # noqa: E402
+from benchmarks.reference_cache import SAMPLES as REFERENCE_SAMPLES, pixel_area_reference  # noqa: E402
 from renderer.errors import RenderError  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.gl.entry_points import gl_function  # noqa: E402
-from renderer.reference.shade import render as reference_render  # noqa: E402
 from renderer.tools.quality import relative_rmse  # noqa: E402
 
 SETTINGS = {"1x": {}, "--msaa 4": {"msaa": 4}, "--msaa 4 --msaa-filter blackman-harris":
             {"msaa": 4, "msaa_filter": "blackman-harris"}, "--msaa 8": {"msaa": 8}, "--supersample 2": {"supersample": 2}}
-REFERENCE_SAMPLES = 4  # rays per pixel side
 GL_FRAGMENT_SHADER_INVOCATIONS = 0x82F4  # ARB_pipeline_statistics_query
 GL_QUERY_RESULT = 0x8866
-
-
-def reference(scene, t: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """(area-sampled beauty, geometry-edge mask): a pixel is at a geometry edge where its 4x4 rays
-    do not all hit the same instance (a miss counts as one more)."""
-    k = REFERENCE_SAMPLES
-    ref = reference_render(scene, t, width * k, height * k, None)
-    beauty = ref.beauty.astype(np.float64).reshape(height, k, width, k, -1).mean(axis=(1, 3))
-    ids = np.full(width * k * height * k, -1, dtype=np.int64)
-    ids[ref.hits.pixels] = ref.hits.instance
-    ids = ids.reshape(height, k, width, k)
-    edge = ids.max(axis=(1, 3)) != ids.min(axis=(1, 3))
-    return beauty, edge
 
 
 def edge_errors(pixels: np.ndarray, ref: np.ndarray, edge: np.ndarray) -> tuple[float, float]:
@@ -86,9 +72,11 @@ def main() -> None:
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
     width, height, frames = args.width, args.height, [float(f) for f in args.frames.split(",")]
-    scene = renderer.load(ROOT / "scenes" / "courtyard.usda")
+    scene_file = ROOT / "scenes" / "courtyard.usda"
+    scene = renderer.load(scene_file)
     t0 = time.perf_counter()
-    refs = {t: reference(scene, t, width, height) for t in frames}
+    refs = {t: (ref.beauty, ref.edges) for t in frames
+            for ref in [pixel_area_reference(scene_file, t, width, height)]}
     print(f"reference: {time.perf_counter() - t0:.0f} s", flush=True)
     ctx = create_context()  # one context for every renderer, so that their frames can interleave
     renderers: dict[str, Renderer] = {}

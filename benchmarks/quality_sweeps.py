@@ -23,6 +23,7 @@ sys.path.insert(0, str(ROOT))
 
 import renderer  # noqa: E402
 from benchmarks.doc_sections import made_by, write_section  # noqa: E402
+from benchmarks.reference_cache import pixel_area_reference  # noqa: E402
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.io.exr import read_exr  # noqa: E402
 from renderer.tools.quality import plot, reference_frames, relative_rmse, run_sweep  # noqa: E402
@@ -95,7 +96,10 @@ def demo_section(width: int, height: int) -> list[str]:
     and gigabytes a frame), plotted into docs/images/quality_courtyard_full.png."""
     ctx = create_context()
     gl = renderer_string(ctx)
-    results = run_sweep(renderer.load(ROOT / "scenes" / "courtyard.usda"), [1.0], width, height, ctx=ctx)
+    scene_file = ROOT / "scenes" / "courtyard.usda"
+    ref = pixel_area_reference(scene_file, 1.0, width, height)
+    results = run_sweep(renderer.load(scene_file), [1.0], width, height, ctx=ctx,
+                        references={1.0: (ref.beauty, ref.visibility)})
     ctx.release()
     image = ROOT / "docs" / "images" / "quality_courtyard_full.png"
     plot(results, str(image), f"courtyard.usda, {width}x{height}, frame 1")

@@ -193,10 +193,12 @@ def mark_pareto(results: list[QualityResult]) -> None:
 def run_sweep(scene: Scene, frames: list[float], width: int, height: int, camera: str | None = None,
               sweep: list[QualitySetting] | None = None, ctx: moderngl.Context | None = None,
               repeats: int = 3, reference_samples: int = REFERENCE_SAMPLES,
-              on_result: Callable[[QualityResult], None] | None = None) -> list[QualityResult]:
-    """Every setting of ``sweep`` rendered on ``frames`` and measured against the reference."""
+              on_result: Callable[[QualityResult], None] | None = None,
+              references: dict[float, tuple[np.ndarray, dict[str, np.ndarray]]] | None = None) -> list[QualityResult]:
+    """Every setting of ``sweep`` rendered on ``frames`` and measured against the reference
+    (``references``: ``reference_frames``'s answer, where the caller has it already)."""
     sweep = sweep or default_sweep(scene)
-    refs = reference_frames(scene, frames, width, height, camera, reference_samples)  # exact: independent of the settings
+    refs = references or reference_frames(scene, frames, width, height, camera, reference_samples)  # exact: independent of the settings
     ctx = ctx or create_context()  # one context for the sweep (a Renderer releases only contexts it made)
     results = []
     for setting in sweep:
