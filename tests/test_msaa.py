@@ -19,7 +19,7 @@ from renderer.io.usd import load_usd
 from renderer.plan import make_plan
 from renderer.plan.antialiasing import target_bytes
 
-from conftest import camera, light, material, mesh, translate, write_stage
+from conftest import box_mesh, camera, light, material, mesh, translate, write_stage
 
 SIZE = 64
 # A convex quad in the plane z = 0, facing the camera on +Z, with edges at four different slopes.
@@ -229,6 +229,45 @@ def test_an_edge_sample_takes_the_shade_of_the_pixel_nearby_that_shows_its_surfa
         assert shown.min() * (1 - 1e-5) <= c <= shown.max() * (1 + 1e-5)
     r1.release()
     r4.release()
+
+
+def _turned(about_y: float, about_x: float) -> np.ndarray:
+    """A rotation by ``about_x`` degrees about X, then ``about_y`` about Y (column vectors)."""
+    y, x = np.radians(about_y), np.radians(about_x)
+    m = np.eye(4)
+    m[:3, :3] = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]]) @ \
+        np.array([[1, 0, 0], [0, np.cos(x), -np.sin(x)], [0, np.sin(x), np.cos(x)]])
+    return m
+
+
+def test_a_crease_inside_one_mesh_is_smoothed_too(tmp_path, gl_ctx):
+    """A cube turned to show three faces, lit from one side: along its creases the samples of each
+    face find that face's pixels by their normals (depth alone cannot tell them apart there), so
+    MSAA 4 comes much nearer a 4x4 supersampled render than 1x does."""
+    points, counts, indices = box_mesh((-0.8, -0.8, -0.8), (0.8, 0.8, 0.8))
+    stage = write_stage(tmp_path, material(diffuse=(0.8, 0.8, 0.8)),
+                        mesh("/Cube", points @ _turned(40.0, 25.0)[:3, :3].T, counts, indices),
+                        light("DistantLight", "/Sun", _turned(50.0, -30.0), intensity=2.0, normalize=True),
+                        camera(eye=(0.0, 0.0, EYE_DISTANCE), target=(0.0, 0.0, 0.0)))
+    one, r1 = _render(stage, gl_ctx)
+    four, r4 = _render(stage, gl_ctx, msaa=4)
+    fine, r16 = _render(stage, gl_ctx, supersample=4)
+    inside = np.ones((SIZE, SIZE), dtype=bool)  # pixels whose whole 3x3 neighbourhood is on the cube at 1x
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            inside &= np.roll(np.roll(one[..., 3] == 1.0, dy, axis=0), dx, axis=1)
+    spread = np.zeros((SIZE, SIZE))
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            spread = np.maximum(spread, np.abs(np.roll(np.roll(one[..., 0], dy, axis=0), dx, axis=1) - one[..., 0]))
+    crease = inside & (spread > 0.1 * one[..., 0].max())  # two faces of different brightness meet here
+    assert crease.sum() > 40
+    err_one, err_four = (np.abs(x[crease, 0] - fine[crease, 0]).mean() for x in (one, four))
+    assert err_four < 0.5 * err_one
+    faces = np.unique(np.round(one[inside & ~crease, 0], 3))
+    assert len(faces) >= 3  # three faces, three brightnesses
+    for r in (r1, r4, r16):
+        r.release()
 
 
 def test_exr_records_the_msaa_settings(quad_stage, gl_ctx, tmp_path):
