@@ -3,8 +3,9 @@
 Closed forms: a rect light on a Lambertian floor against Lambert's polygon formula (every pixel
 within 1%, also with the rect partly below the floor's horizon), a sphere light against its exact
 form factor (also partly below the horizon). Disk and cylinder lights against the ray-cast
-reference's area sampling (1% mean), Blinn-Phong specular from a rect light against the reference
-(relative RMSE and energy ratio, the bounds of docs/radiometry.md), and ``normalize`` on and off.
+reference's area sampling (1% mean), Blinn-Phong specular from a rect and a sphere light against the
+reference (relative RMSE and energy ratio, the bounds of docs/radiometry.md), and ``normalize`` on
+and off.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from conftest import assert_close, camera, ground, light, material, plane_points, render, write_stage
+from conftest import assert_close, camera, ground, light, material, plane_points, render, translate, write_stage
 from renderer.errors import SceneError
 from renderer.io.usd import load_usd
 from renderer.reference import render as reference_render
@@ -219,6 +220,29 @@ def test_blinn_phong_specular_from_a_rect_light_against_the_reference(tmp_path, 
     rmse, energy = specular_error(rgb(img)[..., 0], ref.beauty[..., 0].astype(np.float64))
     print(f"roughness {roughness}: specular relative RMSE {rmse:.4f}, energy ratio {energy:.4f}")
     rmse_bound, energy_bound = SPECULAR_BOUNDS[roughness]
+    assert rmse < rmse_bound and abs(energy - 1.0) < energy_bound
+
+
+# The sphere's specular against the reference's integral of the lobe over the sphere, on the same
+# black-diffuse floor (shaders/include/area_lights.glsl blends the Gaussian's cover, for a cap wide
+# against the lobe, with the lobe at the centre, for a narrow one). Measured on llvmpipe, relative
+# RMSE and energy ratio, (radius m, roughness): (0.05, 0.8) 0.0005 and 1.000, (0.05, 0.3) 0.014 and
+# 0.999, (0.3, 0.8) 0.009 and 1.004, (0.3, 0.3) 0.036 and 0.987. The Gaussian alone gave 0.37 and
+# 0.72 under both rough lobes: a narrow cap took the Gaussian's slope for the lobe's.
+SPHERE_SPECULAR_BOUNDS = {(0.05, 0.8): (0.01, 0.01), (0.05, 0.3): (0.03, 0.01),
+                          (0.3, 0.8): (0.02, 0.01), (0.3, 0.3): (0.05, 0.02)}  # relative RMSE, |energy - 1|
+
+
+@pytest.mark.parametrize("radius, roughness", sorted(SPHERE_SPECULAR_BOUNDS))
+def test_blinn_phong_specular_from_a_sphere_light_against_the_reference(tmp_path, gl_ctx, radius, roughness):
+    stage = write_stage(tmp_path, ground(), material(diffuse=(0.0,) * 3, specular=(0.5,) * 3, roughness=roughness),
+                        camera(), light("SphereLight", "/Ball", translate((0.0, 1.2, -1.0)), intensity=3.0,
+                                        radius=radius, normalize=True, shadow_enable=False))
+    img, _ = render(stage, gl_ctx, size=64)
+    ref = reference_render(load_usd(stage), 1.0, 64, 64)
+    rmse, energy = specular_error(rgb(img)[..., 0], ref.beauty[..., 0].astype(np.float64))
+    print(f"radius {radius}, roughness {roughness}: specular relative RMSE {rmse:.4f}, energy ratio {energy:.4f}")
+    rmse_bound, energy_bound = SPHERE_SPECULAR_BOUNDS[radius, roughness]
     assert rmse < rmse_bound and abs(energy - 1.0) < energy_bound
 
 
