@@ -201,12 +201,13 @@ def specular_error(actual: np.ndarray, expected: np.ndarray) -> tuple[float, flo
     return rmse, float(actual.sum() / expected.sum())
 
 
-# The Gaussian-coverage specular (shaders/include/area_lights.glsl, brdf.glsl's lobe_sigmas) against
-# the reference's integral of the Blinn-Phong lobe over the rect (a black-diffuse floor: the image is
-# the specular alone). Measured on llvmpipe: roughness 0.3 (n = 245) relative RMSE 0.031, energy
-# 1.010; roughness 0.6 (n = 14) 0.250 and 1.217 (the wide lobe's Gaussian overshoots where it
-# crosses the floor's horizon). The bounds hold those (docs/radiometry.md, "Area lights").
-SPECULAR_BOUNDS = {0.3: (0.04, 0.03), 0.6: (0.28, 0.25)}  # relative RMSE, |energy ratio - 1|
+# The Gaussian-coverage specular (shaders/include/area_lights.glsl, brdf.glsl's lobe_sigmas), blended
+# with the lobe at the centre where the emitter is narrow against the lobe, against the reference's
+# integral of the Blinn-Phong lobe over the rect (a black-diffuse floor: the image is the specular
+# alone). Measured on llvmpipe: roughness 0.3 (n = 245) relative RMSE 0.031, energy 1.010; roughness
+# 0.6 (n = 14) 0.121 and 0.943 (the Gaussian alone: 0.250 and 1.217, its wide lobe overshooting
+# where it crosses the floor's horizon). The bounds hold those (docs/radiometry.md, "Area lights").
+SPECULAR_BOUNDS = {0.3: (0.04, 0.03), 0.6: (0.15, 0.08)}  # relative RMSE, |energy ratio - 1|
 
 
 @pytest.mark.parametrize("roughness", sorted(SPECULAR_BOUNDS))
@@ -224,11 +225,10 @@ def test_blinn_phong_specular_from_a_rect_light_against_the_reference(tmp_path, 
 
 
 # The sphere's specular against the reference's integral of the lobe over the sphere, on the same
-# black-diffuse floor (shaders/include/area_lights.glsl blends the Gaussian's cover, for a cap wide
-# against the lobe, with the lobe at the centre, for a narrow one). Measured on llvmpipe, relative
-# RMSE and energy ratio, (radius m, roughness): (0.05, 0.8) 0.0005 and 1.000, (0.05, 0.3) 0.014 and
-# 0.999, (0.3, 0.8) 0.009 and 1.004, (0.3, 0.3) 0.036 and 0.987. The Gaussian alone gave 0.37 and
-# 0.72 under both rough lobes: a narrow cap took the Gaussian's slope for the lobe's.
+# black-diffuse floor. Measured on llvmpipe, relative RMSE and energy ratio, (radius m, roughness):
+# (0.05, 0.8) 0.0005 and 1.000, (0.05, 0.3) 0.014 and 0.999, (0.3, 0.8) 0.009 and 1.004, (0.3, 0.3)
+# 0.036 and 0.987. The Gaussian alone gave 0.37 and 0.72 under both rough lobes: a narrow cap took
+# the Gaussian's slope for the lobe's.
 SPHERE_SPECULAR_BOUNDS = {(0.05, 0.8): (0.01, 0.01), (0.05, 0.3): (0.03, 0.01),
                           (0.3, 0.8): (0.02, 0.01), (0.3, 0.3): (0.05, 0.02)}  # relative RMSE, |energy - 1|
 

@@ -139,3 +139,15 @@ def test_the_penumbra_widens_with_the_light_as_the_reference_does(plates):
         assert widths[large][0] > 1.3 * widths[small][0], widths
     for size, (ours, truth) in widths.items():  # measured equal to a pixel row (before: 0.15 m for every size)
         assert abs(ours - truth) < 0.15 * truth + 0.01, (size, widths)
+
+
+def test_the_shader_balls_specular_against_the_area_sampled_reference(gl_ctx):
+    """With the lights' specular on. The floor and backdrop (roughness 0.9, Blinn-Phong n ~ 1) see
+    lights narrow against their lobe, where the Gaussian model alone gave 17% too little specular
+    (beauty relative RMSE 0.191, mean 0.820 of the reference's); with the lobe at the emitter's
+    centre blended in, 0.0200 and 0.998 (measured)."""
+    scene = load_usd(ROOT / "scenes" / "shader_ball.usda")
+    _, pixels = rendered(scene, gl_ctx, (BALL_SIZE, BALL_SIZE))
+    ref = reference(scene, 1.0, BALL_SIZE, BALL_SIZE, area_samples=SAMPLES)
+    assert relative_rmse(pixels, ref.beauty) < 0.025
+    assert abs(pixels[..., :3].mean() / ref.beauty[..., :3].mean() - 1.0) < 0.01

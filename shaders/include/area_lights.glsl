@@ -12,8 +12,8 @@
 // Specular: the lobe as an angular Gaussian about the mirror ray (brdf.glsl's lobe_sigmas), and the
 // fraction of it the emitter covers: for a rect or disk (as the square of its area), the Gaussian
 // carried onto the emitter's plane at the mirror ray's hit and integrated over the shape per axis;
-// for a sphere, over the square of its cap's solid angle, in angle, blended with the lobe at its
-// centre where the cap is narrow against the lobe (2/3 to 2 sigmas). The sample's to_light is the
+// for a sphere, over the square of its cap's solid angle, in angle; blended with the lobe at the
+// emitter's centre where the emitter is narrow against the lobe. The sample's to_light is the
 // representative point of Karis 2013 (the point of the emitter nearest the mirror ray), and
 // lobe_scale makes irradiance * lobe(to_light) * lobe_scale the lobe's integral over the emitter.
 // A cylinder keeps Karis' normalisation W / (W + solid angle) at its representative point.
@@ -266,31 +266,21 @@ void area_light(int i, Surface s, inout LightSample l) {
     vec3 e_in = cross(e_out, mirror);
     vec2 sigma = lobe_sigmas(s.exponent, s.n_dot_v);
     float weight = 2.0 * PI * sigma.x * sigma.y;  // the lobe's integral over directions, peak 1
-    float cover = 0.0;
-#ifdef AREA_SPHERE_LIGHTS
-    if (shape == AREA_SPHERE) {
-        // Two estimates of the lobe's integral over the cap, blended by the cap's size against the
-        // lobe's width. A cap wide against the lobe: the Gaussian's share of it, the cap as the
-        // square of its solid angle, in angle about the mirror ray, per axis. A cap narrow against
-        // the lobe: the lobe at the centre times the solid angle, the point light's value; there
-        // the Gaussian would put its own slope in the lobe's place (the demo's rough ground came
-        // out 5% dark under its spots).
-        vec3 c = normalize(d);
-        float alpha = asin(min(v.w * inversesqrt(max(dot(d, d), 1e-30)), 1.0));
-        float half_width = 0.886226925 * alpha;  // sqrt(pi)/2
-        float along = dot(c, mirror);
-        cover = gaussian_cover(atan(dot(c, e_in), along), half_width, sigma.x)
-              * gaussian_cover(atan(dot(c, e_out), along), half_width, sigma.y) * (along > 0.0 ? 1.0 : 0.0);
-        float lobe = max(lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent), 1e-30);
-        float at_centre = lobe_at(dot(s.normal, c), s.n_dot_v, dot(c, s.to_eye), s.exponent);
-        l.lobe_scale = mix(at_centre / lobe, weight * cover / max(omega * lobe, 1e-30),
-                           smoothstep(0.5, 1.5, alpha / min(sigma.x, sigma.y)));
+    float lobe = max(lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent), 1e-30);
+#ifdef AREA_CYLINDER_LIGHTS
+    if (shape == AREA_CYLINDER) {
+        l.lobe_scale = weight / (weight + omega);
         return;
     }
 #endif
-#ifdef AREA_CYLINDER_LIGHTS
-    if (shape == AREA_CYLINDER) {
-        cover = omega / (weight + omega) * lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
+    float cover = 0.0;
+#ifdef AREA_SPHERE_LIGHTS
+    if (shape == AREA_SPHERE) {
+        vec3 c = normalize(d);
+        float half_width = 0.886226925 * asin(min(v.w * inversesqrt(max(dot(d, d), 1e-30)), 1.0));  // sqrt(pi)/2
+        float along = dot(c, mirror);
+        cover = gaussian_cover(atan(dot(c, e_in), along), half_width, sigma.x)
+              * gaussian_cover(atan(dot(c, e_out), along), half_width, sigma.y) * (along > 0.0 ? 1.0 : 0.0);
     }
 #endif
 #if defined(AREA_RECT_LIGHTS) || defined(AREA_DISK_LIGHTS)
@@ -300,7 +290,14 @@ void area_light(int i, Surface s, inout LightSample l) {
         cover = plane_cover(d, half_u, side, lights[i].axis_cos_outer.xyz, mirror, e_in, e_out, sigma);
     }
 #endif
-    float lobe = lobe_at(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);
-    l.lobe_scale = weight * cover / max(omega * lobe, 1e-30);
+    // Two estimates of the lobe's integral over the emitter, blended by its size against the lobe's
+    // width (the angular radius of a cap of its solid angle, 1/2 to 3/2 of the narrower sigma).
+    // Wide: the Gaussian's cover. Narrow: the lobe at the centre times the solid angle, the point
+    // light's value, where the Gaussian would put its own slope in the lobe's place (the demo's
+    // rough ground came out 5% dark under its sphere lights).
+    vec3 c = normalize(d);
+    float at_centre = lobe_at(dot(s.normal, c), s.n_dot_v, dot(c, s.to_eye), s.exponent);
+    l.lobe_scale = mix(at_centre / lobe, weight * cover / max(omega * lobe, 1e-30),
+                       smoothstep(0.5, 1.5, sqrt(omega / PI) / min(sigma.x, sigma.y)));
 }
 #endif
