@@ -8,7 +8,9 @@ Run: python benchmarks/cascades_bench.py [--width 1280 --height 720]
 Renders scenes/courtyard.usda with the sun's shadow as one 1024 map (``luces:shadow:cascades``
 1, the default before the plan chose), 2, 3 and 4 cascades of 1024, the plan's choice (cascades
 0, the default now), each with and without a 0.3 m contact march on every light where it says,
-and at --supersample 2. Each setting keeps its renderer; frames 2..4 (the sun turns and the lamp
+and at --supersample 2; then the plan's choice with the sphere lights' shadows as PCSS, and with
+the sphere lights as points (treatAsPoint: the scene as issue 20 measured it, before they shaded
+as areas; measured against its own point reference, so no pixel-area column). Each setting keeps its renderer; frames 2..4 (the sun turns and the lamp
 orbits: their maps are redrawn each frame) are rendered in turn by every setting, so the load of
 a shared machine falls on all alike; the median of the 3 is the frame time. Frame 1 is measured
 against the exact reference: point-sampled (one ray through each pixel centre, as a 1x render
@@ -52,12 +54,17 @@ class Setting:
     cascades: int  # the sun's luces:shadow:cascades (0: the plan chooses)
     contact: bool = False
     supersample: int = 1
+    sphere_filter: str | None = None  # the sphere lights' shadow filter, where not the scene's
+    sphere_lights_as_points: bool = False  # treatAsPoint, as the issue measured (and its own reference)
 
 
 SETTINGS = (Setting("one 1024 map (cascades 1)", 1), Setting("2 cascades", 2), Setting("3 cascades", 3),
             Setting("4 cascades", 4), Setting("the plan's choice (the default)", 0),
             Setting("one 1024 map + contact", 1, contact=True), Setting("the plan's choice + contact", 0, contact=True),
-            Setting("one 1024 map, ss2", 1, supersample=2), Setting("the plan's choice, ss2", 0, supersample=2))
+            Setting("one 1024 map, ss2", 1, supersample=2), Setting("the plan's choice, ss2", 0, supersample=2),
+            Setting("the plan's choice, sphere lights PCSS", 0, sphere_filter="pcss"),
+            Setting("the plan's choice, sphere lights PCSS, ss2", 0, supersample=2, sphere_filter="pcss"),
+            Setting("the plan's choice, sphere lights as points (as issue 20 measured)", 0, sphere_lights_as_points=True))
 
 
 def demo(setting: Setting):
@@ -67,6 +74,10 @@ def demo(setting: Setting):
             light.shadow = replace(light.shadow, cascades=setting.cascades)
         if light.kind != "dome":
             light.shadow = replace(light.shadow, contact=CONTACT if setting.contact else 0.0)
+        if light.kind == "sphere" and setting.sphere_filter:
+            light.shadow = replace(light.shadow, filter=setting.sphere_filter)
+        if light.kind == "sphere" and setting.sphere_lights_as_points:
+            light.treat_as_point = True
     return scene
 
 
@@ -106,6 +117,7 @@ def main() -> None:
     size = (args.width, args.height)
     ctx = create_context()
     point = reference(load_usd(SCENE), 1.0, *size)
+    as_points = reference(demo(SETTINGS[-1]), 1.0, *size)  # the scene the sphere lights-as-points row renders
     instance = np.full(size[0] * size[1], -1)
     instance[point.hits.pixels] = point.hits.instance
     edges = geometry_edges(instance.reshape(size[1], size[0]))
@@ -131,13 +143,15 @@ def main() -> None:
         views = r.plan.frames[0].views[sun.index]
         ms = statistics.median(times[s])
         lights = [light.path for light in r.plan.shadowed]
-        ref_beauty, ref_vis = (point.beauty, point.visibility) if s.supersample == 1 else (area_beauty, area_visibility)
+        own_point = as_points if s.sphere_lights_as_points else point
+        ref_beauty, ref_vis = (own_point.beauty, own_point.visibility) if s.supersample == 1 else (area_beauty, area_visibility)
         shares = error_sources(first[s], ref_beauty, ref_vis, edges, lights)
         layout = f"{sun.cascades} x {sun.resolution}"
         texels = ", ".join(f"{100 * v.texel_world:.2f}" for v in views)
         cost.append(f"| {s.label} | {layout} | {texels} | {ms:.0f} | {ms / base:.2f} |")
-        accuracy.append(f"| {s.label} | {layout} | {ms / base:.2f} | {100 * relative_rmse(first[s], point.beauty):.2f} % "
-                        f"| {100 * relative_rmse(first[s], area_beauty):.2f} % | "
+        area_error = "—" if s.sphere_lights_as_points else f"{100 * relative_rmse(first[s], area_beauty):.2f} %"
+        accuracy.append(f"| {s.label} | {layout} | {ms / base:.2f} | {100 * relative_rmse(first[s], own_point.beauty):.2f} % "
+                        f"| {area_error} | "
                         + " | ".join(f"{100 * v:.0f} %" for v in shares.values()) + " |")
         print(cost[-1], accuracy[-1], sep="\n", flush=True)
         r.release()
