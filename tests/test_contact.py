@@ -7,6 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.io.usd import load_usd
@@ -18,6 +19,7 @@ from benchmarks.shadow_quality import visibility_mismatch  # noqa: E402
 
 ROOM = ROOT / "scenes" / "stress" / "camera_inside_room.usda"
 COURTYARD = ROOT / "scenes" / "courtyard.usda"
+SPOT_TABLE = ROOT / "scenes" / "spot_table.usda"
 
 
 def with_contact(path: Path, length: float):
@@ -53,13 +55,14 @@ def test_contact_shadows_leave_the_inside_of_a_closed_box_exactly_dark(gl_ctx):
     assert np.all(image_on[..., :3] == 0.0), f"{int((image_on[..., :3].max(-1) > 0).sum())} pixels lit"
 
 
-def test_contact_shadows_do_not_shadow_what_the_reference_lights(gl_ctx):
-    """The demo with a 0.3 m march on every light: no light's AOV disagrees with the reference on
-    more pixels than without, and none is darkened where the reference is lit."""
-    size = (128, 72)
-    scene = with_contact(COURTYARD, 0.3)
+@pytest.mark.parametrize("path, size", [(COURTYARD, (128, 72)), (SPOT_TABLE, (256, 144))], ids=["demo", "spot_table"])
+def test_contact_shadows_do_not_shadow_what_the_reference_lights(gl_ctx, path, size):
+    """A 0.3 m march on every light: no light's AOV disagrees with the reference on more pixels
+    than without, and none is darkened where the reference is lit. On spot_table a march as thick
+    as it is long darkened the table beside the ball and the post (CONTACT_THICKNESS)."""
+    scene = with_contact(path, 0.3)
     ref = reference(scene, 1.0, *size)
-    renderers = {length: render(with_contact(COURTYARD, length), gl_ctx, size) for length in (0.0, 0.3)}
+    renderers = {length: render(with_contact(path, length), gl_ctx, size) for length in (0.0, 0.3)}
     for i, s in enumerate(renderers[0.0][0].plan.shadowed):
         truth = ref.visibility[s.path]
         off, on = (renderers[length][1][..., 4 + i] for length in (0.0, 0.3))

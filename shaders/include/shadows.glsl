@@ -169,6 +169,12 @@ uniform sampler2D u_contact_depth;        // the casters' window depth from the 
 uniform mat4 u_contact_view_projection;   // world -> clip of that pass
 uniform vec4 u_contact_depth_params;      // its projection's m22, m23, m32, m33
 const int CONTACT_STEPS = 12;
+// How thick the march takes a caster to be, as a share of its length: a step farther behind the
+// depth buffer than that passes beside or behind the caster, not through it. As thick as the whole
+// march, a receiver just beside an object (a table under a spot, seen past a ball's silhouette)
+// darkened wherever its march crossed the object's outline: 110 false pixels of 57600 on
+// scenes/spot_table.usda at 320x180, none at a quarter.
+const float CONTACT_THICKNESS = 0.25;
 
 float contact_view_depth(float ndc_z) {
     vec4 m = u_contact_depth_params;
@@ -176,7 +182,7 @@ float contact_view_depth(float ndc_z) {
 }
 
 // Contact shadow: 0 where a march of `len` metres from p towards the light passes behind a caster
-// in the camera's depth (by less than `len`: farther behind is another object's back), else 1.
+// in the camera's depth (by less than CONTACT_THICKNESS * `len`), else 1.
 // Each step's tolerance is the depth buffer's own change over one texel there (plus 0.2 % of the
 // depth): a surface seen at a grazing angle spans a wide depth within a texel, and the march's
 // first steps, still over the receiver's own texel, would otherwise find it in front of them.
@@ -194,7 +200,7 @@ float contact_visibility(vec3 p, vec3 to_light, float len) {
         float up = contact_view_depth(texture(u_contact_depth, uv + vec2(0.0, texel.y)).r * 2.0 - 1.0);
         float tolerance = max(abs(across - scene_depth), abs(up - scene_depth)) + 0.002 * sample_depth;
         float gap = sample_depth - scene_depth;
-        if (gap > tolerance && gap < len) return 0.0;
+        if (gap > tolerance && gap < CONTACT_THICKNESS * len) return 0.0;
     }
     return 1.0;
 }
