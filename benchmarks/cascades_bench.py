@@ -117,7 +117,7 @@ def main() -> None:
     size = (args.width, args.height)
     ctx = create_context()
     point = reference(load_usd(SCENE), 1.0, *size)
-    as_points = reference(demo(SETTINGS[-1]), 1.0, *size)  # the scene the sphere lights-as-points row renders
+    as_points = reference(demo(next(s for s in SETTINGS if s.sphere_lights_as_points)), 1.0, *size)
     instance = np.full(size[0] * size[1], -1)
     instance[point.hits.pixels] = point.hits.instance
     edges = geometry_edges(instance.reshape(size[1], size[0]))

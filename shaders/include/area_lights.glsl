@@ -273,10 +273,10 @@ void area_light(int i, Surface s, inout LightSample l) {
         return;
     }
 #endif
+    vec3 c = normalize(d);  // towards the emitter's centre
     float cover = 0.0;
 #ifdef AREA_SPHERE_LIGHTS
     if (shape == AREA_SPHERE) {
-        vec3 c = normalize(d);
         float half_width = 0.886226925 * asin(min(v.w * inversesqrt(max(dot(d, d), 1e-30)), 1.0));  // sqrt(pi)/2
         float along = dot(c, mirror);
         cover = gaussian_cover(atan(dot(c, e_in), along), half_width, sigma.x)
@@ -294,8 +294,7 @@ void area_light(int i, Surface s, inout LightSample l) {
     // width (the angular radius of a cap of its solid angle, 1/2 to 3/2 of the narrower sigma).
     // Wide: the Gaussian's cover. Narrow: the lobe at the centre times the solid angle, the point
     // light's value, where the Gaussian would put its own slope in the lobe's place (the demo's
-    // rough ground came out 5% dark under its sphere lights).
-    vec3 c = normalize(d);
+    // rough ground came out dark under its sphere lights; docs/radiometry.md).
     float at_centre = lobe_at(dot(s.normal, c), s.n_dot_v, dot(c, s.to_eye), s.exponent);
     l.lobe_scale = mix(at_centre / lobe, weight * cover / max(omega * lobe, 1e-30),
                        smoothstep(0.5, 1.5, sqrt(omega / PI) / min(sigma.x, sigma.y)));

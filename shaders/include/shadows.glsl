@@ -172,8 +172,7 @@ const int CONTACT_STEPS = 12;
 // How thick the march takes a caster to be, as a share of its length: a step farther behind the
 // depth buffer than that passes beside or behind the caster, not through it. As thick as the whole
 // march, a receiver just beside an object (a table under a spot, seen past a ball's silhouette)
-// darkened wherever its march crossed the object's outline: 110 false pixels of 57600 on
-// scenes/spot_table.usda at 320x180, none at a quarter.
+// darkened wherever its march crossed the object's outline (docs/cascades.md, tests/test_contact.py).
 const float CONTACT_THICKNESS = 0.25;
 
 float contact_view_depth(float ndc_z) {
