@@ -8,16 +8,18 @@ Run: python benchmarks/cascades_bench.py [--width 1280 --height 720]
 Renders scenes/courtyard.usda with the sun's shadow as one 1024 map (``luces:shadow:cascades``
 1, the default before the plan chose), 2, 3 and 4 cascades of 1024, the plan's choice (cascades
 0, the default now), each with and without a 0.3 m contact march on every light where it says,
-and at --supersample 2; then the plan's choice with the sphere lights' shadows as PCSS, and with
-the sphere lights as points (treatAsPoint: the scene as issue 20 measured it, before they shaded
-as areas; measured against its own point reference, so no pixel-area column). Each setting keeps its renderer; frames 2..4 (the sun turns and the lamp
-orbits: their maps are redrawn each frame) are rendered in turn by every setting, so the load of
-a shared machine falls on all alike; the median of the 3 is the frame time. Frame 1 is measured
-against the exact reference: point-sampled (one ray through each pixel centre, as a 1x render
-samples) and pixel-area (4 x 4 rays a pixel, box-filtered, for supersampled renders). The
-squared error is split by where it lies: at geometry edges (a pixel whose 3 x 3 neighbourhood
-sees another object in the point reference), where a light's visibility differs from the
-reference's by more than 0.02 (the sun's band, the spots', the lamp's; in that order), and the rest
+and at --supersample 2; the plan's choice at --msaa 4; then the plan's choice with the lamp's
+shadow as PCSS and with all three sphere lights' shadows as PCSS (each also at --supersample 2),
+and with the sphere lights as points (treatAsPoint: the scene as issue 20 measured it, before
+they shaded as areas; measured against its own point reference, so no pixel-area column). Each
+setting keeps its renderer; frames 2..4 (the sun turns and the lamp orbits: their maps are
+redrawn each frame) are rendered in turn by every setting, so the load of a shared machine falls
+on all alike; the median of the 3 is the frame time. Frame 1 is measured against the exact
+reference: point-sampled (one ray through each pixel centre, as a 1x render samples) and
+pixel-area (4 x 4 rays a pixel, box-filtered, for supersampled and MSAA renders). The squared
+error is split by where it lies: at geometry edges (a pixel whose 3 x 3 neighbourhood sees
+another object in the point reference), where a light's visibility differs from the reference's
+by more than 0.02 (the sun's band, the spots', the lamp's; in that order), and the rest
 (shading, SH).
 """
 from __future__ import annotations
@@ -48,13 +50,18 @@ TIMED_FRAMES = (2.0, 3.0, 4.0)
 VISIBILITY_TOLERANCE = 0.02
 
 
+LAMP = ("Lamp",)
+SPHERE_LIGHTS = ("SpotLeft", "SpotRight", "Lamp")
+
+
 @dataclass(frozen=True)
 class Setting:
     label: str
     cascades: int  # the sun's luces:shadow:cascades (0: the plan chooses)
     contact: bool = False
     supersample: int = 1
-    sphere_filter: str | None = None  # the sphere lights' shadow filter, where not the scene's
+    msaa: int = 1
+    pcss_lights: tuple[str, ...] = ()  # the lights (by prim name) whose shadow filter is PCSS
     sphere_lights_as_points: bool = False  # treatAsPoint, as the issue measured (and its own reference)
 
 
@@ -62,8 +69,11 @@ SETTINGS = (Setting("one 1024 map (cascades 1)", 1), Setting("2 cascades", 2), S
             Setting("4 cascades", 4), Setting("the plan's choice (the default)", 0),
             Setting("one 1024 map + contact", 1, contact=True), Setting("the plan's choice + contact", 0, contact=True),
             Setting("one 1024 map, ss2", 1, supersample=2), Setting("the plan's choice, ss2", 0, supersample=2),
-            Setting("the plan's choice, sphere lights PCSS", 0, sphere_filter="pcss"),
-            Setting("the plan's choice, sphere lights PCSS, ss2", 0, supersample=2, sphere_filter="pcss"),
+            Setting("the plan's choice, msaa 4", 0, msaa=4),
+            Setting("the plan's choice, the lamp's shadow PCSS", 0, pcss_lights=LAMP),
+            Setting("the plan's choice, the lamp's shadow PCSS, ss2", 0, supersample=2, pcss_lights=LAMP),
+            Setting("the plan's choice, sphere lights PCSS", 0, pcss_lights=SPHERE_LIGHTS),
+            Setting("the plan's choice, sphere lights PCSS, ss2", 0, supersample=2, pcss_lights=SPHERE_LIGHTS),
             Setting("the plan's choice, sphere lights as points (as issue 20 measured)", 0, sphere_lights_as_points=True))
 
 
@@ -74,8 +84,8 @@ def demo(setting: Setting):
             light.shadow = replace(light.shadow, cascades=setting.cascades)
         if light.kind != "dome":
             light.shadow = replace(light.shadow, contact=CONTACT if setting.contact else 0.0)
-        if light.kind == "sphere" and setting.sphere_filter:
-            light.shadow = replace(light.shadow, filter=setting.sphere_filter)
+        if Path(light.path).name in setting.pcss_lights:
+            light.shadow = replace(light.shadow, filter="pcss")
         if light.kind == "sphere" and setting.sphere_lights_as_points:
             light.treat_as_point = True
     return scene
@@ -126,7 +136,7 @@ def main() -> None:
     renderers, first = {}, {}
     for s in SETTINGS:
         r = Renderer(demo(s), RenderSettings(width=size[0], height=size[1], supersample=s.supersample,
-                                             aovs=("shadow",)), ctx=ctx, frames=[1.0, *TIMED_FRAMES])
+                                             msaa=s.msaa, aovs=("shadow",)), ctx=ctx, frames=[1.0, *TIMED_FRAMES])
         first[s] = r.frame(1.0).astype(np.float64)  # also compiles: not timed
         renderers[s] = r
     times = {s: [] for s in SETTINGS}
@@ -144,7 +154,8 @@ def main() -> None:
         ms = statistics.median(times[s])
         lights = [light.path for light in r.plan.shadowed]
         own_point = as_points if s.sphere_lights_as_points else point
-        ref_beauty, ref_vis = (own_point.beauty, own_point.visibility) if s.supersample == 1 else (area_beauty, area_visibility)
+        area_sampled = s.supersample > 1 or s.msaa > 1
+        ref_beauty, ref_vis = (area_beauty, area_visibility) if area_sampled else (own_point.beauty, own_point.visibility)
         shares = error_sources(first[s], ref_beauty, ref_vis, edges, lights)
         layout = f"{sun.cascades} x {sun.resolution}"
         texels = ", ".join(f"{100 * v.texel_world:.2f}" for v in views)
@@ -171,7 +182,7 @@ def main() -> None:
         f"## The sun-shadow study (demo courtyard, {size[0]}x{size[1]})", "", provenance, timing,
         "Relative RMSE of frame 1's beauty against the exact reference, point-sampled (1 ray a pixel) and "
         "pixel-area (4 x 4 rays); where the squared error lies, against the point reference at 1x and the "
-        f"area one supersampled: at geometry edges, then where a light's visibility is more than "
+        f"area one supersampled or with MSAA: at geometry edges, then where a light's visibility is more than "
         f"{VISIBILITY_TOLERANCE} off the reference's, then the rest.", "",
         "| sun shadow | sun tiles x texels | x time | rel. RMSE, point | rel. RMSE, area | "
         + " | ".join(names) + " |", "|---" * (5 + len(names)) + "|", *accuracy]), new_file="# Accuracy\n")

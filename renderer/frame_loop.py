@@ -258,9 +258,9 @@ class Renderer:
         domes = [light for light, _ in lights if light.kind == DOME]
         self.main_pass.upload_environment(state.ambient, domes)
         # The plan's slots at least (the unrolled shadowed prefix reads them), more where scripts added shadows.
-        slot_count = max(len(slots), self.plan.variant.shadowed_slots)
-        slots = light_block.slot_lights(lights, shadowed_slots=slot_count)
-        self.main_pass.upload_lights(light_block.pack(lights, shadowed_slots=slot_count), slots)
+        variant = self.plan.variant
+        slots = light_block.slot_lights(lights, variant.shadowed_slots, slot_filters=variant.shadow_slot_filters)
+        self.main_pass.upload_lights(light_block.pack(slots), slots)
         if self.shadow_pass is not None:
             self.main_pass.bind_atlas(self.shadow_pass.atlas)
         self.main_pass.set_camera(state.camera(self.camera.path), state)

@@ -8,11 +8,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 import renderer
 from renderer.blocks import LIGHT_BLOCK
-from renderer.gl.light_block import NO_SHADOW, ShadowSlot, inert_record, light_record, pack
+from renderer.limits import MAX_LIGHTS
+from renderer.gl.light_block import NO_SHADOW, ShadowSlot, inert_record, light_record, pack, slot_lights
 from renderer.scene.frame import evaluate_light
 from renderer.scene.radiometry import Emission
 
@@ -28,7 +28,7 @@ def courtyard_states():
 def test_shadowed_lights_fill_their_slots_first_and_the_header_says_where_they_end():
     lights = courtyard_states()
     slots = [ShadowSlot(first_tile=0), ShadowSlot(), ShadowSlot(first_tile=1), ShadowSlot()]
-    block = np.frombuffer(pack(zip(lights, slots), shadowed_slots=3, max_lights=8), LIGHT_BLOCK.dtype(MAX_LIGHTS=8))[0]
+    block = unpack(pack(slot_lights(zip(lights, slots), shadowed_slots=3, max_lights=8), max_lights=8), 8)
     assert tuple(block["light_count"]) == (5, 3, 0, 0)
     records = block["lights"]  # 8 and a zero one
 
@@ -53,13 +53,33 @@ def test_a_record_takes_the_emission_its_state_resolved():
 def test_domes_are_not_in_the_block():
     scene = renderer.load(SCENES / "spot_table.usda")  # a sphere light and a dome
     states = [evaluate_light(i, light, {}, True, None, 1.0) for i, light in enumerate(scene.lights)]
-    block = np.frombuffer(pack([(s, NO_SHADOW) for s in states], max_lights=8), LIGHT_BLOCK.dtype(MAX_LIGHTS=8))[0]
+    block = unpack(pack(slot_lights([(s, NO_SHADOW) for s in states], max_lights=8), max_lights=8), 8)
     assert [s.kind for s in states] == ["sphere", "dome"]
     assert block["light_count"][0] == 1
     assert block["lights"][0].tobytes() == light_record(states[0]).tobytes()
 
 
-def test_more_shadowed_lights_than_slots_is_refused():
+def test_a_shadow_past_the_planned_slots_takes_one_more_slot():
     lights = courtyard_states()
-    with pytest.raises(ValueError, match="shadowed slots"):
-        pack([(lights[0], ShadowSlot(first_tile=0))], shadowed_slots=0)
+    block = unpack(pack(slot_lights([(lights[0], ShadowSlot(first_tile=0)), (lights[1], NO_SHADOW)], shadowed_slots=0)))
+    assert tuple(block["light_count"][:2]) == (2, 1)
+
+
+def test_a_slot_with_a_compiled_filter_holds_only_a_light_drawn_with_it():
+    """The first shadowed slots have the plan's filters compiled in (renderer/plan/variant.py,
+    shadow_slot_filters): each takes the first light drawn with its filter, else an inert record,
+    and the other shadowed lights follow it in order, past the compiled slots."""
+    lights = courtyard_states()
+    pcf, pcss = 1, 2
+    slots = [ShadowSlot(first_tile=0, filter_code=pcss), ShadowSlot(first_tile=1, filter_code=pcf),
+             ShadowSlot(first_tile=7, filter_code=pcss), ShadowSlot()]
+    order = slot_lights(zip(lights, slots), shadowed_slots=3, slot_filters=(pcf, pcf))
+    assert [light.path if light else None for light, _ in order] == \
+        [lights[1].path, None, lights[0].path, lights[2].path, lights[3].path]
+    block = unpack(pack(order))
+    assert tuple(block["light_count"][:2]) == (5, 4)  # one inert slot more than planned
+    assert block["lights"][1].tobytes() == inert_record().tobytes()
+
+
+def unpack(block: bytes, max_lights: int = MAX_LIGHTS) -> np.ndarray:
+    return np.frombuffer(block, LIGHT_BLOCK.dtype(MAX_LIGHTS=max_lights))[0]

@@ -30,10 +30,12 @@ from renderer.io.exr import read_exr
 from renderer.io.json_scene import load_json
 from renderer.io.usd import load_usd
 from renderer.plan import Plan, PlanSettings, make_plan, plan_report
+from renderer.plan.planner import slot_filters
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import Track
 from renderer.scene.camera import look_at
 from renderer.scene.frame import scene_light
+from renderer.shadows.settings import FILTERS
 
 ROOT = Path(__file__).resolve().parents[1]
 COURTYARD = ROOT / "scenes" / "courtyard.usda"
@@ -113,7 +115,7 @@ FEATURES = {
     "spot-wide-pcf": ([spot("int luces:shadow:kernel = 4")], {},
                       ALWAYS | SHADOW_BITS | {"SHADOW_RECEIVER_PLANE", "LIGHT_CONES"}),
     "two-filters": ([lamp(), spot('uniform token luces:shadow:filter = "hard"')], {},
-                    ALWAYS | SHADOW_BITS | {"SHADOW_FILTER_HARD", "LIGHT_CONES"}),
+                    ALWAYS | SHADOW_BITS | {"SHADOW_FILTER_HARD", "LIGHT_CONES", "SHADOW_SLOT_FILTERS"}),
     "rect": ([light("RectLight", "/Rect", look_at((0.0, 4.0, 1.0), (0.0, 0.0, 0.0)), intensity=10.0,
                     shadow_enable=False)], {}, ALWAYS | {"LIGHT_AREA_SHAPES", "AREA_RECT_LIGHTS"}),
     "sphere-and-disk": ([light("SphereLight", "/Ball", None, intensity=10.0, shadow_enable=False),
@@ -141,6 +143,8 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
     assert set(plan.defines) == expected
     assert plan.variant.specular_phong == (case == "phong")
     assert plan.defines["MAX_LIGHTS"] == 128
+    if case == "two-filters":  # the hard spot's filter in the compiled slot, the PCF lamp's in the loop
+        assert plan.defines["SHADOW_SLOT_FILTERS"] == "0"
     if "SHADOW_PCF_KERNEL" in expected:  # the widest PCF kernel: 1 is the single tap without a loop
         assert plan.defines["SHADOW_PCF_KERNEL"] == (4 if case == "spot-wide-pcf" else 1)
     direct = sum(1 for light in scene.lights if light.kind != "dome")
@@ -234,7 +238,8 @@ def test_the_demo_plan(tmp_path):
     its sphere lights (not treatAsPoint) are area lights (docs/radiometry.md)."""
     frames = [float(f) for f in range(1, 49)]
     plan, scene = plan_of(COURTYARD, frames)
-    assert set(plan.defines) == ALWAYS | SHADOW_BITS | {"LIGHT_CONES", "LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}
+    assert set(plan.defines) == ALWAYS | SHADOW_BITS | {"LIGHT_CONES", "LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS",
+                                                          "SHADOW_SLOT_FILTERS"}
     assert [(s.path, s.tiles) for s in plan.shadowed] == [(SUN, 1), (SPOTS[0], 1), (SPOTS[1], 1), (LAMP, 6)]
     renders = passes(plan, scene, "shadow_renders")
     assert renders[0] == [SUN, *SPOTS, LAMP] and renders[1:] == [[SUN, LAMP]] * 47
@@ -540,3 +545,16 @@ def test_an_attribute_whose_clips_change_its_type_is_a_scene_error(tmp_path):
     path = clip_stage(tmp_path)
     with pytest.raises(SceneError, match="attribute inputs:intensity changes type between time samples"):
         load_usd(path)
+
+
+def test_the_compiled_shadow_slots_take_the_cheapest_filters():
+    """The shadowed slots with constant indices (all but the last unrolled one) have the cheapest
+    planned filters compiled in, so the do-while's slot, which runs every filter compiled in, holds
+    the dearest (renderer/plan/planner.py, slot_filters)."""
+    assert slot_filters(["pcss", "pcf", "hard", "pcf"], 4) == (FILTERS["hard"], FILTERS["pcf"], FILTERS["pcf"])
+    assert slot_filters(["pcss", "pcf"], 2) == (FILTERS["pcf"],)
+    assert slot_filters(["pcf"], 1) == ()
+    scene = renderer.load(Path(__file__).resolve().parents[1] / "scenes" / "courtyard.usda")
+    plan = make_plan(scene, [1.0], PlanSettings(width=64, height=36), scene.camera())
+    assert plan.variant.shadow_slot_filters == (FILTERS["pcf"],) * 3  # sun and spots; the lamp in the loop
+    assert plan.variant.defines()["SHADOW_SLOT_FILTERS"] == "1,1,1"

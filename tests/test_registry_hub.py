@@ -24,6 +24,7 @@ from renderer.reference import RayScene
 from renderer.reference import render as reference
 from renderer.scene import SPHERE, Light, Track
 from renderer.scene.camera import look_at
+from renderer.shadows.settings import FILTERS
 from test_shadows import MISMATCH_LIMIT, visibility_mismatch
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,14 +38,14 @@ def cube_prim() -> str:
                 "rel material:binding = </Mat>", meta='    prepend apiSchemas = ["MaterialBindingAPI"]')
 
 
-def lamp(**inputs) -> str:
-    return light("SphereLight", "/Lamp", translate(LAMP), intensity=inputs.pop("intensity", 20.0), normalize=True,
-                 radius=0.05, **inputs)
+def lamp(*lines: str, **inputs) -> str:
+    return light("SphereLight", "/Lamp", translate(LAMP), *lines, intensity=inputs.pop("intensity", 20.0),
+                 normalize=True, radius=inputs.pop("radius", 0.05), **inputs)
 
 
-def spot(**inputs) -> str:
-    return light("SphereLight", "/Spot", look_at(SPOT, (0.0, 0.0, 0.0)), intensity=30.0, normalize=True, radius=0.05,
-                 shaping_cone_angle=60.0, **inputs)
+def spot(*lines: str, **inputs) -> str:
+    return light("SphereLight", "/Spot", look_at(SPOT, (0.0, 0.0, 0.0)), *lines, intensity=30.0, normalize=True,
+                 radius=0.05, shaping_cone_angle=60.0, **inputs)
 
 
 def stage(folder: Path, *lights: str) -> Path:
@@ -249,6 +250,27 @@ def test_a_shadow_the_variant_cannot_draw_is_refused_unless_compiled_in(tmp_path
     r.registry.create_shadow(r.scene_light_ids[0], filter="pcss")
     r.frame(1.0)
     assert r.frame_counters["shadow_passes"] == 6 and r.registry.compiles == compiles
+
+
+def test_a_script_that_changes_a_compiled_slots_filter_draws_the_filter_it_asked_for(tmp_path, gl_ctx):
+    """The plan compiles the cheapest filter into the first shadowed slot (renderer/plan/variant.py,
+    shadow_slot_filters). A script that gives that slot's light another filter moves it out of the
+    slot, which holds an inert record: the light is drawn with the filter asked for, as where the
+    scene authored it, and without a recompile."""
+    pcss = 'token luces:shadow:filter = "pcss"'
+    r = renderer(stage(tmp_path / "scripted", lamp(radius=0.5), spot(pcss)), gl_ctx, aovs=("shadow",))
+    assert r.plan.variant.shadow_slot_filters == (FILTERS["pcf"],)
+    channel = 4 + [s.path for s in r.plan.shadowed].index("/Lamp")  # the lamp's visibility AOV
+    as_pcf = r.frame(1.0)[..., channel]
+    compiles = r.registry.compiles
+    r.registry.update_shadow(r.scene_light_ids[0], filter="pcss")
+    scripted = r.frame(1.0)[..., channel]
+    assert r.registry.compiles == compiles
+    assert r.main_pass._slots[0][0] is None and r.main_pass._slots[1][0].path == "/Lamp"
+    authored = renderer(stage(tmp_path / "authored", lamp(pcss, radius=0.5), spot(pcss)), gl_ctx,
+                        aovs=("shadow",)).frame(1.0)[..., channel]
+    assert np.mean(np.abs(as_pcf - authored) > 0.1) > 0.01  # PCF's hard edge against PCSS's penumbra
+    assert np.max(np.abs(scripted - authored)) < 1e-6
 
 
 def test_drive_lights_example_writes_a_sequence(tmp_path):

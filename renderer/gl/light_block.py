@@ -5,6 +5,8 @@ inert record where one is off this frame), then the lights without one. So the m
 compile time where each group starts: it shades the two groups in two loops, an unshadowed light
 pays for no shadow lookup (a CPU rasterizer runs both sides of a branch), and the first lights of
 each group get constant indices, which a CPU rasterizer reads once per draw instead of per pixel.
+The first shadowed slots also have a filter compiled in (the plan's ``shadow_slot_filters``): each
+holds a light drawn with that filter, or an inert record, never another light.
 Records are written by the declaration's field names; emission comes resolved in the LightState.
 """
 from __future__ import annotations
@@ -38,6 +40,7 @@ class ShadowSlot:
     first_tile: int = -1
     cube: bool = False
     aov_channel: int = -1
+    filter_code: int = -1  # the shadow filter's code (renderer/gl/shadows.py, filter_code)
 
 
 NO_SHADOW = ShadowSlot()
@@ -111,29 +114,37 @@ def inert_record() -> np.ndarray:
 
 
 def slot_lights(lights: Iterable[tuple[LightState, ShadowSlot]], shadowed_slots: int = 0,
-                max_lights: int = MAX_LIGHTS) -> list[tuple[LightState | None, ShadowSlot]]:
-    """The block's slots in order: the shadowed lights, an inert (None) record for each shadowed
-    slot unused this frame, then the lights without a shadow map; domes are not in the block.
-    The main pass's light-linking mask numbers lights by these slots."""
+                max_lights: int = MAX_LIGHTS, slot_filters: tuple[int, ...] = ()
+                ) -> list[tuple[LightState | None, ShadowSlot]]:
+    """The block's slots in order: the shadowed lights, then the lights without a shadow map;
+    domes are not in the block. The first ``len(slot_filters)`` slots each take the first shadowed
+    light drawn with that filter code, or an inert (None) record; the other shadowed lights follow
+    in order, and inert records pad the group to ``shadowed_slots`` at least. The main pass's
+    light-linking mask numbers lights by these slots."""
     pairs = [(light, slot) for light, slot in lights if light.kind != DOME]
-    shadowed = [(light, slot) for light, slot in pairs if slot.first_tile >= 0]
+    rest = [(light, slot) for light, slot in pairs if slot.first_tile >= 0]
     unshadowed = [(light, slot) for light, slot in pairs if slot.first_tile < 0]
-    if len(shadowed) > shadowed_slots:
-        raise ValueError(f"{len(shadowed)} shadowed lights exceed the block's {shadowed_slots} shadowed slots")
-    if shadowed_slots + len(unshadowed) > max_lights:
-        raise ValueError(f"{shadowed_slots + len(unshadowed)} lights exceed the light block's {max_lights}")
-    return shadowed + [(None, NO_SHADOW)] * (shadowed_slots - len(shadowed)) + unshadowed
+    shadowed: list[tuple[LightState | None, ShadowSlot]] = []
+    for code in slot_filters:
+        match = next((pair for pair in rest if pair[1].filter_code == code), None)
+        shadowed.append(match or (None, NO_SHADOW))
+        if match:
+            rest.remove(match)
+    shadowed += rest
+    shadowed += [(None, NO_SHADOW)] * (shadowed_slots - len(shadowed))
+    if len(shadowed) + len(unshadowed) > max_lights:
+        raise ValueError(f"{len(shadowed) + len(unshadowed)} lights exceed the light block's {max_lights}")
+    return shadowed + unshadowed
 
 
-def pack(lights: Iterable[tuple[LightState, ShadowSlot]], shadowed_slots: int = 0,
-         max_lights: int = MAX_LIGHTS) -> bytes:
-    """std140 bytes of the block for (light state, shadow slot) pairs, in ``slot_lights`` order.
+def pack(slots: list[tuple[LightState | None, ShadowSlot]], max_lights: int = MAX_LIGHTS) -> bytes:
+    """std140 bytes of the block for ``slot_lights``' slots.
 
-    The header is (end of the lights in use, ``shadowed_slots``, 0, 0). Past the end the block is
+    The header is (end of the lights in use, the shadowed slots, 0, 0). Past the end the block is
     zeros: the main pass shades a few entries past it unguarded, and a zero record adds exactly 0."""
-    slots = slot_lights(lights, shadowed_slots, max_lights)
     block = LIGHT_BLOCK.zeros(MAX_LIGHTS=max_lights)
-    block["light_count"] = (len(slots), shadowed_slots, 0, 0)
+    shadowed = sum(1 for light, slot in slots if light is None or slot.first_tile >= 0)
+    block["light_count"] = (len(slots), shadowed, 0, 0)
     if slots:
         block["lights"][:len(slots)] = [inert_record() if light is None else light_record(light, slot)
                                         for light, slot in slots]

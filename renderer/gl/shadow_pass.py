@@ -24,7 +24,7 @@ from . import light_block
 from .contact import ContactDepth
 from .counters import Counters
 from .geometry import SceneGeometry
-from .shadows import ShadowAtlas
+from .shadows import ShadowAtlas, filter_code
 
 
 class ShadowPass:
@@ -134,7 +134,8 @@ class ShadowPass:
                 self.keys[light_id] = key
             else:
                 self.counters.shadow_reuses += 1
-            slots[light_id] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube, shadowed.aov_channel)
+            slots[light_id] = light_block.ShadowSlot(shadowed.first_tile, shadowed.cube, shadowed.aov_channel,
+                                                     filter_code(shadow))
         self.atlas.upload()
         if self.contact is not None:
             self.contact.draw(self.camera_view_projection(state), lambda vp: self.draw_casters(vp, state, None))

@@ -24,6 +24,11 @@ from .entry_points import gl_function
 
 FILTER_USER = len(FILTERS)  # user shadow filter k has code FILTER_USER + k (shaders/include/shadows.glsl)
 
+
+def filter_code(settings: ShadowState) -> int:
+    """The shader's code for the filter a shadow is drawn with: a built-in's, or its user filter's."""
+    return FILTER_USER + settings.user_filter if settings.user_filter >= 0 else FILTERS[settings.filter]
+
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
 # (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
 # makes up for it at steep angles (shaders/include/shadows.glsl, docs/shadows.md "Bias").
@@ -96,7 +101,7 @@ class ShadowAtlas:
         rec = self.records["tiles"][index]
         rec["view_projection"] = view.view_projection.T  # GLSL's mat4 is stored column by column
         rec["rect"] = (tile.x * u, tile.y * v, tile.size * u, tile.size * v)
-        code = FILTER_USER + settings.user_filter if settings.user_filter >= 0 else FILTERS[settings.filter]
+        code = filter_code(settings)
         taps = int(settings.kernel)
         if first_texel is not None:
             taps = max(1, round(taps * first_texel / view.texel_world))

@@ -25,7 +25,7 @@ from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
 from ..shadows.frusta import (CascadeFit, ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views,
                               choose_layout, clip_slice_boxes, cube_margin, cube_views, distant_view, spot_view,
                               union_box, uses_cube, world_box)
-from ..shadows.settings import validate_settings
+from ..shadows.settings import FILTERS, validate_settings
 from .antialiasing import antialiasing_report, target_bytes
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
@@ -327,6 +327,15 @@ class Planner:
         return out
 
 
+def slot_filters(filters: list[str], unrolled: int) -> tuple[int, ...]:
+    """The filter codes compiled into the shadowed slots with constant indices (the first
+    ``unrolled`` - 1; shaders/surface.frag): the cheapest of the planned lights' filters, so that
+    the slot after them, which the do-while loop shades with every filter compiled in, holds the
+    dearest, and a light with a cheap filter never runs a dear one's code (masked, on a CPU)."""
+    codes = sorted(FILTERS[f] for f in filters)  # the codes ascend with the cost: hard, pcf, pcss
+    return tuple(codes[:max(unrolled - 1, 0)])
+
+
 def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera: Camera) -> Plan:
     """Decide everything the render of ``frames`` needs (pure numpy; no GL context)."""
     planner = Planner(scene, frames, settings, camera)
@@ -350,6 +359,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         if settings.script_shadows:
             shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
         fields.update(shadow_features(shadows, filters))
+        fields["shadow_slot_filters"] = slot_filters([s.filter for s in shadowed], fields["unrolled_shadowed"])
         fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
         fields["shadow_cascades"] = any(s.cascades > 1 for s in shadowed)
         fields["shadow_contact"] = any(scene.lights[s.index].shadow.contact > 0 for s in shadowed)

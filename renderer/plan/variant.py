@@ -29,6 +29,9 @@ class Variant:
     light_linking: bool = False  # collection:lightLink: a per-draw mask of the light slots not lit
     shadows: bool = False  # the shadow atlas, its lookups and the depth pass
     shadow_filters: tuple[str, ...] = ()  # the filters compiled in, sorted
+    # the filter codes of the first shadowed slots, whose indices the compiler knows: their lights
+    # run that filter's code only (shaders/include/shadows.glsl, slot_filter)
+    shadow_slot_filters: tuple[int, ...] = ()
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
@@ -70,6 +73,8 @@ class Variant:
                   "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
                   "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
         out.update({name: value for name, value in counts.items() if value})
+        if self.shadow_slot_filters:
+            out["SHADOW_SLOT_FILTERS"] = ",".join(str(code) for code in self.shadow_slot_filters)
         if self.sh_order is not None:
             out["SH_ORDER"] = self.sh_order
         return out

@@ -5,9 +5,6 @@
 // CPU rasterizer the loop's bookkeeping costs as much as the tap. Otherwise do-while loops: a CPU
 // rasterizer runs a for loop's body once more than its trip count (every lane masked off), a
 // do-while's exactly.
-#ifndef SHADOW_PCF_KERNEL
-#define SHADOW_PCF_KERNEL 0
-#endif
 float luces_shadow_filter(ShadowLookup s) {
 #if SHADOW_PCF_KERNEL == 1
     return compare_at(s.tile, s.uv, s.depth);

@@ -3,6 +3,9 @@
 const int FILTER_HARD = 0;
 const int FILTER_PCF = 1;
 const int FILTER_PCSS = 2;
+#ifndef SHADOW_PCF_KERNEL
+#define SHADOW_PCF_KERNEL 0  // the widest PCF kernel (renderer/plan/variant.py); 0: no light uses PCF
+#endif
 const float PCF_TAP_DIAGONAL = 1.41421356;  // texels from a hardware PCF tap's point to its farthest texel centre
 
 // The ShadowBlock of ShadowTile records, declared in renderer/blocks.py:
@@ -102,6 +105,20 @@ const int FILTER_USER = 3;  // user filter k has filter code FILTER_USER + k
 #include "luces/user_shadow_filters.glsl"
 #endif
 
+// The filter light slot `light` is drawn with: the plan's, a constant, in the slots whose index
+// the compiler knows (SHADOW_SLOT_FILTERS, renderer/plan/variant.py), else its tile's. A CPU
+// rasterizer runs both sides of every branch, masked: with the filter a run-time value, each light
+// ran the code of every filter compiled in (one PCSS light cost the whole frame 1.6x); with a
+// constant the other filters' branches fold away. The light block puts a light whose filter is not
+// its slot's in a later slot (renderer/gl/light_block.py), so the constant is always true.
+int slot_filter(int light, int t) {
+#ifdef SHADOW_SLOT_FILTERS
+    const int planned[] = int[](SHADOW_SLOT_FILTERS);
+    if (light < planned.length()) return planned[light];
+#endif
+    return int(tiles[t].filter_params.x);
+}
+
 // Fraction of light number `light` reaching point p with normal n through shadow tile t.
 float tile_visibility(int light, int t, vec3 p, vec3 n, float n_dot_l) {
     vec3 light_position = lights[light].position.xyz;  // used by point-like lights only
@@ -127,9 +144,13 @@ float tile_visibility(int light, int t, vec3 p, vec3 n, float n_dot_l) {
     vec4 rect = tiles[t].rect;
     vec2 uv = rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw;
     float depth = ndc.z * 0.5 + 0.5 - filter_params.z;
-    vec2 slope = receiver_slope(t, q, n, vec3(uv, ndc.z * 0.5 + 0.5), texel);
+    int kind = slot_filter(light, t);
+    // The receiver's slope only for the filters that reach past their own texels: PCSS, user
+    // filters (codes past PCSS's), and PCF where some light's kernel is wider than 2 (a cascade's
+    // kernel narrows with its texels, so not per tile); not for every light as soon as one needs it.
+    bool wide = kind >= FILTER_PCSS || (kind == FILTER_PCF && SHADOW_PCF_KERNEL > 2);
+    vec2 slope = wide ? receiver_slope(t, q, n, vec3(uv, ndc.z * 0.5 + 0.5), texel) : vec2(0.0);
     ShadowLookup lookup = ShadowLookup(t, uv, depth, slope, filter_params.y);
-    int kind = int(filter_params.x);
     float visibility = 1.0;
 #ifdef SHADOW_FILTER_HARD
     if (kind == FILTER_HARD) visibility = luces_filter_hard(lookup);
