@@ -184,7 +184,8 @@ LIGHT_BLOCK = Block("LightBlock", (
 SHADOW_TILE = Struct("ShadowTile", (
     Field("view_projection", "mat4", comment="world -> clip of this tile's light camera"),
     Field("rect", "vec4", comment="atlas uv offset (xy) and scale (zw)"),
-    Field("filter_params", "vec4", comment="x filter, y PCF taps per axis, z depth bias, w normal offset (texels)"),
+    Field("filter_params", "vec4", comment="x filter, y luces:shadow:kernel (PCF: taps per axis; PCSS: a "
+                                           "multiplier of its taps), z depth bias, w normal offset (texels)"),
     Field("projection", "vec4", comment="x near, y far, z 1 = orthographic, w texel world size (ortho) or per "
                                         "metre (persp)"),
     Field("soft", "vec4", comment="x light size for PCSS (m, or tan(angle/2) for distant), y extent, z texels "

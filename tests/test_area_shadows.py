@@ -16,6 +16,7 @@ Poisson taps clamped to 24 texels before them failed each (numbers in the docs).
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,32 @@ def test_shader_ball_against_the_area_sampled_reference(shader_ball):
         total = total + visibility_mismatch(vis, truth)
     assert total.shadowed > 500
     assert total.fraction < 0.0085, total  # measured 0.67 % (before: 0.99 %)
+
+
+def grain(visibility: np.ndarray, truth: np.ndarray) -> float:
+    """RMS of the visibility less its 3 x 3 mean, where the reference is strictly between 5% and
+    95% lit: the pixel-to-pixel noise a filter's taps leave in a penumbra."""
+    inside = ~np.isnan(truth) & (truth > 0.05) & (truth < 0.95)
+    padded, (h, w) = np.pad(visibility, 1, mode="edge"), visibility.shape
+    mean = sum(padded[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)) / 9.0
+    return float(np.sqrt(np.mean((visibility - mean)[inside] ** 2)))
+
+
+def test_a_wider_pcss_kernel_takes_more_taps_and_leaves_less_grain(shader_ball, gl_ctx):
+    """luces:shadow:kernel k gives PCSS k times its 16 search and 32 compare taps
+    (shaders/filters/pcss.glsl): each light's penumbra is less grainy, and no further from the
+    reference. Measured at k = 2: the grain 0.91 .. 0.95 of k = 1's."""
+    _, pixels, ref = shader_ball
+    scene = load_usd(ROOT / "scenes" / "shader_ball.usda")
+    for lamp in scene.lights:
+        lamp.specular = _const(0.0)
+        lamp.shadow = replace(lamp.shadow, kernel=2)
+    renderer, wide = rendered(scene, gl_ctx, (BALL_SIZE, BALL_SIZE))
+    for k, s in enumerate(renderer.plan.shadowed):
+        truth = ref.visibility[s.path]
+        assert grain(wide[..., 4 + k], truth) < 0.98 * grain(pixels[..., 4 + k], truth), s.path
+        assert penumbra_rms(wide[..., 4 + k], truth) <= penumbra_rms(pixels[..., 4 + k], truth), s.path
+    assert relative_rmse(wide, ref.beauty) <= relative_rmse(pixels, ref.beauty)
 
 
 def plate_stage(folder: Path, size: float) -> Path:

@@ -103,7 +103,7 @@ class ShadowAtlas:
         rec["rect"] = (tile.x * u, tile.y * v, tile.size * u, tile.size * v)
         code = filter_code(settings)
         taps = int(settings.kernel)
-        if first_texel is not None:
+        if first_texel is not None and code != FILTERS["pcss"]:  # PCSS's disks follow each tile's texel already
             taps = max(1, round(taps * first_texel / view.texel_world))
         rec["filter_params"] = (code, taps, 0.0, float(settings.normal_offset))
         rec["projection"] = (view.near, view.far, 1.0 if view.orthographic else 0.0, view.texel_world)

@@ -213,7 +213,8 @@ INPUTS: tuple[Input, ...] = (
           "the filters the shaders have (their order is the shaders' FILTER_* codes)", animated=False,
           choices=("hard", "pcf", "pcss")),
     Input("luces:shadow:kernel", "shadow.kernel", INT, 1, "taps", SHADOWED, SHADOW_KERNEL, ERROR,
-          "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8",
+          "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8; "
+          "PCSS takes k times its 16 search and 32 compare taps",
           animated=False),
     Input("luces:shadow:cascades", "shadow.cascades", INT, 0, "maps", frozenset({DISTANT}), CASCADES, ERROR,
           "maps along the view depth, 1 to 4; 0 (the default) lets the plan choose the count and their size, "

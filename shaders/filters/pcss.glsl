@@ -6,13 +6,18 @@
 // as the 16 Poisson taps were, draws each tap's edge as a copy of the shadow's outline across a
 // wide penumbra (saw-tooth contours, tests/test_area_shadows.py); turned per pixel the taps
 // cover the disk between neighbours, and the error is a fine grain instead.
-// do-while loops: a CPU rasterizer runs a for loop's body once more than its trip count.
+// do-while loops: a CPU rasterizer runs a for loop's body once more than its trip count. Their
+// trip counts are luces:shadow:kernel times these, read from the tile: a count the compiler knows
+// unrolls the loop, and a CPU rasterizer runs unrolled code in full for every pixel it shades
+// together, where a loop stops once no pixel is left in it (no blocker, out of the light).
 const int PCSS_SEARCH_TAPS = 16;
 const int PCSS_FILTER_TAPS = 32;
 const mat2 GOLDEN_TURN = mat2(-0.73736887, 0.67549029, -0.67549029, -0.73736887);  // 2.39996 rad
 
 float luces_shadow_filter(ShadowLookup s) {
     int t = s.tile;
+    int k = max(int(s.taps), 1);
+    int search_taps = PCSS_SEARCH_TAPS * k, filter_taps = PCSS_FILTER_TAPS * k;
     float receiver = linear_depth(t, s.depth);
     // Blocker search: the light's cone seen from the receiver, at the nearest possible blocker.
     vec4 proj = tiles[t].projection;
@@ -30,11 +35,11 @@ float luces_shadow_filter(ShadowLookup s) {
     float blockers = 0.0, count = 0.0;
     int i = 0;
     do {
-        vec2 offset = dir * (search * sqrt((float(i) + 0.5) / float(PCSS_SEARCH_TAPS))) * u_atlas_texel;
+        vec2 offset = dir * (search * sqrt((float(i) + 0.5) / float(search_taps))) * u_atlas_texel;
         float d = texture(u_shadow_depth, clamp(s.uv + offset, rect.xy, rect.xy + rect.zw)).r;
         if (d < s.depth + dot(s.slope, offset)) { blockers += linear_depth(t, d); count += 1.0; }
         dir = GOLDEN_TURN * dir;
-    } while (++i < PCSS_SEARCH_TAPS);
+    } while (++i < search_taps);
     if (count == 0.0) return 1.0;
     float blocker = blockers / count;
     float penumbra = proj.z > 0.5
@@ -45,9 +50,9 @@ float luces_shadow_filter(ShadowLookup s) {
     dir = start;
     i = 0;
     do {
-        vec2 offset = dir * (radius * sqrt((float(i) + 0.5) / float(PCSS_FILTER_TAPS))) * u_atlas_texel;
+        vec2 offset = dir * (radius * sqrt((float(i) + 0.5) / float(filter_taps))) * u_atlas_texel;
         sum += compare_at(t, s.uv + offset, s.depth + dot(s.slope, offset));
         dir = GOLDEN_TURN * dir;
-    } while (++i < PCSS_FILTER_TAPS);
-    return sum / float(PCSS_FILTER_TAPS);
+    } while (++i < filter_taps);
+    return sum / float(filter_taps);
 }

@@ -80,7 +80,7 @@ struct ShadowLookup {
     vec2 uv;       // the receiver's atlas uv
     float depth;   // the receiver's depth in the tile, [0, 1], depth bias applied
     vec2 slope;    // receiver-plane depth change per unit of atlas uv (0 unless wide kernels or user filters need it)
-    float taps;    // the light's luces:shadow:kernel
+    float taps;    // the light's luces:shadow:kernel (PCF: fewer in coarser cascades; PCSS: a multiplier of its taps)
 };
 
 // The built-in filters, each compiled only when some light uses it (SHADOW_FILTER_* from the
