@@ -150,6 +150,34 @@ def test_built_in_shadow_filter_as_a_user_file_is_bit_identical(tmp_path, gl_ctx
     assert r.registry.copies("shadowFilter")
 
 
+def test_lights_with_user_filters_take_no_compiled_slot(tmp_path, gl_ctx):
+    """The plan compiles built-in filters into the first shadowed slots (SHADOW_SLOT_FILTERS); a
+    light whose filter is a user copy (its code is the registry's) is left out of them and shaded in
+    the slots after, with its own code, and no slot is left inert for it: the frame is the
+    built-in one's, the lights summed in another order."""
+    shutil.copy(shaders_dir() / "filters" / "pcf.glsl", tmp_path / "my_pcf.glsl")
+    bind = "uniform asset luces:shader:shadowFilter = @my_pcf.glsl@"
+
+    def lamp(lines: str = "") -> str:
+        return f"""def SphereLight "Lamp" (prepend apiSchemas = ["ShadowAPI"])
+    {{
+        float inputs:intensity = 3
+        bool inputs:shadow:enable = 1
+        bool treatAsPoint = 1
+        double3 xformOp:translate = (1.5, 2.5, 1.5)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+        {lines}
+    }}"""
+    plain = stage(tmp_path, ground=True, shadow=True, extra=lamp(), name="plain.usda")
+    bound = stage(tmp_path, light=bind, ground=True, shadow=True, extra=lamp(bind), name="bound.usda")
+    r, (a,) = render(plain, gl_ctx)
+    assert r.plan.variant.shadow_slot_filters == (1,)
+    r, (b,) = render(bound, gl_ctx)
+    assert r.plan.variant.shadow_slot_filters == ()
+    assert [light.path if light else None for light, _ in r.main_pass._slots] == ["/World/Sun", "/World/Lamp"]
+    assert np.any(a[..., :3] == 0) and np.allclose(a, b, rtol=1e-6, atol=1e-7)
+
+
 # -- the examples, against numpy ---------------------------------------------------------------
 
 def toon_expected(normals: np.ndarray, bands: float) -> np.ndarray:

@@ -29,6 +29,7 @@ def filter_code(settings: ShadowState) -> int:
     """The shader's code for the filter a shadow is drawn with: a built-in's, or its user filter's."""
     return FILTER_USER + settings.user_filter if settings.user_filter >= 0 else FILTERS[settings.filter]
 
+
 # The slope-scaled part of the caster offset is clamped to this many texels of depth
 # (glPolygonOffsetClamp; for perspective maps at their near plane); the lookups' normal offset
 # makes up for it at steep angles (shaders/include/shadows.glsl, docs/shadows.md "Bias").

@@ -26,6 +26,7 @@ from ..shadows.frusta import (CascadeFit, ShadowView, ViewFrustum, box_in_frustu
                               choose_layout, clip_slice_boxes, cube_margin, cube_views, distant_view, spot_view,
                               union_box, uses_cube, world_box)
 from ..shadows.settings import FILTERS, validate_settings
+from ..usershaders.contract import SHADOW_FILTER
 from .antialiasing import antialiasing_report, target_bytes
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
 from .variant import EVERY_SHADOW, Variant, light_features, shadow_features
@@ -359,7 +360,9 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         if settings.script_shadows:
             shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
         fields.update(shadow_features(shadows, filters))
-        fields["shadow_slot_filters"] = slot_filters([s.filter for s in shadowed], fields["unrolled_shadowed"])
+        # a light with a user shadow filter takes the do-while's slots: its copy's code is the registry's
+        built_in = [s.filter for s in shadowed if SHADOW_FILTER not in scene.lights[s.index].shaders]
+        fields["shadow_slot_filters"] = slot_filters(built_in, fields["unrolled_shadowed"])
         fields["shadowed_slots"] = max(len(shadowed), 1)  # the do-while shades one slot at least
         fields["shadow_cascades"] = any(s.cascades > 1 for s in shadowed)
         fields["shadow_contact"] = any(scene.lights[s.index].shadow.contact > 0 for s in shadowed)
