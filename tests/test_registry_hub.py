@@ -266,7 +266,7 @@ def test_a_script_that_changes_a_compiled_slots_filter_draws_the_filter_it_asked
     r.registry.update_shadow(r.scene_light_ids[0], filter="pcss")
     scripted = r.frame(1.0)[..., channel]
     assert r.registry.compiles == compiles
-    assert r.main_pass._slots[0][0] is None and r.main_pass._slots[1][0].path == "/Lamp"
+    assert r.main_pass.slots[0][0] is None and r.main_pass.slots[1][0].path == "/Lamp"
     authored = renderer(stage(tmp_path / "authored", lamp(pcss, radius=0.5), spot(pcss)), gl_ctx,
                         aovs=("shadow",)).frame(1.0)[..., channel]
     assert np.mean(np.abs(as_pcf - authored) > 0.1) > 0.01  # PCF's hard edge against PCSS's penumbra

@@ -174,7 +174,7 @@ def test_lights_with_user_filters_take_no_compiled_slot(tmp_path, gl_ctx):
     assert r.plan.variant.shadow_slot_filters == (1,)
     r, (b,) = render(bound, gl_ctx)
     assert r.plan.variant.shadow_slot_filters == ()
-    assert [light.path if light else None for light, _ in r.main_pass._slots] == ["/World/Sun", "/World/Lamp"]
+    assert [light.path if light else None for light, _ in r.main_pass.slots] == ["/World/Sun", "/World/Lamp"]
     assert np.any(a[..., :3] == 0) and np.allclose(a, b, rtol=1e-6, atol=1e-7)
 
 

@@ -139,6 +139,11 @@ class MainPass:
         return texture, layers
 
     # -- per frame, before drawing ---------------------------------------------------------------
+    @property
+    def slots(self) -> list[tuple[LightState | None, ShadowSlot]]:
+        """This frame's light-block slots in order (None: an inert shadowed slot), as uploaded."""
+        return list(self._slots)
+
     def upload_lights(self, block: bytes, slots: list[tuple[LightState | None, ShadowSlot]]) -> None:
         """This frame's light block (renderer/gl/light_block.py's bytes) and the lights in its
         ``slots``, which the light-linking masks and the IES frames of this frame's draws follow."""
