@@ -2,13 +2,16 @@
 between benchmark runs: at 1280x720 it takes over 20 minutes here, and msaa_bench.py,
 cascades_bench.py and quality_sweeps.py measure the demo against the same one.
 
-The cache key is the scene file's bytes, every source file of renderer/ (the loader and the
-reference both decide what the reference sees), the frame, the size and the ray count, so any
-change to either is a new key. Files go to benchmarks/out/reference-cache/ (git-ignored).
+The cache key is the scene file's bytes, the source of every renderer module the loader and the
+reference import (both decide what the reference sees; the GL renderer, the plan and the tools do
+not, so changing them keeps the cache), the frame, the size and the ray count, so any change to
+what the reference sees is a new key. Files go to benchmarks/out/reference-cache/ (git-ignored).
 """
 from __future__ import annotations
 
 import hashlib
+import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,9 +29,22 @@ class PixelAreaReference:
     edges: np.ndarray                  # (h, w) bool: the pixel's rays do not all hit one instance (a miss is one more)
 
 
+# Lists the renderer modules the loader and the reference import, from a fresh interpreter: in
+# this one a benchmark has imported the GL renderer too.
+_IMPORTED = ("import sys, renderer.io.usd, renderer.reference.shade; "
+             "print('\\n'.join(m.__file__ for n, m in sys.modules.items() "
+             "if n.split('.')[0] == 'renderer' and getattr(m, '__file__', None)))")
+
+
+def reference_sources() -> list[Path]:
+    """The source files of the renderer modules the loader and the reference import."""
+    out = subprocess.run([sys.executable, "-c", _IMPORTED], cwd=ROOT, check=True, capture_output=True, text=True)
+    return sorted({Path(line) for line in out.stdout.splitlines() if line})
+
+
 def _key(scene_file: Path, t: float, width: int, height: int) -> str:
     digest = hashlib.sha256(scene_file.read_bytes())
-    for source in sorted((ROOT / "renderer").rglob("*.py")):
+    for source in reference_sources():
         digest.update(source.relative_to(ROOT).as_posix().encode() + source.read_bytes())
     digest.update(f"{t!r} {width} {height} {SAMPLES}".encode())
     return digest.hexdigest()[:24]
