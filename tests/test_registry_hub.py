@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import SIZE, attr, camera, ground, light, material, prim, translate, write_stage, xform
-from renderer.errors import UsageError
+from renderer.errors import RenderError, UsageError
 from renderer.frame_loop import Renderer, RenderSettings
 from renderer.io.usd import load_usd
 from renderer.plan import PlanSettings, make_plan
@@ -250,6 +250,19 @@ def test_a_shadow_the_variant_cannot_draw_is_refused_unless_compiled_in(tmp_path
     r.registry.create_shadow(r.scene_light_ids[0], filter="pcss")
     r.frame(1.0)
     assert r.frame_counters["shadow_passes"] == 6 and r.registry.compiles == compiles
+
+
+def test_a_wider_kernel_than_the_variant_unrolled_is_refused_unless_compiled_in(tmp_path, gl_ctx):
+    """Kernels of 1 compile PCF's single tap and PCSS's unrolled taps without loops; a script
+    that widens one is told which define it lacks, and with script_shadows=True draws it."""
+    for filt in ("pcf", "pcss"):
+        r = renderer(stage(tmp_path / filt, lamp(f'token luces:shadow:filter = "{filt}"', radius=0.3)), gl_ctx)
+        with pytest.raises(RenderError, match=f"SHADOW_{filt.upper()}_KERNEL 2.*script_shadows=True"):
+            r.registry.update_shadow(r.scene_light_ids[0], kernel=2)
+        r = Renderer(r.scene, r.settings, ctx=gl_ctx, frames=FRAMES, script_shadows=True)
+        one = r.frame(1.0)
+        r.registry.update_shadow(r.scene_light_ids[0], kernel=2)
+        assert np.max(np.abs(r.frame(1.0) - one)) > 0.0  # drawn with more taps, not refused
 
 
 def test_a_script_that_changes_a_compiled_slots_filter_draws_the_filter_it_asked_for(tmp_path, gl_ctx):

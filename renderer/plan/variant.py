@@ -33,6 +33,7 @@ class Variant:
     # run that filter's code only (shaders/include/shadows.glsl, slot_filter)
     shadow_slot_filters: tuple[int, ...] = ()
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
+    shadow_pcss_kernel: int = 0  # widest PCSS kernel (1: constant tap counts, unrolled); 0: no PCSS
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
     shadow_cascades: bool = False  # some distant light's shadow is split into cascades
@@ -70,7 +71,8 @@ class Variant:
         out.update({name: "" for name, on in switches.items() if on})
         counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,
                   "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS if self.shadows else 0,
-                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
+                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_PCSS_KERNEL": self.shadow_pcss_kernel,
+                  "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
                   "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
         out.update({name: value for name, value in counts.items() if value})
         if self.shadow_slot_filters:
@@ -99,12 +101,19 @@ def light_features(lights: list[Light]) -> dict[str, Any]:
     return features
 
 
+# The filters whose widest kernel the variant compiles in, and its field.
+KERNEL_FIELDS = {"pcf": "shadow_pcf_kernel", "pcss": "shadow_pcss_kernel"}
+
+
 def shadow_features(shadows: list[ShadowSettings], filters: list[str]) -> dict[str, Any]:
     """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in ``filters``."""
-    kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
+    def widest(name: str) -> int:
+        kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == name]
+        return max(max(kernels), 1) if kernels else 0
+
     return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
-            # the widest PCF kernel: 1 compiles the single tap without a loop
-            "shadow_pcf_kernel": max(max(kernels), 1) if kernels else 0,
+            # the widest kernels: 1 compiles PCF's single tap without a loop, PCSS's taps unrolled
+            **{field: widest(name) for name, field in KERNEL_FIELDS.items()},
             "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
                                          for s, filt in zip(shadows, filters)),
             "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
@@ -120,7 +129,8 @@ def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_
     shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter]) if casts else {}
     needs = Variant(**light_features([light]), **shadow)
     missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
-    kernel = needs.shadow_pcf_kernel
-    if kernel > 1 and int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1 and "SHADOW_PCF_KERNEL" not in missing:
-        missing.append(f"SHADOW_PCF_KERNEL {kernel}")
+    for field in KERNEL_FIELDS.values():  # a kernel past 1 needs the loops a kernel of 1 compiles without
+        kernel, define = getattr(needs, field), field.upper()
+        if kernel > 1 and int(defines.get(define, 1)) == 1 and define not in missing:
+            missing.append(f"{define} {kernel}")
     return missing

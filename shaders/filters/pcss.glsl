@@ -6,18 +6,43 @@
 // as the 16 Poisson taps were, draws each tap's edge as a copy of the shadow's outline across a
 // wide penumbra (saw-tooth contours, tests/test_area_shadows.py); turned per pixel the taps
 // cover the disk between neighbours, and the error is a fine grain instead.
-// do-while loops: a CPU rasterizer runs a for loop's body once more than its trip count. Their
-// trip counts are luces:shadow:kernel times these, read from the tile: a count the compiler knows
-// unrolls the loop, and a CPU rasterizer runs unrolled code in full for every pixel it shades
-// together, where a loop stops once no pixel is left in it (no blocker, out of the light).
+// The taps' order and radii are the same either way; how they are looped is what a CPU
+// rasterizer pays for: it runs a loop whose trip count is read at run time far slower than the
+// same taps in straight-line code, even at one trip (docs/shadows.md, "Filters"). Where the widest
+// PCSS kernel is 1 (SHADOW_PCSS_KERNEL, the plan's), the counts are constants and every loop has
+// 16 trips, which the compiler unrolls; the 32 compare taps are two loops of 16 (a loop of 24 or
+// more is not unrolled, and a loop around the two would be a loop again). Wider kernels take
+// luces:shadow:kernel k times the taps, in do-while loops that read k from the tile (a CPU
+// rasterizer runs a for loop's body once more than its trip count; a do-while's exactly).
 const int PCSS_SEARCH_TAPS = 16;
 const int PCSS_FILTER_TAPS = 32;
+const int PCSS_UNROLLED_TAPS = 16;  // the longest loop the compiler unrolls here
 const mat2 GOLDEN_TURN = mat2(-0.73736887, 0.67549029, -0.67549029, -0.73736887);  // 2.39996 rad
+
+// Search tap i of n: adds a blocker's linear depth to `blockers` and one to `count`.
+void pcss_search_tap(ShadowLookup s, int i, int n, float search, vec4 rect, inout vec2 dir,
+                     inout float blockers, inout float count) {
+    vec2 offset = dir * (search * sqrt((float(i) + 0.5) / float(n))) * u_atlas_texel;
+    float d = texture(u_shadow_depth, clamp(s.uv + offset, rect.xy, rect.xy + rect.zw)).r;
+    if (d < s.depth + dot(s.slope, offset)) { blockers += linear_depth(s.tile, d); count += 1.0; }
+    dir = GOLDEN_TURN * dir;
+}
+
+// Compare tap i of n over a disk of `radius` texels.
+float pcss_filter_tap(ShadowLookup s, int i, int n, float radius, inout vec2 dir) {
+    vec2 offset = dir * (radius * sqrt((float(i) + 0.5) / float(n))) * u_atlas_texel;
+    dir = GOLDEN_TURN * dir;
+    return compare_at(s.tile, s.uv + offset, s.depth + dot(s.slope, offset));
+}
 
 float luces_shadow_filter(ShadowLookup s) {
     int t = s.tile;
+#if SHADOW_PCSS_KERNEL == 1
+    const int search_taps = PCSS_SEARCH_TAPS, filter_taps = PCSS_FILTER_TAPS;
+#else
     int k = max(int(s.taps), 1);
     int search_taps = PCSS_SEARCH_TAPS * k, filter_taps = PCSS_FILTER_TAPS * k;
+#endif
     float receiver = linear_depth(t, s.depth);
     // Blocker search: the light's cone seen from the receiver, at the nearest possible blocker.
     vec4 proj = tiles[t].projection;
@@ -33,13 +58,12 @@ float luces_shadow_filter(ShadowLookup s) {
     vec2 start = vec2(cos(turn), sin(turn));
     vec2 dir = start;
     float blockers = 0.0, count = 0.0;
+#if SHADOW_PCSS_KERNEL == 1
+    for (int i = 0; i < PCSS_SEARCH_TAPS; ++i) pcss_search_tap(s, i, search_taps, search, rect, dir, blockers, count);
+#else
     int i = 0;
-    do {
-        vec2 offset = dir * (search * sqrt((float(i) + 0.5) / float(search_taps))) * u_atlas_texel;
-        float d = texture(u_shadow_depth, clamp(s.uv + offset, rect.xy, rect.xy + rect.zw)).r;
-        if (d < s.depth + dot(s.slope, offset)) { blockers += linear_depth(t, d); count += 1.0; }
-        dir = GOLDEN_TURN * dir;
-    } while (++i < search_taps);
+    do pcss_search_tap(s, i, search_taps, search, rect, dir, blockers, count); while (++i < search_taps);
+#endif
     if (count == 0.0) return 1.0;
     float blocker = blockers / count;
     float penumbra = proj.z > 0.5
@@ -48,11 +72,12 @@ float luces_shadow_filter(ShadowLookup s) {
     float radius = clamp(0.5 * penumbra, 1.0, reach);
     float sum = 0.0;
     dir = start;
+#if SHADOW_PCSS_KERNEL == 1
+    for (int i = 0; i < PCSS_UNROLLED_TAPS; ++i) sum += pcss_filter_tap(s, i, filter_taps, radius, dir);
+    for (int i = PCSS_UNROLLED_TAPS; i < PCSS_FILTER_TAPS; ++i) sum += pcss_filter_tap(s, i, filter_taps, radius, dir);
+#else
     i = 0;
-    do {
-        vec2 offset = dir * (radius * sqrt((float(i) + 0.5) / float(filter_taps))) * u_atlas_texel;
-        sum += compare_at(t, s.uv + offset, s.depth + dot(s.slope, offset));
-        dir = GOLDEN_TURN * dir;
-    } while (++i < filter_taps);
+    do sum += pcss_filter_tap(s, i, filter_taps, radius, dir); while (++i < filter_taps);
+#endif
     return sum / float(filter_taps);
 }
