@@ -10,6 +10,7 @@ const int FILTER_PCSS = 2;
 #define SHADOW_PCSS_KERNEL 0  // the widest PCSS kernel (renderer/plan/variant.py); 0: no light uses the built-in PCSS
 #endif
 const float PCF_TAP_DIAGONAL = 1.41421356;  // texels from a hardware PCF tap's point to its farthest texel centre
+const float ALONG_LIGHT = 1.0;  // normal offsets of a lookup's depth margin taken along the light's ray, at most
 
 // The ShadowBlock of ShadowTile records, declared in renderer/blocks.py:
 #include "generated/ShadowBlock.glsl"
@@ -140,7 +141,16 @@ float tile_visibility(int light, int t, vec3 p, vec3 n, float n_dot_l) {
     // That is normalOffset * max(1, sqrt(2) - clamped / tan) texels times sin, with no division.
     float clamped = tiles[t].soft.z;
     float lift = clamped > 0.0 ? max(sin_l, PCF_TAP_DIAGONAL * sin_l - clamped * n_dot_l) : sin_l;
-    vec3 q = p + n * (filter_params.w * texel * lift);
+    // That lift along n is a depth margin of lift / cos along the light's ray. Moved along n, the
+    // lookup also moves sideways, and so does every shadow edge on the receiver: towards the light,
+    // by lift tan(angle) texels, half a texel where the light is 40 degrees off the normal. So up to
+    // ALONG_LIGHT offsets of the margin are taken along the ray instead, which moves no edge; only
+    // where grazing light asks for more (where the lift along n is bounded and the margin is not)
+    // does the rest go along n. The margin, and so the acne it keeps away, is the same.
+    float offset = filter_params.w * texel;
+    float along = min(offset * lift / max(n_dot_l, 1e-4), ALONG_LIGHT * offset);
+    vec3 to_light = normalize(lights[light].position.xyz - p * lights[light].position.w);
+    vec3 q = p + to_light * along + n * max(offset * lift - along * n_dot_l, 0.0);
     vec4 clip = tiles[t].view_projection * vec4(q, 1.0);
     vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three
     if (clip.w <= 0.0 || any(greaterThan(abs(ndc), vec3(1.0)))) return 1.0;  // outside: nothing casts here
