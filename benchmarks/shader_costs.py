@@ -1,12 +1,16 @@
 """What each part of the main pass costs on this GL: the demo's main pass timed with one feature
 taken out at a time, against the shipped shaders and the Lambert floor of render_bench.py, each
-variant timed in turn with them (A B floor A B floor ...) on one context. It writes the
+variant timed in turn with them (A B floor A B floor ...) on one context; and the demo with the
+lamp's shadow as PCSS, its taps in the loops a spot's keep against the shipped straight-line
+ones (shaders/filters/pcss.glsl). It writes the
 ``shader-costs`` section of docs/BENCHMARKS.md (run: python benchmarks/shader_costs.py).
 
 A variant is an edit of a temporary copy of shaders/ (the repository's files are never touched),
 compiled through ``Renderer(shader_folder=...)``. Variants are measurements, not renderers: their
 images are wrong on purpose. An edit whose text is no longer in the shaders stops the script, so
-the table cannot silently time the shipped code under another name.
+the table cannot silently time the shipped code under another name. A variant takes code out or
+replaces it; it never returns early, since a CPU rasterizer runs the code after a return anyway,
+masked (a lookup cut short so timed slower than the whole lookup).
 """
 from __future__ import annotations
 
@@ -14,7 +18,9 @@ import datetime
 import shutil
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
+from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -26,14 +32,15 @@ from benchmarks.render_bench import (SCENE, LambertFloor, demo_arguments, paired
 from renderer.gl.context import create_context, renderer_string  # noqa: E402
 from renderer.frame_loop import Renderer, RenderSettings  # noqa: E402
 
-SURFACE, LIGHTS, SHADOWS = "surface.frag", "include/lights.glsl", "include/shadows.glsl"
+SURFACE, LIGHTS = "surface.frag", "include/lights.glsl"
+COMMON, BLINN_PHONG, PCSS = "include/common.glsl", "models/blinn_phong.glsl", "filters/pcss.glsl"
 Edit = tuple[str, str, str]  # (file under shaders/, text, replacement)
 
-NO_FACET: Edit = (SURFACE, "vec3 n = normalize(dot(v_normal, v_normal) > 1e-8 ? v_normal : facet);",
-                  "vec3 n = normalize(v_normal);")
+NO_FACET: Edit = (COMMON, "return normalize(dot(normal, normal) > 1e-8 ? normal : facet);",
+                  "return normalize(normal);")
 NO_CONES: Edit = (LIGHTS, "#ifdef LIGHT_CONES", "#ifdef LUCES_NOT_DEFINED")
-NO_SPECULAR: Edit = (SURFACE, "float lobe = specular_lobe(n_dot_l, n_dot_v, dot(to_light, to_eye), u_exponent);",
-                     "float lobe = u_exponent;")
+NO_SPECULAR: Edit = (BLINN_PHONG, "float lobe = blinn_phong_lobe(l.n_dot_l, s.n_dot_v, dot(l.to_light, s.to_eye), s.exponent);",
+                     "float lobe = s.exponent;")
 # The floor's loop inside the main program (light block, uniforms and all kept alive).
 LAMBERT_IN_MAIN: Edit = (SURFACE, "void main() {", """void main() {
     vec3 n = normalize(v_normal);
@@ -47,30 +54,14 @@ LAMBERT_IN_MAIN: Edit = (SURFACE, "void main() {", """void main() {
                      + float(u_double_sided) + float(light_count.x), 1.0);
 }
 void shipped_main() {""")
-VISIBILITY = "float shadow_visibility(int light, vec3 p, vec3 n, float n_dot_l) {"
-TAP_ONLY: Edit = (SHADOWS, VISIBILITY, VISIBILITY + """
-    return texture(u_shadow_compare, vec3(p.xz * 0.01 + 0.5, 0.5));
-}
-float shipped_visibility(int light, vec3 p, vec3 n, float n_dot_l) {""")
-COHERENT_TAP: Edit = (SHADOWS, "    vec2 slope = receiver_slope(",
-                      "    return texture(u_shadow_compare, vec3(q.xz * 0.01 + 0.5 + uv * 1e-6, depth));\n"
-                      "    vec2 slope = receiver_slope(")
-# The lookup cut short after the light-space position (clip), and after its NDC and bounds test.
-AFTER_CLIP: Edit = (SHADOWS, "    vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three\n    if (clip.w",
-                    "    return texture(u_shadow_compare, vec3(q.xz * 0.01 + 0.5 + clip.xy * 1e-6, "
-                    "(clip.z + clip.w) * 1e-6));\n"
-                    "    vec3 ndc = clip.xyz * (1.0 / clip.w);  // one division, not three\n    if (clip.w")
-AFTER_BOUNDS: Edit = (SHADOWS, "    vec4 rect = tiles[t].rect;\n    vec2 uv = rect.xy",
-                      "    return texture(u_shadow_compare, vec3(q.xz * 0.01 + 0.5 + ndc.xy * 1e-6, ndc.z));\n"
-                      "    vec4 rect = tiles[t].rect;\n    vec2 uv = rect.xy")
+# PCSS's taps in the do-while loops a spot's or a wider kernel's take (shaders/filters/pcss.glsl).
+PCSS_LOOPS: Edit = (PCSS, "float luces_shadow_filter(ShadowLookup s) {",
+                    "#undef SHADOW_PCSS_UNROLLED\nfloat luces_shadow_filter(ShadowLookup s) {")
 
 PLAIN = [("spot cones off", [NO_CONES]), ("specular lobe off", [NO_SPECULAR]),
          ("facet fallback off", [NO_FACET]), ("cones, specular and facet off", [NO_CONES, NO_SPECULAR, NO_FACET]),
          ("the floor's 4-light Lambert, in the main program", [LAMBERT_IN_MAIN])]
-SHADOWED = [("lookups: all the math, the tap at one coherent spot", [COHERENT_TAP]),
-            ("lookups: normal offset and light-space position, then the coherent tap", [AFTER_CLIP]),
-            ("lookups: ... and the tile's NDC and bounds test, then the coherent tap", [AFTER_BOUNDS]),
-            ("lookups: no math, one tap at one coherent spot", [TAP_ONLY])]
+LAMP_PCSS = [("the lamp's PCSS taps in loops", [PCSS_LOOPS])]
 
 
 def edited_shaders(folder: Path, edits: list[Edit]) -> Path:
@@ -87,13 +78,20 @@ def edited_shaders(folder: Path, edits: list[Edit]) -> Path:
     return target
 
 
-def timed_variants(ctx, variants: list[tuple[str, list[Edit]]], shadows: bool, width: int, height: int,
+def lamp_pcss(scene):
+    """The demo with the orbiting lamp's shadow drawn by PCSS (its six cube faces cover every pixel)."""
+    for light in scene.lights:
+        if light.path.endswith("/Lamp"):
+            light.shadow = replace(light.shadow, filter="pcss")
+    return scene
+
+
+def timed_variants(ctx, variants: list[tuple[str, list[Edit]]], scene_of: Callable, width: int, height: int,
                    runs: int) -> list[tuple[str, float, float, float]]:
     """(name, variant ms, shipped ms, floor ms) for each variant, timed in turn with the shipped
-    main pass and the floor."""
+    main pass and the floor, on the demo as ``scene_of`` makes it."""
     def make(folder: Path | None) -> tuple[Renderer, object]:
-        scene = renderer.load(SCENE)
-        r = Renderer(scene if shadows else without_shadows(scene), RenderSettings(width, height), ctx, [1.0],
+        r = Renderer(scene_of(renderer.load(SCENE)), RenderSettings(width, height), ctx, [1.0],
                      shader_folder=folder)
         return r, r.prepare(1.0)
 
@@ -119,32 +117,21 @@ def table(rows: list[tuple[str, float, float, float]], what: str) -> list[str]:
     return lines
 
 
-def bound_note(plain: list[tuple[str, float, float, float]]) -> list[str]:
-    """What the rows say about render_bench.py's main / floor target of 1.5, in this run's numbers."""
-    ratio = {name: (a / f, b / f) for name, a, b, f in plain}  # (variant, shipped) in floor units
-    bare, shipped = ratio["cones, specular and facet off"]
-    cones, specular = (ratio[name][1] - ratio[name][0] for name in ("spot cones off", "specular lobe off"))
-    return [f"In this run the shipped pass is {shipped:.2f} x the floor, and {bare:.2f} x with the cones, the "
-            f"specular lobe and the facet fallback all taken out: the target of 1.5 leaves {1.5 - bare:.2f} floor "
-            f"units for the spot cones and the specular lobe, which the issue requires and which cost {cones:.2f} "
-            f"and {specular:.2f} here.", ""]
-
-
 def main() -> None:
     args = demo_arguments(__doc__, runs=15)
     ctx = create_context()
-    plain = timed_variants(ctx, PLAIN, False, args.width, args.height, args.runs)
-    shadowed = timed_variants(ctx, SHADOWED, True, args.width, args.height, args.runs)
+    plain = timed_variants(ctx, PLAIN, without_shadows, args.width, args.height, args.runs)
+    pcss = timed_variants(ctx, LAMP_PCSS, lamp_pcss, args.width, args.height, args.runs)
     body = ["## What the main pass's parts cost", "",
             f"Made by `python benchmarks/shader_costs.py --width {args.width} --height {args.height} "
             f"--runs {args.runs}` on {datetime.date.today().isoformat()}; GL renderer: `{renderer_string(ctx)}`.", "",
             "The demo's main pass with one part taken out of a copy of the shaders, timed in turn with the shipped "
             "pass and the Lambert floor (medians). The variants render wrong images on purpose: they say what "
-            "each part costs, which is what bounds the main / floor ratio. Shadows off:", "",
+            "each part costs. Shadows off:", "",
             *table(plain, "taken out"), "",
-            "All four lights shadowed (the shipped column is then the shadowed main pass):", "",
-            *table(shadowed, "lookups replaced by"), ""]
-    body += bound_note(plain)
+            "The lamp's shadow as PCSS (the shipped column: its 16 search and 32 compare taps in straight-line "
+            "code, `SHADOW_PCSS_UNROLLED`), against the same taps in do-while loops:", "",
+            *table(pcss, "PCSS taps"), ""]
     write_section(Path(args.output), "shader-costs", "\n".join(body))
     print("\n".join(body))
 

@@ -45,7 +45,6 @@ SUN, LAMP = "/World/Lights/Sun", "/World/Lights/Orbit/Lamp"
 W, H = 64, 36  # every GL render here is this small (the demo sequence: 32x18)
 ALWAYS = {"MAX_LIGHTS", "SHADOWED_SLOTS", "UNROLLED_SHADOWED", "UNROLLED_LIGHTS"}  # the light block layout
 PCF_BITS = {"SHADOW_FILTER_PCF", "SHADOW_PCF_KERNEL"}
-PCSS_BITS = {"SHADOW_FILTER_PCSS", "SHADOW_PCSS_KERNEL"}
 SHADOW_BITS = {"SHADOWS", "MAX_SHADOW_TILES", "MAX_SOFT_TEXELS"} | PCF_BITS
 SH_BITS = {"SH_LIGHTING", "SH_ORDER"}
 
@@ -111,10 +110,15 @@ FEATURES = {
     "spot-shadowed": ([spot()], {}, ALWAYS | SHADOW_BITS | {"LIGHT_CONES"}),
     "spot-unshadowed": ([spot(shadow_enable=False)], {}, ALWAYS | {"LIGHT_CONES"}),
     "spot-pcss-distance": ([spot('uniform token luces:shadow:filter = "pcss"', shadow_distance=5.0)], {},
-                           ALWAYS | (SHADOW_BITS - PCF_BITS) | PCSS_BITS | {"SHADOW_DISTANCE", "SHADOW_RECEIVER_PLANE",
-                                                                             "LIGHT_CONES"}),
-    "spot-wide-pcss": ([spot('uniform token luces:shadow:filter = "pcss"', "int luces:shadow:kernel = 3")], {},
-                       ALWAYS | (SHADOW_BITS - PCF_BITS) | PCSS_BITS | {"SHADOW_RECEIVER_PLANE", "LIGHT_CONES"}),
+                           ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_DISTANCE",
+                                                                            "SHADOW_RECEIVER_PLANE", "LIGHT_CONES"}),
+    # PCSS's taps straight-line only where a cube's faces (or a sun's one map) cover all the light
+    # reaches and the kernel is 1; a spot's, in its cone only, and wider kernels keep their loops
+    "point-pcss": ([lamp('uniform token luces:shadow:filter = "pcss"')], {},
+                   ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_PCSS_UNROLLED",
+                                                        "SHADOW_RECEIVER_PLANE"}),
+    "point-wide-pcss": ([lamp('uniform token luces:shadow:filter = "pcss"', "int luces:shadow:kernel = 3")], {},
+                        ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_RECEIVER_PLANE"}),
     "spot-wide-pcf": ([spot("int luces:shadow:kernel = 4")], {},
                       ALWAYS | SHADOW_BITS | {"SHADOW_RECEIVER_PLANE", "LIGHT_CONES"}),
     "two-filters": ([lamp(), spot('uniform token luces:shadow:filter = "hard"')], {},
@@ -150,8 +154,6 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
         assert plan.defines["SHADOW_SLOT_FILTERS"] == "0"
     if "SHADOW_PCF_KERNEL" in expected:  # the widest PCF kernel: 1 is the single tap without a loop
         assert plan.defines["SHADOW_PCF_KERNEL"] == (4 if case == "spot-wide-pcf" else 1)
-    if "SHADOW_PCSS_KERNEL" in expected:  # the widest PCSS kernel: 1 unrolls its constant tap counts
-        assert plan.defines["SHADOW_PCSS_KERNEL"] == (3 if case == "spot-wide-pcss" else 1)
     direct = sum(1 for light in scene.lights if light.kind != "dome")
     assert plan.defines["SHADOWED_SLOTS"] == plan.defines["UNROLLED_SHADOWED"] == len(plan.shadowed)
     assert plan.defines["UNROLLED_LIGHTS"] == direct - len(plan.shadowed)

@@ -253,11 +253,11 @@ def test_a_shadow_the_variant_cannot_draw_is_refused_unless_compiled_in(tmp_path
 
 
 def test_a_wider_kernel_than_the_variant_unrolled_is_refused_unless_compiled_in(tmp_path, gl_ctx):
-    """Kernels of 1 compile PCF's single tap and PCSS's unrolled taps without loops; a script
-    that widens one is told which define it lacks, and with script_shadows=True draws it."""
+    """Kernels of 1 compile PCF's single tap and a point light's PCSS taps without loops; a
+    script that widens one is told what it lacks, and with script_shadows=True draws it."""
     for filt in ("pcf", "pcss"):
         r = renderer(stage(tmp_path / filt, lamp(f'token luces:shadow:filter = "{filt}"', radius=0.3)), gl_ctx)
-        with pytest.raises(RenderError, match=f"SHADOW_{filt.upper()}_KERNEL 2.*script_shadows=True"):
+        with pytest.raises(RenderError, match=f"{filt} loops for luces:shadow:kernel 2.*script_shadows=True"):
             r.registry.update_shadow(r.scene_light_ids[0], kernel=2)
         r = Renderer(r.scene, r.settings, ctx=gl_ctx, frames=FRAMES, script_shadows=True)
         one = r.frame(1.0)

@@ -357,9 +357,11 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
     if shadowed or settings.script_shadows:
         shadows = [scene.lights[s.index].shadow for s in shadowed]
         filters = [s.filter for s in shadowed]
+        whole = [s.cube or (scene.lights[s.index].kind == DISTANT and s.cascades == 1) for s in shadowed]
         if settings.script_shadows:
             shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
-        fields.update(shadow_features(shadows, filters))
+            whole += [False] * 3
+        fields.update(shadow_features(shadows, filters, whole))
         # a light with a user shadow filter takes the do-while's slots: its copy's code is the registry's
         built_in = [s.filter for s in shadowed if SHADOW_FILTER not in scene.lights[s.index].shaders]
         fields["shadow_slot_filters"] = slot_filters(built_in, fields["unrolled_shadowed"])

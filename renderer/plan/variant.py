@@ -33,7 +33,9 @@ class Variant:
     # run that filter's code only (shaders/include/shadows.glsl, slot_filter)
     shadow_slot_filters: tuple[int, ...] = ()
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
-    shadow_pcss_kernel: int = 0  # widest PCSS kernel (1: constant tap counts, unrolled); 0: no PCSS
+    # PCSS's taps in straight-line code: every built-in PCSS light has kernel 1 and one lookup of
+    # one map wherever it shines (a cube's faces, a distant light's single map); see shaders/filters/pcss.glsl
+    shadow_pcss_unrolled: bool = False
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
     shadow_cascades: bool = False  # some distant light's shadow is split into cascades
@@ -63,6 +65,7 @@ class Variant:
                     "LIGHT_CONES": self.light_cones, "LIGHT_FOCUS": self.light_focus, "LIGHT_IES": self.light_ies,
                     "LIGHT_LINKING": self.light_linking, "SHADOWS": self.shadows,
                     "SHADOW_RECEIVER_PLANE": self.shadow_receiver_plane, "SHADOW_DISTANCE": self.shadow_distance,
+                    "SHADOW_PCSS_UNROLLED": self.shadow_pcss_unrolled,
                     "SHADOW_CASCADES": self.shadow_cascades, "SHADOW_CONTACT": self.shadow_contact,
                     "SH_LIGHTING": self.sh_order is not None, "SH_PER_VERTEX": self.sh_per_vertex,
                     "SH_SHADOWED": self.sh_shadowed, "VERTEX_COLOR": self.vertex_color,
@@ -71,8 +74,7 @@ class Variant:
         out.update({name: "" for name, on in switches.items() if on})
         counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,
                   "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS if self.shadows else 0,
-                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_PCSS_KERNEL": self.shadow_pcss_kernel,
-                  "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
+                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
                   "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
         out.update({name: value for name, value in counts.items() if value})
         if self.shadow_slot_filters:
@@ -101,19 +103,18 @@ def light_features(lights: list[Light]) -> dict[str, Any]:
     return features
 
 
-# The filters whose widest kernel the variant compiles in, and its field.
-KERNEL_FIELDS = {"pcf": "shadow_pcf_kernel", "pcss": "shadow_pcss_kernel"}
-
-
-def shadow_features(shadows: list[ShadowSettings], filters: list[str]) -> dict[str, Any]:
-    """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in ``filters``."""
-    def widest(name: str) -> int:
-        kernels = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == name]
-        return max(max(kernels), 1) if kernels else 0
-
+def shadow_features(shadows: list[ShadowSettings], filters: list[str], whole: list[bool]) -> dict[str, Any]:
+    """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in
+    ``filters``; ``whole``: its map is looked up once wherever its light shines (a cube's six faces,
+    a distant light's single map), not only in a spot's cone or a cascade's blend band."""
+    pcf = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
+    pcss = [(int(s.kernel), w) for s, filt, w in zip(shadows, filters, whole) if filt == "pcss"]
     return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
-            # the widest kernels: 1 compiles PCF's single tap without a loop, PCSS's taps unrolled
-            **{field: widest(name) for name, field in KERNEL_FIELDS.items()},
+            # the widest PCF kernel: 1 compiles the single tap without a loop
+            "shadow_pcf_kernel": max(max(pcf), 1) if pcf else 0,
+            # straight-line taps run at every pixel, where a loop skips the pixels a spot's cone or
+            # a blend band leaves out (shaders/filters/pcss.glsl)
+            "shadow_pcss_unrolled": bool(pcss) and all(k == 1 and w for k, w in pcss),
             "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
                                          for s, filt in zip(shadows, filters)),
             "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
@@ -126,11 +127,13 @@ _ALWAYS_DEFINED = frozenset(Variant().defines())  # the light block layout, in e
 
 def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None) -> list[str]:
     """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
-    shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter]) if casts else {}
+    # unrolled PCSS taps are never needed: looped ones draw the same (whole = False)
+    shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter], [False]) if casts else {}
     needs = Variant(**light_features([light]), **shadow)
     missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
-    for field in KERNEL_FIELDS.values():  # a kernel past 1 needs the loops a kernel of 1 compiles without
-        kernel, define = getattr(needs, field), field.upper()
-        if kernel > 1 and int(defines.get(define, 1)) == 1 and define not in missing:
-            missing.append(f"{define} {kernel}")
+    # a kernel past 1 needs loops, which a variant whose kernels are all 1 compiles without
+    kernel, filt = int(light.shadow.kernel), filter_override or light.shadow.filter
+    loopless = {"pcf": int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1, "pcss": "SHADOW_PCSS_UNROLLED" in defines}
+    if casts and kernel > 1 and loopless.get(filt, False) and f"SHADOW_FILTER_{filt.upper()}" not in missing:
+        missing.append(f"{filt} loops for luces:shadow:kernel {kernel}")
     return missing

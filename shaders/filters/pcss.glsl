@@ -7,13 +7,16 @@
 // wide penumbra (saw-tooth contours, tests/test_area_shadows.py); turned per pixel the taps
 // cover the disk between neighbours, and the error is a fine grain instead.
 // The taps' order and radii are the same either way; how they are looped is what a CPU
-// rasterizer pays for: it runs a loop whose trip count is read at run time far slower than the
-// same taps in straight-line code, even at one trip (docs/shadows.md, "Filters"). Where the widest
-// PCSS kernel is 1 (SHADOW_PCSS_KERNEL, the plan's), the counts are constants and every loop has
-// 16 trips, which the compiler unrolls; the 32 compare taps are two loops of 16 (a loop of 24 or
-// more is not unrolled, and a loop around the two would be a loop again). Wider kernels take
-// luces:shadow:kernel k times the taps, in do-while loops that read k from the tile (a CPU
-// rasterizer runs a for loop's body once more than its trip count; a do-while's exactly).
+// rasterizer pays for. It runs a loop whose trip count is read at run time far slower than the
+// same taps in straight-line code, even at one trip, but it skips a loop no pixel of a batch is
+// in, where straight-line code runs for every pixel, masked. So where every built-in PCSS light
+// has kernel 1 and looks its map up wherever it shines (SHADOW_PCSS_UNROLLED, the plan's: a cube's
+// faces, a distant light's single map) the counts are constants and every loop has 16 trips,
+// which the compiler unrolls; the 32 compare taps are two loops of 16 (a loop of 24 or more is not
+// unrolled, and a loop around the two would be a loop again). A spot's taps, needed only in its
+// cone, and a cascade's, needed twice only in its blend band, stay in do-while loops, as do wider
+// kernels' luces:shadow:kernel k times the taps (a CPU rasterizer runs a for loop's body once
+// more than its trip count; a do-while's exactly). docs/shadows.md, "Filters", has the costs.
 const int PCSS_SEARCH_TAPS = 16;
 const int PCSS_FILTER_TAPS = 32;
 const int PCSS_UNROLLED_TAPS = 16;  // the longest loop the compiler unrolls here
@@ -37,7 +40,7 @@ float pcss_filter_tap(ShadowLookup s, int i, int n, float radius, inout vec2 dir
 
 float luces_shadow_filter(ShadowLookup s) {
     int t = s.tile;
-#if SHADOW_PCSS_KERNEL == 1
+#ifdef SHADOW_PCSS_UNROLLED
     const int search_taps = PCSS_SEARCH_TAPS, filter_taps = PCSS_FILTER_TAPS;
 #else
     int k = max(int(s.taps), 1);
@@ -58,7 +61,7 @@ float luces_shadow_filter(ShadowLookup s) {
     vec2 start = vec2(cos(turn), sin(turn));
     vec2 dir = start;
     float blockers = 0.0, count = 0.0;
-#if SHADOW_PCSS_KERNEL == 1
+#ifdef SHADOW_PCSS_UNROLLED
     for (int i = 0; i < PCSS_SEARCH_TAPS; ++i) pcss_search_tap(s, i, search_taps, search, rect, dir, blockers, count);
 #else
     int i = 0;
@@ -72,7 +75,7 @@ float luces_shadow_filter(ShadowLookup s) {
     float radius = clamp(0.5 * penumbra, 1.0, reach);
     float sum = 0.0;
     dir = start;
-#if SHADOW_PCSS_KERNEL == 1
+#ifdef SHADOW_PCSS_UNROLLED
     for (int i = 0; i < PCSS_UNROLLED_TAPS; ++i) sum += pcss_filter_tap(s, i, filter_taps, radius, dir);
     for (int i = PCSS_UNROLLED_TAPS; i < PCSS_FILTER_TAPS; ++i) sum += pcss_filter_tap(s, i, filter_taps, radius, dir);
 #else

@@ -6,9 +6,6 @@ const int FILTER_PCSS = 2;
 #ifndef SHADOW_PCF_KERNEL
 #define SHADOW_PCF_KERNEL 0  // the widest PCF kernel (renderer/plan/variant.py); 0: no light uses PCF
 #endif
-#ifndef SHADOW_PCSS_KERNEL
-#define SHADOW_PCSS_KERNEL 0  // the widest PCSS kernel (renderer/plan/variant.py); 0: no light uses the built-in PCSS
-#endif
 const float PCF_TAP_DIAGONAL = 1.41421356;  // texels from a hardware PCF tap's point to its farthest texel centre
 const float ALONG_LIGHT = 1.0;  // normal offsets of a lookup's depth margin taken along the light's ray, at most
 
