@@ -10,6 +10,7 @@ to a texel. The metric is benchmarks/shadow_quality.py's, the one docs/ACCURACY.
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 from pathlib import Path
 
@@ -649,3 +650,54 @@ def test_more_shadowed_lights_than_the_unrolled_ones_add_up(tmp_path, gl_ctx):
     unshadowed, _ = frame(tmp_path / "unshadowed", *lamps(False))
     darker = together < 0.9 * unshadowed  # the box's six shadows on the ground
     assert darker.any(axis=-1).sum() > 50 and np.all(together <= unshadowed * (1 + 1e-4) + 1e-6)
+
+
+def far_edge_shift(folder: Path, gl_ctx, shader_folder: Path | None) -> float:
+    """A 1 m cube on a 12 m ground lit 40 degrees off the ground's normal from -X, one 256 map: how
+    many texels the far edge of its shadow, cast by the cube's top at x = x0 + 0.5 + tan(40 deg),
+    lies towards the light from where the reference has it. Across a strip of 6 texels each side of
+    the edge, more lit ground than the reference's is the edge moved towards the light. The edge runs
+    along the map's rows, so it falls midway between two texel centres whatever the cube's sub-texel
+    position, up to half a (ground-projected) texel either way of the true edge: averaged over four
+    cubes a quarter of that texel apart, that part cancels and the lookup's own shift is left."""
+    shifts = []
+    for k in range(4):
+        x0 = k * 0.25 * (12.0 / 256) / math.cos(math.radians(40.0))  # about a quarter of a texel on the ground
+        (folder / str(k)).mkdir(parents=True)
+        stage = write_stage(folder / str(k), ground(size=12.0), cube("/Box", (x0, 0.5, 0.0), 1.0), material(),
+                            camera(eye=(x0 + 1.35, 1.4, 1.0), target=(x0 + 1.35, 0.0, 0.0)),
+                            sun(grazing(40.0, 180.0), attr("int", "luces:shadow:cascades", 1),
+                                attr("int", "luces:shadow:resolution", 256)))
+        scene = load_usd(stage)
+        size = 128
+        renderer = Renderer(scene, RenderSettings(width=size, height=size, aovs=("shadow",)), ctx=gl_ctx,
+                            frames=[1.0], shader_folder=shader_folder)
+        texel = renderer.plan.frames[0].views[renderer.plan.shadowed[0].index][0].texel_world
+        ref = reference(scene, 1.0, size, size)
+        hits = ref.hits
+        vis = aov(renderer, renderer.frame(1.0), "/Sun").reshape(-1)[hits.pixels]
+        truth = ref.visibility["/Sun"].reshape(-1)[hits.pixels]
+        x, z = hits.position[:, 0] - (x0 + 0.5 + math.tan(math.radians(40.0))), hits.position[:, 2]
+        strip = (hits.instance == 0) & (np.abs(x) < 6 * texel) & (np.abs(z) < 0.4)
+        assert strip.sum() > 1000 and truth[strip & (x < -2 * texel)].max() == 0.0
+        assert truth[strip & (x > 2 * texel)].min() == 1.0
+        shifts.append(float(np.mean(vis[strip] - truth[strip]) * 12))
+    return float(np.mean(shifts))
+
+
+def test_the_depth_margin_moves_no_shadow_edge_towards_the_light(tmp_path, gl_ctx):
+    """The lookups' depth margin is taken along the light's ray (ALONG_LIGHT, shaders/include/shadows.glsl):
+    a shadow edge lies where the reference has it (measured: +0.06 texel, the four cubes -0.42, -0.10,
+    +0.23, +0.55). Lifted along the normal instead (ALONG_LIGHT 0, the margin as it was before), the
+    lookup moved sideways and the edge by lift x tan(40 deg), 0.54 texel, towards the light (measured
+    +0.60)."""
+    shift = far_edge_shift(tmp_path / "shipped", gl_ctx, None)
+    assert abs(shift) < 0.15, f"edge {shift:+.2f} texels towards the light"
+    old = tmp_path / "along_normal"
+    shutil.copytree(ROOT / "shaders", old / "shaders")
+    source = old / "shaders" / "include" / "shadows.glsl"
+    text = source.read_text()
+    assert text.count("const float ALONG_LIGHT = 1.0;") == 1
+    source.write_text(text.replace("const float ALONG_LIGHT = 1.0;", "const float ALONG_LIGHT = 0.0;"))
+    shift_before = far_edge_shift(tmp_path / "old", gl_ctx, old / "shaders")
+    assert shift_before > 0.4, f"edge {shift_before:+.2f} texels towards the light"
