@@ -132,7 +132,8 @@ def main() -> None:
     if args.part == "demo":
         return
     lines = ["## Error against run time (`luces quality` sweeps)", "",
-             f"Made by `python benchmarks/quality_sweeps.py` on {datetime.date.today().isoformat()}.", ""]
+             f"Made by `python benchmarks/quality_sweeps.py{' --skip-budget' if args.skip_budget else ''}` on "
+             f"{datetime.date.today().isoformat()}.", ""]
     lines += sweep_section(args.width, args.height)
     if not args.skip_budget:
         lines += ["### The demo's --budget 0.01 recommendation", ""] + budget_section()
