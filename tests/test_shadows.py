@@ -28,7 +28,8 @@ from renderer.frame_loop import Renderer, RenderSettings
 from renderer.scene import SPHERE, Light, Track
 from renderer.scene.frame import scene_light
 from renderer.scene.camera import look_at
-from renderer.shadows.frusta import box_corners, cube_views, spot_view
+from renderer.shadows.frusta import CUBE_MARGIN_TEXELS, box_corners, cube_margin, cube_views, spot_view
+from renderer.shadows.settings import MAX_SOFT_TEXELS
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # the metric lives with the benchmark that reports it, benchmarks/shadow_quality.py
@@ -535,6 +536,22 @@ def test_shadow_near_planes_clip_no_caster(kind):
         lamp = Light("/Spot", SPHERE, Track.constant(look_at(eye, (0.0, 1.5, 0.0))), cone_angle=Track.constant(80.0))
         views = [spot_view(scene_light(0, lamp, 1.0), boxes, 1024)]
     assert sum(_clipped_by_near(view, box) for view in views for box in boxes) == 0
+    if kind == "point":  # each face's own near: the one looking down sees the roof first, 4.7 m below
+        assert views[3].near == pytest.approx(0.9 * (6.7 - 2.0)) and views[0].near < 0.7 * views[3].near
+
+
+# near 2.475 m (the box's nearest point 5.23 m away, 0.9 of it / sqrt(1 + 2 tan^2) at a 65-texel margin),
+# a texel 2 / 1024: 0.1 m reaches 20.7 texels, 0.01 m 2.1, 2 m far past MAX_SOFT_TEXELS
+@pytest.mark.parametrize("radius, margin", [(0.01, CUBE_MARGIN_TEXELS), (0.1, 22), (2.0, MAX_SOFT_TEXELS + 1)])
+def test_a_pcss_cube_face_keeps_the_margin_its_light_can_use(radius, margin):
+    """A PCSS cube face's margin is the widest disk its light can draw, radius / (near x texel)
+    texels, plus a bilinear tap (within CUBE_MARGIN_TEXELS and MAX_SOFT_TEXELS + 1): 64 texels on
+    a 1024 face coarsened a 1 cm lamp's texels by 13 % for nothing (the closed box below)."""
+    eye = np.array([2.3, 6.7, -1.93])
+    boxes = [(np.array([-0.5, 1.0, -0.5]), np.array([0.5, 2.0, 0.5]))]
+    lamp = scene_light(0, Light("/Lamp", SPHERE, Track.constant(translate(eye)), radius=Track.constant(radius)), 1.0)
+    assert cube_margin(1024, lamp, boxes, soft=True) == margin
+    assert cube_margin(1024, lamp, boxes, soft=False) == CUBE_MARGIN_TEXELS
 
 
 def test_a_point_light_outside_a_closed_box_leaves_its_inside_dark(tmp_path, gl_ctx):
@@ -555,6 +572,11 @@ def test_a_point_light_outside_a_closed_box_leaves_its_inside_dark(tmp_path, gl_
     assert m.compared > 3000 and m.fraction < MISMATCH_LIMIT, m
     unclamped, frames = shadowed_render(scene, gl_ctx, (96, 96), shadow_slope_clamp=False)
     assert visibility_mismatch(aov(unclamped, frames[1.0], "/Lamp"), ref.visibility["/Lamp"]).fraction > 2 * m.fraction
+    # As PCSS too: its cube faces once kept a 64-texel margin whatever the light's size, whose
+    # coarser texels lit the inside corners of 107 pixels (1.6 %; 15 with the margin it needs).
+    soft, frames = shadowed_render(scene, gl_ctx, (96, 96), shadow_filter="pcss")
+    m = visibility_mismatch(aov(soft, frames[1.0], "/Lamp"), ref.visibility["/Lamp"])
+    assert m.compared > 3000 and m.fraction < MISMATCH_LIMIT, m
 
 
 def test_no_shadow_slope_clamp_on_the_command_line(tmp_path):

@@ -298,7 +298,8 @@ class Planner:
                 views = [distant_view(light, union_box(receivers), caster_boxes, resolution)]
         elif cube:
             soft = (self.settings.shadow_filter or light.shadow.filter) == "pcss"
-            views = cube_views(light, [b for b in boxes if b is not None], resolution, cube_margin(resolution, soft))
+            present = [b for b in boxes if b is not None]
+            views = cube_views(light, present, resolution, cube_margin(resolution, light, present, soft))
         else:
             views = [spot_view(light, [b for b in boxes if b is not None], resolution)]
         seen_casters = [i for i in casters if any(box_in_frustum(boxes[i], v.view_projection) for v in views)]

@@ -373,25 +373,53 @@ def spot_view(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], res
                       2.0 * tan_half / resolution, 2.0 * tan_half)
 
 
-def cube_margin(resolution: int, soft: bool) -> int:
-    """Texels beyond each cube face's edge: CUBE_MARGIN_TEXELS, or for PCSS (``soft``) room for its
-    widest disk and a bilinear tap (MAX_SOFT_TEXELS + 1), at most an eighth of the tile. A PCSS
-    disk that reached past the margin read the face's clamped edge there: a seam across the wide
-    penumbrae of area lights."""
-    return min(MAX_SOFT_TEXELS + 1, resolution // 8) if soft else CUBE_MARGIN_TEXELS
+def cube_margin(resolution: int, light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]],
+                soft: bool) -> int:
+    """Texels beyond each cube face's edge: CUBE_MARGIN_TEXELS, or for PCSS (``soft``) room for the
+    widest disk this light can draw and a bilinear tap, at most MAX_SOFT_TEXELS + 1 and an eighth
+    of the tile. A PCSS disk that reached past the margin read the face's clamped edge there: a
+    seam across the wide penumbrae of area lights. But a margin is texels the face loses, so it is
+    no wider than the light needs: both of pcss.glsl's radii are under L / (near x texel) texels
+    for a light of size L (the blocker lies past the near plane), and a 1 cm lamp needs a few
+    where 64 coarsened its faces by 13 % and lit the inside corners of a closed box."""
+    if not soft:
+        return CUBE_MARGIN_TEXELS
+    widest = min(MAX_SOFT_TEXELS + 1, resolution // 8)
+    # The least near plane and texel any margin up to `widest` gives (tan_half = 4/3 at res / 8).
+    near, _ = _near_far(light.transform[:3, 3], boxes, resolution / (resolution - 2 * widest))
+    reach = light.emission.shadow_radius / (near * 2.0 / resolution)
+    return int(min(widest, max(CUBE_MARGIN_TEXELS, math.ceil(reach) + 1)))
 
 
 def cube_views(light: LightState, boxes: list[tuple[np.ndarray, np.ndarray]], resolution: int,
                margin: int = CUBE_MARGIN_TEXELS) -> list[ShadowView]:
-    """Six faces around a point-like light, each widened by ``margin`` texels (``cube_margin``)."""
+    """Six faces around a point-like light, each widened by ``margin`` texels (``cube_margin``),
+    each with the near plane of what lies in it (``_face_near``)."""
     eye = light.transform[:3, 3]
     inner = resolution - 2 * margin
     tan_half = resolution / inner
     near, far = _near_far(eye, boxes, tan_half)
-    proj = _perspective(tan_half, near, far)
-    return [ShadowView(_look(eye, np.array(f, dtype=np.float64), np.array(u, dtype=np.float64)), proj, near, far,
-                       False, 2.0 * tan_half / resolution, 2.0 * tan_half, reach=float(margin - 1))
-            for f, u in CUBE_FACES]
+    views = []
+    for f, u in CUBE_FACES:
+        view = _look(eye, np.array(f, dtype=np.float64), np.array(u, dtype=np.float64))
+        face_near = _face_near(view, boxes, tan_half, near, far)
+        views.append(ShadowView(view, _perspective(tan_half, face_near, far), face_near, far, False,
+                                2.0 * tan_half / resolution, 2.0 * tan_half, reach=float(margin - 1)))
+    return views
+
+
+def _face_near(view: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]], tan_half: float,
+               near: float, far: float) -> float:
+    """A cube face's near plane: 0.9 of the least depth of a box corner in it, or ``near`` (the
+    light's, from the nearest box in any direction) where that is nearer. Depth is linear, so a
+    box's least corner depth bounds the depth of its part in the face. The casters' slope offset
+    is clamped in window depth, which is its SLOPE_CLAMP_TEXELS texels at the near plane and z /
+    near times that at depth z: a face whose near plane was the light's, far nearer than what it
+    sees, pushed steep walls far behind the floor beside them and lit their inside corners."""
+    projection = _perspective(tan_half, near, far) @ view
+    depths = [float(-(np.hstack([box_corners(*b), np.ones((8, 1))]) @ view.T)[:, 2].max())
+              for b in boxes if box_in_frustum(b, projection)]  # light space looks down -Z
+    return max(near, 0.9 * min(depths)) if depths else near
 
 
 def uses_cube(light: LightState) -> bool:
