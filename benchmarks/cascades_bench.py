@@ -8,9 +8,10 @@ Run: python benchmarks/cascades_bench.py [--width 1280 --height 720]
 Renders scenes/courtyard.usda with the sun's shadow as one 1024 map (``luces:shadow:cascades``
 1, the default before the plan chose), 2, 3 and 4 cascades of 1024, the plan's choice (cascades
 0, the default now), each with and without a 0.3 m contact march on every light where it says,
-and at --supersample 2; the plan's choice at --msaa 4; then the plan's choice with the lamp's
-shadow as PCSS and with all three sphere lights' shadows as PCSS (each also at --supersample 2),
-and with the sphere lights as points (treatAsPoint: the scene as issue 20 measured it, before
+and at --supersample 2 (where the plan draws the sphere lights' shadows as PCSS, their taps shared
+by a pixel's samples) and so with their shadows as PCF as before; the plan's choice at --msaa 4;
+then the plan's choice at 1x with the lamp's shadow as PCSS and with all three sphere lights'
+shadows as PCSS, and with the sphere lights as points (treatAsPoint: the scene as issue 20 measured it, before
 they shaded as areas; measured against its own point reference, so no pixel-area column). Each
 setting keeps its renderer; frames 2..4 (the sun turns and the lamp orbits: their maps are
 redrawn each frame) are rendered in turn by every setting, so the load of a shared machine falls
@@ -50,8 +51,10 @@ TIMED_FRAMES = (2.0, 3.0, 4.0)
 VISIBILITY_TOLERANCE = 0.02
 
 
-LAMP = ("Lamp",)
 SPHERE_LIGHTS = ("SpotLeft", "SpotRight", "Lamp")
+LAMP_PCSS = (("Lamp", "pcss"),)
+SPHERES_PCSS = tuple((name, "pcss") for name in SPHERE_LIGHTS)
+SPHERES_PCF = tuple((name, "pcf") for name in SPHERE_LIGHTS)
 
 
 @dataclass(frozen=True)
@@ -61,19 +64,19 @@ class Setting:
     contact: bool = False
     supersample: int = 1
     msaa: int = 1
-    pcss_lights: tuple[str, ...] = ()  # the lights (by prim name) whose shadow filter is PCSS
+    filters: tuple[tuple[str, str], ...] = ()  # (light prim name, luces:shadow:filter) authored over the scene's
     sphere_lights_as_points: bool = False  # treatAsPoint, as the issue measured (and its own reference)
 
 
 SETTINGS = (Setting("one 1024 map (cascades 1)", 1), Setting("2 cascades", 2), Setting("3 cascades", 3),
             Setting("4 cascades", 4), Setting("the plan's choice (the default)", 0),
             Setting("one 1024 map + contact", 1, contact=True), Setting("the plan's choice + contact", 0, contact=True),
-            Setting("one 1024 map, ss2", 1, supersample=2), Setting("the plan's choice, ss2", 0, supersample=2),
+            Setting("one 1024 map, ss2", 1, supersample=2),
+            Setting("the plan's choice, ss2 (sphere lights PCSS, shared taps)", 0, supersample=2),
+            Setting("the plan's choice, ss2, sphere lights PCF", 0, supersample=2, filters=SPHERES_PCF),
             Setting("the plan's choice, msaa 4", 0, msaa=4),
-            Setting("the plan's choice, the lamp's shadow PCSS", 0, pcss_lights=LAMP),
-            Setting("the plan's choice, the lamp's shadow PCSS, ss2", 0, supersample=2, pcss_lights=LAMP),
-            Setting("the plan's choice, sphere lights PCSS", 0, pcss_lights=SPHERE_LIGHTS),
-            Setting("the plan's choice, sphere lights PCSS, ss2", 0, supersample=2, pcss_lights=SPHERE_LIGHTS),
+            Setting("the plan's choice, the lamp's shadow PCSS", 0, filters=LAMP_PCSS),
+            Setting("the plan's choice, sphere lights PCSS", 0, filters=SPHERES_PCSS),
             Setting("the plan's choice, sphere lights as points (as issue 20 measured)", 0, sphere_lights_as_points=True))
 
 
@@ -84,8 +87,9 @@ def demo(setting: Setting):
             light.shadow = replace(light.shadow, cascades=setting.cascades)
         if light.kind != "dome":
             light.shadow = replace(light.shadow, contact=CONTACT if setting.contact else 0.0)
-        if Path(light.path).name in setting.pcss_lights:
-            light.shadow = replace(light.shadow, filter="pcss")
+        for name, filt in setting.filters:
+            if Path(light.path).name == name:
+                light.shadow = replace(light.shadow, filter=filt)
         if light.kind == "sphere" and setting.sphere_lights_as_points:
             light.treat_as_point = True
     return scene

@@ -149,6 +149,7 @@ class Renderer:
         variant = self.plan.variant
         self.registry = ShaderRegistry(self.ctx) if shader_folder is None else ShaderRegistry(self.ctx, shader_folder)
         self.registry.variant, self.registry.shadow_filter = variant.defines(), self.settings.shadow_filter
+        self.registry.supersample = self.settings.supersample
         self.registry.search_paths = tuple(Path(p) for p in self.settings.shader_paths)
         self.registry.shader_remap = dict(self.settings.shader_remap)
         self.registry.surface_model = BUILTIN_SURFACE_MODELS["phong" if variant.specular_phong else "blinn"]

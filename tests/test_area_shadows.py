@@ -103,16 +103,18 @@ def test_a_wider_pcss_kernel_takes_more_taps_and_leaves_less_grain(shader_ball, 
     assert relative_rmse(wide, ref.beauty) <= relative_rmse(pixels, ref.beauty)
 
 
-def plate_stage(folder: Path, size: float) -> Path:
+def plate_stage(folder: Path, size: float, shadow_filter: str | None = "pcss") -> Path:
     """A floor, a 4 m plate at PLATE_HEIGHT over x < 0 and a ``size`` square rect light
-    LIGHT_HEIGHT above the plate's edge facing down; the camera looks at the floor past the edge
-    from +x, under the plate's height at the edge. The penumbra on the floor runs along z, its
-    width size * PLATE_HEIGHT / (LIGHT_HEIGHT - PLATE_HEIGHT)."""
+    LIGHT_HEIGHT above the plate's edge facing down, its luces:shadow:filter ``shadow_filter``
+    (None: not authored); the camera looks at the floor past the edge from +x, under the plate's
+    height at the edge. The penumbra on the floor runs along z, its width
+    size * PLATE_HEIGHT / (LIGHT_HEIGHT - PLATE_HEIGHT)."""
     points, counts, indices = box_mesh((-4.0, PLATE_HEIGHT, -3.0), (0.0, PLATE_HEIGHT + 0.02, 3.0))
     down = look_at((0.0, LIGHT_HEIGHT, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, -1.0))
     return write_stage(folder, ground(), material(), mesh("/Plate", points, counts, indices),
                        camera(eye=(1.6, 1.3, 0.0), target=(0.0, 0.0, 0.0), focal=20.0),
-                       light("RectLight", "/Lamp", down, 'uniform token luces:shadow:filter = "pcss"',
+                       light("RectLight", "/Lamp", down,
+                             *([f'uniform token luces:shadow:filter = "{shadow_filter}"'] if shadow_filter else []),
                              width=size, height=size, intensity=3.0))
 
 
@@ -166,6 +168,45 @@ def test_the_penumbra_widens_with_the_light_as_the_reference_does(plates):
         assert widths[large][0] > 1.3 * widths[small][0], widths
     for size, (ours, truth) in widths.items():  # measured equal to a pixel row (before: 0.15 m for every size)
         assert abs(ours - truth) < 0.15 * truth + 0.01, (size, widths)
+
+
+def test_supersampled_the_default_filter_draws_an_area_lights_penumbra(tmp_path, gl_ctx):
+    """luces:shadow:filter "auto" (the default) draws an area light's shadow as PCSS in a
+    supersampled frame (renderer/shadows/settings.py, drawn_filter), its taps shared by the
+    pixel's samples: the 1 m light's penumbra profile as close to the reference's as 1x PCSS's
+    (measured RMS 0.0061), where PCF's texel-sharp edge is a step (measured 0.147)."""
+    ref = None
+    errors = {}
+    for label, authored in (("auto", None), ("pcf", "pcf")):
+        (tmp_path / label).mkdir()
+        scene = load_usd(plate_stage(tmp_path / label, 1.0, authored))
+        ref = ref or reference(scene, 1.0, 128, 128, area_samples=SAMPLES)
+        renderer = Renderer(scene, RenderSettings(width=128, height=128, aovs=("shadow",), supersample=2), ctx=gl_ctx,
+                            frames=[1.0])
+        (_, ours), (_, truth) = profile(renderer.frame(1.0)[..., 4], ref), profile(ref.visibility["/Lamp"], ref)
+        assert renderer.plan.shadowed[0].filter == ("pcss" if label == "auto" else "pcf")
+        errors[label] = float(np.sqrt(np.mean((ours - truth) ** 2)))
+    assert errors["auto"] < 0.02 and errors["pcf"] > 5 * errors["auto"], errors
+
+
+def test_supersamples_share_the_pcss_taps_and_leave_no_more_grain(shader_ball, gl_ctx):
+    """At --supersample 2 each sample takes half of PCSS's 16 + 32 taps (SHADOW_PCSS_SHARE), each
+    turned by its own angle: a pixel averages 4 x 24 of them, and its penumbrae are no grainier
+    than 1x's 48 (measured: 0.67 .. 0.77 of 1x's grain)."""
+    _, pixels, ref = shader_ball
+    scene = load_usd(ROOT / "scenes" / "shader_ball.usda")
+    for lamp in scene.lights:
+        lamp.specular = _const(0.0)
+    renderer = Renderer(scene, RenderSettings(width=BALL_SIZE, height=BALL_SIZE, aovs=("shadow",), supersample=2),
+                        ctx=gl_ctx, frames=[1.0])
+    shared = renderer.frame(1.0)
+    assert renderer.plan.defines["SHADOW_PCSS_SHARE"] == 2
+    ratios = []
+    for k, s in enumerate(renderer.plan.shadowed):
+        truth = ref.visibility[s.path]
+        ratios.append(grain(shared[..., 4 + k], truth) / grain(pixels[..., 4 + k], truth))
+        assert penumbra_rms(shared[..., 4 + k], truth) < 0.15, s.path
+    assert max(ratios) < 1.0, ratios
 
 
 def test_the_shader_balls_specular_against_the_area_sampled_reference(gl_ctx):

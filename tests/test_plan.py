@@ -77,6 +77,12 @@ def lamp(*lines: str, path: str = "/Lamp", transform=None, **inputs) -> str:
                  normalize=True, **inputs)
 
 
+def area_lamp(*lines: str) -> str:
+    """A 0.1 m sphere light shaded as the sphere it is (not treatAsPoint), 3 m up."""
+    return light("SphereLight", "/AreaLamp", translate((2.0, 3.0, 0.0)), *lines, intensity=100.0, radius=0.1,
+                 normalize=True)
+
+
 def dome(*lines: str) -> str:
     return light("DomeLight", "/Dome", None, *lines, intensity=1.0)
 
@@ -119,6 +125,16 @@ FEATURES = {
                                                         "SHADOW_RECEIVER_PLANE"}),
     "point-wide-pcss": ([lamp('uniform token luces:shadow:filter = "pcss"', "int luces:shadow:kernel = 3")], {},
                         ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_RECEIVER_PLANE"}),
+    # "auto" (the default): an area light's shadow is PCSS when supersampled, its taps shared by a
+    # pixel's samples (SHADOW_PCSS_SHARE); at 1x PCF, as a point light's is at any sampling
+    "area-lamp-1x": ([area_lamp()], {}, ALWAYS | SHADOW_BITS | {"LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}),
+    "area-lamp-ss2": ([area_lamp()], {"supersample": 2},
+                      ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_PCSS_UNROLLED",
+                                                           "SHADOW_PCSS_SHARE", "SHADOW_RECEIVER_PLANE",
+                                                           "LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}),
+    "area-lamp-authored-pcf-ss2": ([area_lamp('uniform token luces:shadow:filter = "pcf"')], {"supersample": 2},
+                                   ALWAYS | SHADOW_BITS | {"LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}),
+    "point-ss2": ([lamp()], {"supersample": 2}, ALWAYS | SHADOW_BITS),
     "spot-wide-pcf": ([spot("int luces:shadow:kernel = 4")], {},
                       ALWAYS | SHADOW_BITS | {"SHADOW_RECEIVER_PLANE", "LIGHT_CONES"}),
     "two-filters": ([lamp(), spot('uniform token luces:shadow:filter = "hard"')], {},
@@ -152,6 +168,8 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
     assert plan.defines["MAX_LIGHTS"] == 128
     if case == "two-filters":  # the hard spot's filter in the compiled slot, the PCF lamp's in the loop
         assert plan.defines["SHADOW_SLOT_FILTERS"] == "0"
+    if case == "area-lamp-ss2":  # 2 x 2 samples a pixel: each takes half of its 16 + 32 taps
+        assert plan.defines["SHADOW_PCSS_SHARE"] == 2 and plan.shadowed[0].filter == "pcss"
     if "SHADOW_PCF_KERNEL" in expected:  # the widest PCF kernel: 1 is the single tap without a loop
         assert plan.defines["SHADOW_PCF_KERNEL"] == (4 if case == "spot-wide-pcf" else 1)
     direct = sum(1 for light in scene.lights if light.kind != "dome")
@@ -169,7 +187,8 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
         assert plan.memory["sh_block"] == 0
     if not shadowed:
         assert plan.atlas_size == (0, 0) and plan.memory["shadow_atlas"] == 0
-    assert plan.memory["framebuffer"] == W * H * (16 * (1 + int(plan.defines.get("SHADOW_AOV_TARGETS", 0))) + 4)
+    samples = settings.get("supersample", 1) ** 2
+    assert plan.memory["framebuffer"] == samples * W * H * (16 * (1 + int(plan.defines.get("SHADOW_AOV_TARGETS", 0))) + 4)
 
 
 def test_why_each_light_is_left_out_of_the_shadow_passes(tmp_path):

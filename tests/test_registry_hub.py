@@ -265,6 +265,23 @@ def test_a_wider_kernel_than_the_variant_unrolled_is_refused_unless_compiled_in(
         assert np.max(np.abs(r.frame(1.0) - one)) > 0.0  # drawn with more taps, not refused
 
 
+def test_an_auto_filter_a_script_adds_is_what_the_render_draws_it_with(tmp_path, gl_ctx):
+    """luces:shadow:filter "auto" is PCSS for an area light in a supersampled render (renderer/
+    shadows/settings.py, drawn_filter). A shadow a script gives an area light there, "auto", needs
+    PCSS's code, so in a render compiled with PCF only it is refused, naming it; a point light's
+    (treatAsPoint) is PCF and is drawn."""
+    fill = light("SphereLight", "/Fill", translate((-2.0, 2.0, 0.0)), intensity=5.0, radius=0.3, shadow_enable=False)
+    r = renderer(stage(tmp_path / "s", lamp("bool treatAsPoint = 1"), fill), gl_ctx, supersample=2)
+    assert r.plan.shadowed[0].filter == "pcf" and "SHADOW_FILTER_PCSS" not in r.registry.variant
+    before = r.frame(1.0)
+    area = Light("/Area", SPHERE, Track.constant(translate((0.0, 2.0, 2.0))), radius=Track.constant(0.2))
+    point = r.registry.create_light(dataclasses.replace(area, path="/Point", treat_as_point=True))
+    r.registry.create_shadow(point)
+    assert np.max(np.abs(r.frame(1.0) - before)) > 0.0  # the point's light, shadowed with PCF
+    with pytest.raises(RenderError, match="/Area needs shader code this render did not compile: .*SHADOW_FILTER_PCSS"):
+        r.registry.create_shadow(r.registry.create_light(area))
+
+
 def test_a_script_that_changes_a_compiled_slots_filter_draws_the_filter_it_asked_for(tmp_path, gl_ctx):
     """The plan compiles the cheapest filter into the first shadowed slot (renderer/plan/variant.py,
     shadow_slot_filters). A script that gives that slot's light another filter moves it out of the

@@ -186,6 +186,7 @@ class ShaderRegistry:
     revision: int = 0  # bumped by every change to a light or shadow state
     variant: dict[str, Any] = field(default_factory=dict)  # the main pass's #defines: what scripts may use
     shadow_filter: str | None = None  # the render's filter for every shadow, if it sets one
+    supersample: int = 1  # the render's: an "auto" filter depends on it (renderer/shadows/settings.py)
     search_paths: tuple[Path, ...] = ()  # --shader-path folders, for user shader files
     shader_remap: dict[str, str] = field(default_factory=dict)  # a render job's shader file -> replacement
     surface_model: str = BUILTIN_SURFACE_MODELS["blinn"]  # the materials' model where none is bound
@@ -474,7 +475,7 @@ class ShaderRegistry:
     def _check_variant(self, light: Light, casts: bool) -> None:
         """A light or shadow that needs code the main pass was not compiled with is refused:
         compiling it in would be a recompile mid-sequence."""
-        missing = missing_features(self.variant, light, casts, self.shadow_filter)
+        missing = missing_features(self.variant, light, casts, self.shadow_filter, self.supersample)
         if missing:
             raise RenderError(f"{light.path} needs shader code this render did not compile: {', '.join(missing)}",
                               hint="give the Renderer script_shadows=True to compile every shadow filter in, "

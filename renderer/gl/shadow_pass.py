@@ -19,6 +19,7 @@ from ..scene import DISTANT, Camera, Scene, in_collection
 from ..scene.camera import fitted_clipping_range, projection_matrix, view_matrix
 from ..scene.frame import FrameState
 from ..shadows.frusta import uses_cube
+from ..shadows.settings import drawn_filter
 from ..shadows.atlas import BYTES_PER_TEXEL, pack_tiles
 from . import light_block
 from .contact import ContactDepth
@@ -74,7 +75,8 @@ class ShadowPass:
         for light_id, (light, cube, resolution, cascades, fitted) in wanted.items():
             planned = self.planned.get(light_id)
             index, aov = (planned.index, planned.aov_channel) if planned is not None else (-1, -1)
-            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, light.shadow.filter, aov,
+            filt = drawn_filter(light, self.settings.shadow_filter, self.settings.supersample)
+            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, filt, aov,
                                              cascades, fitted)
             tile += 6 if cube else cascades
         self.layout = layout
@@ -115,7 +117,8 @@ class ShadowPass:
                 views, key = work.views[shadowed.index], work.keys[shadowed.index]
             else:
                 continue
-            shadow = dataclass_replace(light.shadow, filter=self.settings.shadow_filter or light.shadow.filter)
+            shadow = dataclass_replace(light.shadow, filter=drawn_filter(light, self.settings.shadow_filter,
+                                                                         self.settings.supersample))
             soft = light.emission.shadow_radius
             if light.kind == "distant":
                 soft = float(np.tan(soft))

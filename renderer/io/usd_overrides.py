@@ -13,8 +13,8 @@ _STAGE_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "t
 def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], supersample: int,
                    shadow_budget_mib: int = 256, source: str | None = None, msaa: int = 1) -> str:
     """usda text that sublayers ``scene_file`` and sets ``luces:shadow:*`` (``shadow``: name ->
-    value, e.g. {"resolution": 1024, "filter": "pcf", "kernel": 2}) on every shadow-casting light
-    of a kind the input applies to (``cascades`` on distant lights only),
+    value, e.g. {"resolution": 1024, "filter": "pcf", "kernel": 2}; None leaves a light's own) on
+    every shadow-casting light of a kind the input applies to (``cascades`` on distant lights only),
     with ``luces:supersample`` (and ``luces:msaa`` where above 1) in its layer data. Render it directly or use it as the strongest
     sublayer of a shot. ``luces:shadowBudget`` (MiB) goes to the layer data too. Stage metadata (units, up axis, time range) is copied from ``source``
     (default ``scene.source``), since a stage takes it from its root layer only."""
@@ -34,7 +34,7 @@ def override_layer(scene: Scene, scene_file: str, shadow: dict[str, object], sup
         spec = Sdf.CreatePrimInLayer(layer, Sdf.Path(light.path))
         for name, value in shadow.items():
             row = next((r for r in inputs.INPUTS if r.usd == f"luces:shadow:{name}"), None)
-            if row is not None and light.kind not in row.applies:
+            if value is None or (row is not None and light.kind not in row.applies):
                 continue
             attr = Sdf.AttributeSpec(spec, f"luces:shadow:{name}", types[type(value)])
             attr.default = value

@@ -25,7 +25,7 @@ from ..shadows.atlas import BYTES_PER_TEXEL, DEFAULT_BUDGET_BYTES, pack_tiles
 from ..shadows.frusta import (CascadeFit, ShadowView, ViewFrustum, box_in_frustum, camera_frustum, cascade_views,
                               choose_layout, clip_slice_boxes, cube_margin, cube_views, distant_view, spot_view,
                               union_box, uses_cube, world_box)
-from ..shadows.settings import FILTERS, validate_settings
+from ..shadows.settings import FILTERS, drawn_filter, validate_settings
 from ..usershaders.contract import SHADOW_FILTER
 from .antialiasing import antialiasing_report, target_bytes
 from .textures import DEFAULT_TEXTURE_BUDGET_BYTES, plan_textures
@@ -156,7 +156,7 @@ class Planner:
                 cascades = MAX_SHADOW_TILES - tile
                 self.warnings.append(f"{light.path}: {cascades} shadow cascades: the shadow atlas holds at most "
                                      f"{MAX_SHADOW_TILES} tiles and earlier lights use {tile}")
-            filt = self.settings.shadow_filter or light.shadow.filter
+            filt = drawn_filter(light, self.settings.shadow_filter, self.settings.supersample)
             out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1, cascades,
                                      fitted))
             tile += 6 if cube else cascades
@@ -297,7 +297,7 @@ class Planner:
             else:
                 views = [distant_view(light, union_box(receivers), caster_boxes, resolution)]
         elif cube:
-            soft = (self.settings.shadow_filter or light.shadow.filter) == "pcss"
+            soft = drawn_filter(light, self.settings.shadow_filter, self.settings.supersample) == "pcss"
             present = [b for b in boxes if b is not None]
             views = cube_views(light, present, resolution, cube_margin(resolution, light, present, soft))
         else:
@@ -362,7 +362,7 @@ def make_plan(scene: Scene, frames: list[float], settings: PlanSettings, camera:
         if settings.script_shadows:
             shadows, filters = shadows + [EVERY_SHADOW] * 3, filters + ["hard", "pcf", "pcss"]
             whole += [False] * 3
-        fields.update(shadow_features(shadows, filters, whole))
+        fields.update(shadow_features(shadows, filters, whole, settings.supersample))
         # a light with a user shadow filter takes the do-while's slots: its copy's code is the registry's
         built_in = [s.filter for s in shadowed if SHADOW_FILTER not in scene.lights[s.index].shaders]
         fields["shadow_slot_filters"] = slot_filters(built_in, fields["unrolled_shadowed"])

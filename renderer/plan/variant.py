@@ -10,7 +10,7 @@ import numpy as np
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
 from ..scene import DISTANT, DOME, Light, ShadowSettings, Track
 from ..scene.radiometry import shaded_as_area
-from ..shadows.settings import MAX_SOFT_TEXELS
+from ..shadows.settings import MAX_SOFT_TEXELS, drawn_filter
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,9 @@ class Variant:
     # PCSS's taps in straight-line code: every built-in PCSS light has kernel 1 and one lookup of
     # one map wherever it shines (a cube's faces, a distant light's single map); see shaders/filters/pcss.glsl
     shadow_pcss_unrolled: bool = False
+    # the supersamples per axis a pixel's PCSS taps are shared among (each takes 1 / share of them);
+    # 0: not shared (1x, or no PCSS)
+    shadow_pcss_share: int = 0
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
     shadow_cascades: bool = False  # some distant light's shadow is split into cascades
@@ -74,7 +77,8 @@ class Variant:
         out.update({name: "" for name, on in switches.items() if on})
         counts = {"MAX_SHADOW_TILES": MAX_SHADOW_TILES if self.shadows else 0,
                   "MAX_SOFT_TEXELS": MAX_SOFT_TEXELS if self.shadows else 0,
-                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
+                  "SHADOW_PCF_KERNEL": self.shadow_pcf_kernel, "SHADOW_PCSS_SHARE": self.shadow_pcss_share,
+                  "SHADOW_AOV_TARGETS": self.shadow_aov_targets,
                   "GEOMETRY_AOV_LOCATION": 1 + self.shadow_aov_targets if self.geometry_aov else 0}
         out.update({name: value for name, value in counts.items() if value})
         if self.shadow_slot_filters:
@@ -103,10 +107,16 @@ def light_features(lights: list[Light]) -> dict[str, Any]:
     return features
 
 
-def shadow_features(shadows: list[ShadowSettings], filters: list[str], whole: list[bool]) -> dict[str, Any]:
+MAX_PCSS_SHARE = 4  # at 4 x 4 supersamples each takes 4 search and 8 compare taps, the fewest that blur
+
+
+def shadow_features(shadows: list[ShadowSettings], filters: list[str], whole: list[bool],
+                    supersample: int = 1) -> dict[str, Any]:
     """The Variant's shadow fields for these lights' shadow settings, each drawn with the filter in
     ``filters``; ``whole``: its map is looked up once wherever its light shines (a cube's six faces,
-    a distant light's single map), not only in a spot's cone or a cascade's blend band."""
+    a distant light's single map), not only in a spot's cone or a cascade's blend band. A pixel's
+    ``supersample`` x ``supersample`` samples each turn their PCSS disks by their own angle, so
+    they share its taps: each takes 1 / supersample of them (a pixel gets supersample x as many)."""
     pcf = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
     pcss = [(int(s.kernel), w) for s, filt, w in zip(shadows, filters, whole) if filt == "pcss"]
     return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
@@ -115,6 +125,7 @@ def shadow_features(shadows: list[ShadowSettings], filters: list[str], whole: li
             # straight-line taps run at every pixel, where a loop skips the pixels a spot's cone or
             # a blend band leaves out (shaders/filters/pcss.glsl)
             "shadow_pcss_unrolled": bool(pcss) and all(k == 1 and w for k, w in pcss),
+            "shadow_pcss_share": min(supersample, MAX_PCSS_SHARE) if pcss and supersample > 1 else 0,
             "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
                                          for s, filt in zip(shadows, filters)),
             "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
@@ -125,14 +136,16 @@ EVERY_SHADOW = ShadowSettings(distance=Track.constant(1.0), kernel=8)
 _ALWAYS_DEFINED = frozenset(Variant().defines())  # the light block layout, in every variant
 
 
-def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None) -> list[str]:
+def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None,
+                     supersample: int = 1) -> list[str]:
     """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
+    filt = drawn_filter(light, filter_override, supersample)
     # unrolled PCSS taps are never needed: looped ones draw the same (whole = False)
-    shadow = shadow_features([light.shadow], [filter_override or light.shadow.filter], [False]) if casts else {}
+    shadow = shadow_features([light.shadow], [filt], [False], supersample) if casts else {}
     needs = Variant(**light_features([light]), **shadow)
     missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
     # a kernel past 1 needs loops, which a variant whose kernels are all 1 compiles without
-    kernel, filt = int(light.shadow.kernel), filter_override or light.shadow.filter
+    kernel = int(light.shadow.kernel)
     loopless = {"pcf": int(defines.get("SHADOW_PCF_KERNEL", 1)) == 1, "pcss": "SHADOW_PCSS_UNROLLED" in defines}
     if casts and kernel > 1 and loopless.get(filt, False) and f"SHADOW_FILTER_{filt.upper()}" not in missing:
         missing.append(f"{filt} loops for luces:shadow:kernel {kernel}")

@@ -209,9 +209,10 @@ INPUTS: tuple[Input, ...] = (
     Input("luces:shadow:normalOffset", "shadow.normal_offset", DOUBLE, 1.0, "texels", SHADOWED, NONNEG, ERROR,
           "lookups move along the normal, away from the surface; a negative offset moves them into it",
           animated=False),
-    Input("luces:shadow:filter", "shadow.filter", TOKEN, "pcf", "", SHADOWED, ANY, ERROR,
-          "the filters the shaders have (their order is the shaders' FILTER_* codes)", animated=False,
-          choices=("hard", "pcf", "pcss")),
+    Input("luces:shadow:filter", "shadow.filter", TOKEN, "auto", "", SHADOWED, ANY, ERROR,
+          "the filters the shaders have (their order is the shaders' FILTER_* codes); auto: the plan's "
+          "choice (renderer/shadows/settings.py, drawn_filter)", animated=False,
+          choices=("hard", "pcf", "pcss", "auto")),
     Input("luces:shadow:kernel", "shadow.kernel", INT, 1, "taps", SHADOWED, SHADOW_KERNEL, ERROR,
           "taps per axis of the PCF kernel: 2 (default) to 4 are typical, the shader unrolls at most 8; "
           "PCSS takes k times its 16 search and 32 compare taps",

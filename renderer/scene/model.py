@@ -180,7 +180,7 @@ class ShadowSettings:
     resolution: int = 1024
     bias: float = 1.0
     normal_offset: float = 1.0
-    filter: str = "pcf"
+    filter: str = "auto"  # renderer/shadows/settings.py, drawn_filter
     kernel: int = 1
     cascades: int = 0  # distant lights: maps along the view depth; 0: the plan chooses
     cascade_split_lambda: float = 0.75

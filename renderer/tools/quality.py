@@ -35,7 +35,7 @@ class QualitySetting:
 
     label: str
     shadow_resolution: int = 1024
-    shadow_filter: str = "pcf"
+    shadow_filter: str | None = None  # None: each light's own (luces:shadow:filter, "auto" the plan's)
     kernel: int = 1
     supersample: int = 1
     msaa: int = 1  # coverage samples per pixel (renderer/gl/msaa.py), box resolve
@@ -87,7 +87,7 @@ class Axis:
 
 AXES: tuple[Axis, ...] = (
     Axis("shadow_resolution", (1024, 256, 512, 2048), lambda v: f"res {v}"),
-    Axis("shadow_filter", ("pcf", "hard", "pcss"), str),
+    Axis("shadow_filter", (None, "hard", "pcss"), str),  # None: auto, PCF at 1x
     Axis("kernel", (1, 2, 4), lambda v: f"kernel {v}"),
     Axis("cascades", (0, 1, 2, 3, 4), lambda v: "plan's cascades" if v == 0 else f"{v} cascade{'s' * (v > 1)}",
          lambda scene: any(light.kind == DISTANT for light in scene.lights)),

@@ -17,9 +17,15 @@
 // cone, and a cascade's, needed twice only in its blend band, stay in do-while loops, as do wider
 // kernels' luces:shadow:kernel k times the taps (a CPU rasterizer runs a for loop's body once
 // more than its trip count; a do-while's exactly). docs/shadows.md, "Filters", has the costs.
-const int PCSS_SEARCH_TAPS = 16;
-const int PCSS_FILTER_TAPS = 32;
-const int PCSS_UNROLLED_TAPS = 16;  // the longest loop the compiler unrolls here
+// A supersampled pixel's samples share its taps (SHADOW_PCSS_SHARE, the plan's: the supersamples
+// per axis): each turns its disks by its own angle, so each takes 1 / share of them, and a pixel's
+// penumbra is as smooth as at 1x for about 1 / share of the cost.
+#ifndef SHADOW_PCSS_SHARE
+#define SHADOW_PCSS_SHARE 1
+#endif
+const int PCSS_SEARCH_TAPS = 16 / SHADOW_PCSS_SHARE;
+const int PCSS_FILTER_TAPS = 32 / SHADOW_PCSS_SHARE;
+const int PCSS_UNROLLED_TAPS = min(16, PCSS_FILTER_TAPS);  // the longest loop the compiler unrolls here
 const mat2 GOLDEN_TURN = mat2(-0.73736887, 0.67549029, -0.67549029, -0.73736887);  // 2.39996 rad
 
 // Search tap i of n: adds a blocker's linear depth to `blockers` and one to `count`.
