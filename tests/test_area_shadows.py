@@ -190,9 +190,9 @@ def test_supersampled_the_default_filter_draws_an_area_lights_penumbra(tmp_path,
 
 
 def test_supersamples_share_the_pcss_taps_and_leave_no_more_grain(shader_ball, gl_ctx):
-    """At --supersample 2 each sample takes half of PCSS's 16 + 32 taps (SHADOW_PCSS_SHARE), each
-    turned by its own angle: a pixel averages 4 x 24 of them, and its penumbrae are no grainier
-    than 1x's 48 (measured: 0.67 .. 0.77 of 1x's grain)."""
+    """At --supersample 2 each sample takes a quarter of PCSS's 16 + 32 taps (SHADOW_PCSS_SHARE),
+    each turned by its own angle: a pixel averages 4 x 12 of them, and its penumbrae are no
+    grainier than 1x's 48 (measured: 0.88 .. 0.91 of 1x's grain; penumbra RMS 0.120 .. 0.141)."""
     _, pixels, ref = shader_ball
     scene = load_usd(ROOT / "scenes" / "shader_ball.usda")
     for lamp in scene.lights:
@@ -200,7 +200,7 @@ def test_supersamples_share_the_pcss_taps_and_leave_no_more_grain(shader_ball, g
     renderer = Renderer(scene, RenderSettings(width=BALL_SIZE, height=BALL_SIZE, aovs=("shadow",), supersample=2),
                         ctx=gl_ctx, frames=[1.0])
     shared = renderer.frame(1.0)
-    assert renderer.plan.defines["SHADOW_PCSS_SHARE"] == 2
+    assert renderer.plan.defines["SHADOW_PCSS_SHARE"] == 4
     ratios = []
     for k, s in enumerate(renderer.plan.shadowed):
         truth = ref.visibility[s.path]

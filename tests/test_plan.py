@@ -132,6 +132,10 @@ FEATURES = {
                       ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_PCSS_UNROLLED",
                                                            "SHADOW_PCSS_SHARE", "SHADOW_RECEIVER_PLANE",
                                                            "LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}),
+    # supersampled, a spot's 4 + 8 taps are straight-line too: fewer than a loop's own cost
+    "spot-pcss-ss2": ([spot('uniform token luces:shadow:filter = "pcss"')], {"supersample": 2},
+                      ALWAYS | (SHADOW_BITS - PCF_BITS) | {"SHADOW_FILTER_PCSS", "SHADOW_PCSS_UNROLLED", "SHADOW_PCSS_SHARE",
+                                                           "SHADOW_RECEIVER_PLANE", "LIGHT_CONES"}),
     "area-lamp-authored-pcf-ss2": ([area_lamp('uniform token luces:shadow:filter = "pcf"')], {"supersample": 2},
                                    ALWAYS | SHADOW_BITS | {"LIGHT_AREA_SHAPES", "AREA_SPHERE_LIGHTS"}),
     "point-ss2": ([lamp()], {"supersample": 2}, ALWAYS | SHADOW_BITS),
@@ -168,8 +172,8 @@ def test_feature_bits_are_exactly_what_the_scene_uses(tmp_path, case):
     assert plan.defines["MAX_LIGHTS"] == 128
     if case == "two-filters":  # the hard spot's filter in the compiled slot, the PCF lamp's in the loop
         assert plan.defines["SHADOW_SLOT_FILTERS"] == "0"
-    if case == "area-lamp-ss2":  # 2 x 2 samples a pixel: each takes half of its 16 + 32 taps
-        assert plan.defines["SHADOW_PCSS_SHARE"] == 2 and plan.shadowed[0].filter == "pcss"
+    if case == "area-lamp-ss2":  # 2 x 2 samples a pixel: each takes a quarter of its 16 + 32 taps
+        assert plan.defines["SHADOW_PCSS_SHARE"] == 4 and plan.shadowed[0].filter == "pcss"
     if "SHADOW_PCF_KERNEL" in expected:  # the widest PCF kernel: 1 is the single tap without a loop
         assert plan.defines["SHADOW_PCF_KERNEL"] == (4 if case == "spot-wide-pcf" else 1)
     direct = sum(1 for light in scene.lights if light.kind != "dome")

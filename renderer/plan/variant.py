@@ -34,10 +34,10 @@ class Variant:
     shadow_slot_filters: tuple[int, ...] = ()
     shadow_pcf_kernel: int = 0  # widest PCF kernel (1: the single tap without a loop); 0: no PCF
     # PCSS's taps in straight-line code: every built-in PCSS light has kernel 1 and one lookup of
-    # one map wherever it shines (a cube's faces, a distant light's single map); see shaders/filters/pcss.glsl
+    # one map wherever it shines (a cube's faces, a distant light's single map), or the render is
+    # supersampled (a quarter of the taps); see shaders/filters/pcss.glsl
     shadow_pcss_unrolled: bool = False
-    # the supersamples per axis a pixel's PCSS taps are shared among (each takes 1 / share of them);
-    # 0: not shared (1x, or no PCSS)
+    # supersampled, each sample takes 1 / share of PCSS's taps (PCSS_SHARE); 0: all of them (1x, or no PCSS)
     shadow_pcss_share: int = 0
     shadow_receiver_plane: bool = False  # wide kernels follow the receiver's slope
     shadow_distance: bool = False  # UsdLux shadow:distance and falloff
@@ -107,7 +107,11 @@ def light_features(lights: list[Light]) -> dict[str, Any]:
     return features
 
 
-MAX_PCSS_SHARE = 4  # at 4 x 4 supersamples each takes 4 search and 8 compare taps, the fewest that blur
+# Supersampled, each sample takes a quarter of PCSS's taps, 4 search and 8 compare: at 2 x 2 a pixel
+# gets 1x's 48, and so few cost less as straight-line code than a loop does, in a spot's cone too.
+# On the demo at 1280x720 --supersample 2 with its sphere lights' shadows PCSS: 1.30x the frame
+# with PCF (half the taps in loops: 1.63x), the error 1.22 % against 1.61 % (ad hoc, 2026-12-25).
+PCSS_SHARE = 4
 
 
 def shadow_features(shadows: list[ShadowSettings], filters: list[str], whole: list[bool],
@@ -116,16 +120,16 @@ def shadow_features(shadows: list[ShadowSettings], filters: list[str], whole: li
     ``filters``; ``whole``: its map is looked up once wherever its light shines (a cube's six faces,
     a distant light's single map), not only in a spot's cone or a cascade's blend band. A pixel's
     ``supersample`` x ``supersample`` samples each turn their PCSS disks by their own angle, so
-    they share its taps: each takes 1 / supersample of them (a pixel gets supersample x as many)."""
+    they share its taps (PCSS_SHARE)."""
     pcf = [int(s.kernel) for s, filt in zip(shadows, filters) if filt == "pcf"]
     pcss = [(int(s.kernel), w) for s, filt, w in zip(shadows, filters, whole) if filt == "pcss"]
     return {"shadows": True, "shadow_filters": tuple(sorted(set(filters))),
             # the widest PCF kernel: 1 compiles the single tap without a loop
             "shadow_pcf_kernel": max(max(pcf), 1) if pcf else 0,
             # straight-line taps run at every pixel, where a loop skips the pixels a spot's cone or
-            # a blend band leaves out (shaders/filters/pcss.glsl)
-            "shadow_pcss_unrolled": bool(pcss) and all(k == 1 and w for k, w in pcss),
-            "shadow_pcss_share": min(supersample, MAX_PCSS_SHARE) if pcss and supersample > 1 else 0,
+            # a blend band leaves out, unless supersampling left so few (shaders/filters/pcss.glsl)
+            "shadow_pcss_unrolled": bool(pcss) and all(k == 1 and (w or supersample > 1) for k, w in pcss),
+            "shadow_pcss_share": PCSS_SHARE if pcss and supersample > 1 else 0,
             "shadow_receiver_plane": any(filt == "pcss" or (filt == "pcf" and s.kernel > 2)
                                          for s, filt in zip(shadows, filters)),
             "shadow_distance": any(np.any(s.distance.values > 0) for s in shadows)}
@@ -140,8 +144,8 @@ def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_
                      supersample: int = 1) -> list[str]:
     """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
     filt = drawn_filter(light, filter_override, supersample)
-    # unrolled PCSS taps are never needed: looped ones draw the same (whole = False)
     shadow = shadow_features([light.shadow], [filt], [False], supersample) if casts else {}
+    shadow["shadow_pcss_unrolled"] = False  # never needed: looped taps draw the same
     needs = Variant(**light_features([light]), **shadow)
     missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]
     # a kernel past 1 needs loops, which a variant whose kernels are all 1 compiles without

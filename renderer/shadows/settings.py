@@ -36,10 +36,10 @@ def drawn_filter(light: _Filtered, override: str | None = None, supersample: int
     supersampled frame, else PCF.
 
     An area light's shadow has a penumbra as wide as the light makes it, which PCF's texel-wide
-    edge does not draw; PCSS does, for 48 taps a pixel. At 1x they cost the demo 1.3 to 1.6x its
-    frame, where its error is mostly the sun's edges; supersampled, the taps are shared among a
-    pixel's samples (SHADOW_PCSS_SHARE, shaders/filters/pcss.glsl), cost about 1.1x, and the
-    penumbrae are what is left to gain (docs/cascades.md, "Cost and what is left")."""
+    edge does not draw; PCSS does, for 48 taps a pixel. At 1x they cost the demo 1.6 to 1.7x its
+    frame, where its error is mostly the sun's edges; supersampled, a pixel's samples share the
+    taps (SHADOW_PCSS_SHARE, shaders/filters/pcss.glsl), the penumbrae are what is left to gain,
+    and they cost about 1.3x (docs/cascades.md, "Cost and what is left")."""
     chosen = override or light.shadow.filter
     if chosen != AUTO:
         return chosen

@@ -17,9 +17,10 @@
 // cone, and a cascade's, needed twice only in its blend band, stay in do-while loops, as do wider
 // kernels' luces:shadow:kernel k times the taps (a CPU rasterizer runs a for loop's body once
 // more than its trip count; a do-while's exactly). docs/shadows.md, "Filters", has the costs.
-// A supersampled pixel's samples share its taps (SHADOW_PCSS_SHARE, the plan's: the supersamples
-// per axis): each turns its disks by its own angle, so each takes 1 / share of them, and a pixel's
-// penumbra is as smooth as at 1x for about 1 / share of the cost.
+// A supersampled pixel's samples share its taps (SHADOW_PCSS_SHARE, the plan's: 4): each turns its
+// disks by its own angle, so each takes a quarter of them, 4 search and 8 compare taps, and a
+// pixel of 2 x 2 samples gets as many as at 1x. So few are straight-line code in every light
+// (SHADOW_PCSS_UNROLLED, spots' and cascades' too): cheaper than a loop's own cost.
 #ifndef SHADOW_PCSS_SHARE
 #define SHADOW_PCSS_SHARE 1
 #endif
