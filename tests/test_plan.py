@@ -314,6 +314,15 @@ def test_inspect_prints_the_plan_for_people(capsys):
     assert "orthographic 2896px x1 pcf" in out
 
 
+def test_inspect_shows_the_filter_a_supersampled_render_draws(capsys):
+    """`luces inspect --supersample 2` plans what `luces render --supersample 2` draws: the demo's
+    sphere lights' "auto" shadows as PCSS (PCF at 1x), the sun's as PCF either way."""
+    for supersample, sphere_filter in ((1, "pcf"), (2, "pcss")):
+        assert main(["inspect", str(COURTYARD), "--frames", "1", "--json", "--supersample", str(supersample)]) == 0
+        shadows = {light["path"]: light["shadow"]["filter"] for light in json.loads(capsys.readouterr().out)["lights"]}
+        assert shadows == {SUN: "pcf", LAMP: sphere_filter, **{spot: sphere_filter for spot in SPOTS}}
+
+
 def test_inspect_outside_the_stage_range_plans_held_frames_without_error(capsys):
     """Frames 100..102 of a 1..48 stage: everything is held, so 100 draws all maps once and the
     rest reuse them; nothing is reported as an error."""

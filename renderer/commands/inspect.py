@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     frames = job_frames(scene, args.frames, from_file)
     settings = job_settings(scene, from_file, width=args.width, height=args.height, camera=args.camera,
                             aovs=tuple(args.aov) or None, shader_paths=tuple(args.shader_path),
-                            exposure=args.exposure, msaa=args.msaa, msaa_filter=args.msaa_filter)
+                            exposure=args.exposure, supersample=args.supersample, msaa=args.msaa,
+                            msaa_filter=args.msaa_filter)
     plan = make_plan(scene, frames, settings.plan_settings(), scene.camera(settings.camera))
     report = plan_report(plan, scene)
     report["user_shaders"] = user_shader_report(scene, tuple(Path(p) for p in settings.shader_paths),

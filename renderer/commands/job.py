@@ -18,13 +18,16 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """What render, validate and inspect read a scene with: ``--default-light``, passed to
     ``renderer.load_with_settings(default_light=...)`` (renderer/lighting/default_light.py; the
     file's setting, else camera), ``--shader-path`` for job_settings(shader_paths=...), and
-    ``--msaa``/``--msaa-filter`` for job_settings(msaa=..., msaa_filter=...)."""
+    ``--supersample``, ``--msaa``/``--msaa-filter`` for job_settings(supersample=..., msaa=...,
+    msaa_filter=...): the plan depends on them (a light's "auto" shadow filter on supersampling)."""
     parser.add_argument("--default-light", choices=DEFAULT_LIGHTS,
                         help="a scene with no lights: camera (a distant light from the camera, the default) "
                              "or none (it renders black)")
     parser.add_argument("--exposure", type=float, metavar="EV",
                         help="stops added to the camera's exposure (UsdGeomCamera exposure and its "
                              "iso, time, fStop, responsivity): the beauty is scaled by 2^EV, AOVs are not")
+    parser.add_argument("--supersample", type=int, help="k x k samples per pixel (default 1, or the scene's "
+                        "luces:supersample layer setting)")
     parser.add_argument("--msaa", type=int, metavar="4|8",
                         help="coverage samples per pixel for geometry edges, shaded once per pixel (default 1: off, "
                              "or the file's msaa / luces:msaa; docs/antialiasing.md); combines with --supersample")

@@ -38,8 +38,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-shadow-slope-clamp", action="store_true",
                         help="leave the casters' slope-scaled depth offset unclamped: shadow edges nearer the "
                              "exact ones, but light leaks along inside corners (docs/shadows.md, Bias)")
-    parser.add_argument("--supersample", type=int, help="k x k samples per pixel (default 1, or the scene's "
-                        "luces:supersample layer setting)")
     parser.add_argument("--strict", action="store_true",
                         help="treat USD composition problems (missing layers, references, payloads) as errors")
     parser.add_argument("--overwrite", action="store_true",

@@ -37,7 +37,8 @@ def load_any(path: Path, strict: bool = False, default_light: str | None = None)
 
 
 def plan_warnings(scene: Scene, settings: dict | None, shader_paths: tuple[str, ...] = (),
-                  exposure: float | None = None, msaa: int | None = None, msaa_filter: str | None = None) -> list[str]:
+                  exposure: float | None = None, msaa: int | None = None, msaa_filter: str | None = None,
+                  supersample: int | None = None) -> list[str]:
     """Plan the render as ``luces render`` would with the file's own settings; what the plan
     refuses raises here (a LucesError), what it changes comes back as warnings. User shaders
     are read and their uniforms checked as render checks them (GLSL compiles need a GL: render)."""
@@ -46,7 +47,7 @@ def plan_warnings(scene: Scene, settings: dict | None, shader_paths: tuple[str, 
 
     frames = job_frames(scene, None, settings)
     opts = job_settings(scene, settings, shader_paths=shader_paths, exposure=exposure, msaa=msaa,
-                        msaa_filter=msaa_filter)
+                        msaa_filter=msaa_filter, supersample=supersample)
     user_shader_report(scene, tuple(Path(p) for p in opts.shader_paths), opts.shader_remap)
     return make_plan(scene, frames, opts.plan_settings(), scene.camera(opts.camera)).warnings
 
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             kind, scene, settings = load_any(path, args.strict, args.default_light)
             planned = plan_warnings(scene, settings, tuple(args.shader_path), args.exposure, args.msaa,
-                                    args.msaa_filter)
+                                    args.msaa_filter, args.supersample)
         except LucesError as err:
             failed += 1
             print(f"{name}: not usable")
