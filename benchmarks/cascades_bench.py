@@ -14,8 +14,8 @@ then the plan's choice at 1x with the lamp's shadow as PCSS and with all three s
 shadows as PCSS, and with the sphere lights as points (treatAsPoint: the scene as issue 20 measured it, before
 they shaded as areas; measured against its own point reference, so no pixel-area column). Each
 setting keeps its renderer; frames 2..4 (the sun turns and the lamp orbits: their maps are
-redrawn each frame) are rendered in turn by every setting, so the load of a shared machine falls
-on all alike; the median of the 3 is the frame time. Frame 1 is measured against the exact
+redrawn each frame) are rendered in turn by every setting, three times over, so the load of a shared
+machine falls on all alike; the median of the 9 is the frame time. Frame 1 is measured against the exact
 reference: point-sampled (one ray through each pixel centre, as a 1x render samples) and
 pixel-area (4 x 4 rays a pixel, box-filtered, for supersampled and MSAA renders). The squared
 error is split by where it lies: at geometry edges (a pixel whose 3 x 3 neighbourhood sees
@@ -48,6 +48,7 @@ from renderer.reference import render as reference  # noqa: E402
 SCENE = ROOT / "scenes" / "courtyard.usda"
 CONTACT = 0.3  # m, on every light where a setting asks
 TIMED_FRAMES = (2.0, 3.0, 4.0)
+ROUNDS = 3  # the timed frames rendered this many times over: one frame's time on shared cores varies 2x
 VISIBILITY_TOLERANCE = 0.02
 
 
@@ -144,7 +145,7 @@ def main() -> None:
         first[s] = r.frame(1.0).astype(np.float64)  # also compiles: not timed
         renderers[s] = r
     times = {s: [] for s in SETTINGS}
-    for t in TIMED_FRAMES:
+    for t in TIMED_FRAMES * ROUNDS:
         for s, r in renderers.items():
             start = time.perf_counter()
             r.frame(t)
@@ -174,7 +175,7 @@ def main() -> None:
     ctx.release()
     command = f"python benchmarks/cascades_bench.py --width {size[0]} --height {size[1]}"
     provenance = made_by(command, size, gl)
-    timing = (f"Frame time: the median of frames {', '.join(f'{t:g}' for t in TIMED_FRAMES)}, each rendered by "
+    timing = (f"Frame time: the median of frames {', '.join(f'{t:g}' for t in TIMED_FRAMES)}, {ROUNDS} times over, each rendered by "
               "every setting in turn (the sun turns and the lamp orbits: their maps are redrawn every frame); "
               "x: against one 1024 map, the default before the plan chose, in the same run.")
     write_section(ROOT / "docs" / "BENCHMARKS.md", "cascades", "\n".join([
