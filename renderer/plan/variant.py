@@ -109,8 +109,8 @@ def light_features(lights: list[Light]) -> dict[str, Any]:
 
 # Supersampled, each sample takes a quarter of PCSS's taps, 4 search and 8 compare: at 2 x 2 a pixel
 # gets 1x's 48, and so few cost less as straight-line code than a loop does, in a spot's cone too.
-# On the demo at 1280x720 --supersample 2 with its sphere lights' shadows PCSS: 1.30x the frame
-# with PCF (half the taps in loops: 1.63x), the error 1.22 % against 1.61 % (ad hoc, 2026-12-25).
+# On the demo at 1280x720 --supersample 2 with its sphere lights' shadows PCSS: 1.3 to 1.4x the
+# frame with PCF (half the taps in loops: 1.63x), the error 1.23 % against 1.61 % (docs/cascades.md).
 PCSS_SHARE = 4
 
 

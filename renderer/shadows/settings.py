@@ -39,7 +39,7 @@ def drawn_filter(light: _Filtered, override: str | None = None, supersample: int
     edge does not draw; PCSS does, for 48 taps a pixel. At 1x they cost the demo 1.6 to 1.7x its
     frame, where its error is mostly the sun's edges; supersampled, a pixel's samples share the
     taps (SHADOW_PCSS_SHARE, shaders/filters/pcss.glsl), the penumbrae are what is left to gain,
-    and they cost about 1.3x (docs/cascades.md, "Cost and what is left")."""
+    and they cost 1.3 to 1.4x (docs/cascades.md, "Cost and what is left")."""
     chosen = override or light.shadow.filter
     if chosen != AUTO:
         return chosen
