@@ -475,7 +475,7 @@ class ShaderRegistry:
     def _check_variant(self, light: Light, casts: bool) -> None:
         """A light or shadow that needs code the main pass was not compiled with is refused:
         compiling it in would be a recompile mid-sequence."""
-        missing = missing_features(self.variant, light, casts, self.shadow_filter, self.supersample)
+        missing = missing_features(self.variant, light, casts, self)
         if missing:
             raise RenderError(f"{light.path} needs shader code this render did not compile: {', '.join(missing)}",
                               hint="give the Renderer script_shadows=True to compile every shadow filter in, "

@@ -75,9 +75,8 @@ class ShadowPass:
         for light_id, (light, cube, resolution, cascades, fitted) in wanted.items():
             planned = self.planned.get(light_id)
             index, aov = (planned.index, planned.aov_channel) if planned is not None else (-1, -1)
-            filt = drawn_filter(light, self.settings.shadow_filter, self.settings.supersample)
-            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile, filt, aov,
-                                             cascades, fitted)
+            layout[light_id] = ShadowedLight(index, light.path, cube, resolution, tile,
+                                             drawn_filter(light, self.settings), aov, cascades, fitted)
             tile += 6 if cube else cascades
         self.layout = layout
         self._allocate_atlas()
@@ -117,8 +116,7 @@ class ShadowPass:
                 views, key = work.views[shadowed.index], work.keys[shadowed.index]
             else:
                 continue
-            shadow = dataclass_replace(light.shadow, filter=drawn_filter(light, self.settings.shadow_filter,
-                                                                         self.settings.supersample))
+            shadow = dataclass_replace(light.shadow, filter=drawn_filter(light, self.settings))
             soft = light.emission.shadow_radius
             if light.kind == "distant":
                 soft = float(np.tan(soft))

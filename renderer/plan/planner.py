@@ -156,9 +156,8 @@ class Planner:
                 cascades = MAX_SHADOW_TILES - tile
                 self.warnings.append(f"{light.path}: {cascades} shadow cascades: the shadow atlas holds at most "
                                      f"{MAX_SHADOW_TILES} tiles and earlier lights use {tile}")
-            filt = drawn_filter(light, self.settings.shadow_filter, self.settings.supersample)
-            out.append(ShadowedLight(i, light.path, cube, res, tile, filt, len(out) if aov else -1, cascades,
-                                     fitted))
+            out.append(ShadowedLight(i, light.path, cube, res, tile, drawn_filter(light, self.settings),
+                                     len(out) if aov else -1, cascades, fitted))
             tile += 6 if cube else cascades
         return out
 
@@ -296,12 +295,13 @@ class Planner:
                                       light.shadow.cascade_split_lambda)
             else:
                 views = [distant_view(light, union_box(receivers), caster_boxes, resolution)]
-        elif cube:
-            soft = drawn_filter(light, self.settings.shadow_filter, self.settings.supersample) == "pcss"
-            present = [b for b in boxes if b is not None]
-            views = cube_views(light, present, resolution, cube_margin(resolution, light, present, soft))
         else:
-            views = [spot_view(light, [b for b in boxes if b is not None], resolution)]
+            present = [b for b in boxes if b is not None]
+            if cube:
+                margin = cube_margin(resolution, light, present, drawn_filter(light, self.settings) == "pcss")
+                views = cube_views(light, present, resolution, margin)
+            else:
+                views = [spot_view(light, present, resolution)]
         seen_casters = [i for i in casters if any(box_in_frustum(boxes[i], v.view_projection) for v in views)]
         return views, seen_casters
 

@@ -10,7 +10,7 @@ import numpy as np
 from ..limits import MAX_LIGHTS, MAX_SHADOW_TILES
 from ..scene import DISTANT, DOME, Light, ShadowSettings, Track
 from ..scene.radiometry import shaded_as_area
-from ..shadows.settings import MAX_SOFT_TEXELS, drawn_filter
+from ..shadows.settings import MAX_SOFT_TEXELS, RenderFilter, drawn_filter
 
 
 @dataclass(frozen=True)
@@ -140,11 +140,11 @@ EVERY_SHADOW = ShadowSettings(distance=Track.constant(1.0), kernel=8)
 _ALWAYS_DEFINED = frozenset(Variant().defines())  # the light block layout, in every variant
 
 
-def missing_features(defines: dict[str, Any], light: Light, casts: bool, filter_override: str | None = None,
-                     supersample: int = 1) -> list[str]:
-    """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack."""
-    filt = drawn_filter(light, filter_override, supersample)
-    shadow = shadow_features([light.shadow], [filt], [False], supersample) if casts else {}
+def missing_features(defines: dict[str, Any], light: Light, casts: bool, render: RenderFilter) -> list[str]:
+    """The #defines ``light`` (and its shadow, if it ``casts``) needs that the compiled ``defines`` lack
+    in ``render`` (the filter it sets for every shadow, its supersampling)."""
+    filt = drawn_filter(light, render)
+    shadow = shadow_features([light.shadow], [filt], [False], render.supersample) if casts else {}
     shadow["shadow_pcss_unrolled"] = False  # never needed: looped taps draw the same
     needs = Variant(**light_features([light]), **shadow)
     missing = [name for name in needs.defines() if name not in defines and name not in _ALWAYS_DEFINED]

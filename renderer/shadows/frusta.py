@@ -385,7 +385,7 @@ def cube_margin(resolution: int, light: LightState, boxes: list[tuple[np.ndarray
     if not soft:
         return CUBE_MARGIN_TEXELS
     widest = min(MAX_SOFT_TEXELS + 1, resolution // 8)
-    # The least near plane and texel any margin up to `widest` gives (tan_half = 4/3 at res / 8).
+    # The least near plane any margin up to `widest` gives (the widest frustum), and the least texel.
     near, _ = _near_far(light.transform[:3, 3], boxes, resolution / (resolution - 2 * widest))
     reach = light.emission.shadow_radius / (near * 2.0 / resolution)
     return int(min(widest, max(CUBE_MARGIN_TEXELS, math.ceil(reach) + 1)))

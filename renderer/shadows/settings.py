@@ -30,20 +30,25 @@ class _Filtered(Protocol):
     shadow: object  # ShadowSettings or ShadowState: both have .filter
 
 
-def drawn_filter(light: _Filtered, override: str | None = None, supersample: int = 1) -> str:
-    """The filter ``light``'s shadow is drawn with: the render's ``override``, else its
-    luces:shadow:filter, where that is "auto" (the default) PCSS for a light shaded as an area in a
-    supersampled frame, else PCF.
+class RenderFilter(Protocol):
+    shadow_filter: str | None  # the render's filter for every shadow, if it sets one
+    supersample: int
+
+
+def drawn_filter(light: _Filtered, render: RenderFilter) -> str:
+    """The filter ``light``'s shadow is drawn with in ``render`` (PlanSettings, or the registry's
+    copy of them): its shadow_filter, else the light's luces:shadow:filter, where that is "auto"
+    (the default) PCSS for a light shaded as an area in a supersampled frame, else PCF.
 
     An area light's shadow has a penumbra as wide as the light makes it, which PCF's texel-wide
     edge does not draw; PCSS does, for 48 taps a pixel. At 1x they cost the demo 1.6 to 1.7x its
     frame, where its error is mostly the sun's edges; supersampled, a pixel's samples share the
     taps (SHADOW_PCSS_SHARE, shaders/filters/pcss.glsl), the penumbrae are what is left to gain,
     and they cost 1.3 to 1.4x (docs/cascades.md, "Cost and what is left")."""
-    chosen = override or light.shadow.filter
+    chosen = render.shadow_filter or light.shadow.filter
     if chosen != AUTO:
         return chosen
-    return "pcss" if supersample > 1 and shaded_as_area(light.kind, light.treat_as_point) else "pcf"
+    return "pcss" if render.supersample > 1 and shaded_as_area(light.kind, light.treat_as_point) else "pcf"
 
 
 def validate_settings(settings: ShadowSettings, where: str, file: str | None = None) -> None:
